@@ -1,0 +1,250 @@
+//! Equations of motion: mass matrix, inertial and gravity forces, applied forces, and q̈.
+//!
+//! With the segment Jacobians of [`crate::kinematics`], the mass matrix is
+//! `M = Σ_s m_s J_vᵀJ_v + I_s J_ωᵀJ_ω` (J_v of the centre of mass), and the generalized forces are
+//! `h = Σ_s J_vᵀ m_s (g − a₀,s) − J_ωᵀ I_s α₀,s + Q_contact + Q_limits + Q_springs + Q_actuators`;
+//! then `M q̈ = h` is solved by Cholesky factorisation. Each segment only touches the
+//! coordinates on its path to ground, so the cost is O(Σ path²) with no allocation.
+
+use nalgebra::{Cholesky, DMatrix, DVector, Dyn, Vector2};
+
+use crate::kinematics::Kinematics;
+use crate::model::Model;
+
+/// Contact state of one sphere–plane pair at the last evaluation.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ContactSample {
+    /// Penetration depth, m (≤ 0 when apart).
+    pub depth_m: f64,
+    /// Point of application in ground, m.
+    pub point: Vector2<f64>,
+    /// Force on the sphere's body in ground, N.
+    pub force: Vector2<f64>,
+    /// Normal part of the force, N.
+    pub normal_force_n: f64,
+}
+
+/// Which generalized forces enter an evaluation (all of them by default).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ForceSelection {
+    /// Hunt–Crossley contact.
+    pub contact: bool,
+    /// Coordinate limit forces and generalized springs.
+    pub passive: bool,
+    /// PD actuators.
+    pub actuators: bool,
+}
+
+impl Default for ForceSelection {
+    fn default() -> Self {
+        Self {
+            contact: true,
+            passive: true,
+            actuators: true,
+        }
+    }
+}
+
+/// The mass matrix is not positive definite (a coordinate moves no mass).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SingularMassMatrix;
+
+/// Workspace of the equations of motion, sized once for a model.
+#[derive(Debug, Clone)]
+pub struct Dynamics {
+    /// Kinematics at the last evaluated (q, q̇).
+    pub kinematics: Kinematics,
+    mass: DMatrix<f64>,
+    forces: DVector<f64>,
+    accelerations: DVector<f64>,
+    jacobian_linear: Vec<Vector2<f64>>,
+    jacobian_angular: Vec<f64>,
+    /// Per contact pair, at the last evaluation.
+    pub contacts: Vec<ContactSample>,
+    /// Per coordinate limit force, N·m or N, at the last evaluation.
+    pub limit_forces: Vec<f64>,
+    /// Per PD actuator, N·m, at the last evaluation.
+    pub actuator_torques: Vec<f64>,
+}
+
+impl Dynamics {
+    /// Workspace for `model`.
+    pub fn new(model: &Model) -> Self {
+        let n = model.dof();
+        Self {
+            kinematics: Kinematics::new(model),
+            mass: DMatrix::zeros(n, n),
+            forces: DVector::zeros(n),
+            accelerations: DVector::zeros(n),
+            jacobian_linear: vec![Vector2::zeros(); n],
+            jacobian_angular: vec![0.0; n],
+            contacts: vec![ContactSample::default(); model.contact_pairs.len()],
+            limit_forces: vec![0.0; model.limits.len()],
+            actuator_torques: vec![0.0; model.actuators.len()],
+        }
+    }
+
+    /// Generalized accelerations q̈ at (q, q̇) with PD `targets` (one per actuator).
+    pub fn accelerations(
+        &mut self,
+        model: &Model,
+        q: &[f64],
+        qd: &[f64],
+        targets: &[f64],
+        selection: ForceSelection,
+    ) -> Result<&[f64], SingularMassMatrix> {
+        self.kinematics.update(model, q, qd);
+        self.assemble_mass_and_inertial_forces(model);
+        if selection.contact {
+            self.add_contact_forces(model);
+        }
+        if selection.passive {
+            self.add_passive_forces(model, q, qd);
+        }
+        if selection.actuators {
+            self.add_actuator_forces(model, q, qd, targets);
+        }
+        self.solve()
+    }
+
+    /// The mass matrix at (q, q̇) (q̇ does not affect it), kg·m² / kg·m / kg.
+    pub fn mass_matrix(&mut self, model: &Model, q: &[f64]) -> &DMatrix<f64> {
+        let zero = vec![0.0; q.len()];
+        self.kinematics.update(model, q, &zero);
+        self.assemble_mass_and_inertial_forces(model);
+        &self.mass
+    }
+
+    /// Gravity minus Coriolis/centripetal forces at (q, q̇): `M q̈` with no other force.
+    pub fn inertial_and_gravity_forces(
+        &mut self,
+        model: &Model,
+        q: &[f64],
+        qd: &[f64],
+    ) -> &DVector<f64> {
+        self.kinematics.update(model, q, qd);
+        self.assemble_mass_and_inertial_forces(model);
+        &self.forces
+    }
+
+    /// Generalized forces assembled by the last evaluation.
+    pub fn generalized_forces(&self) -> &DVector<f64> {
+        &self.forces
+    }
+
+    fn assemble_mass_and_inertial_forces(&mut self, model: &Model) {
+        self.mass.fill(0.0);
+        self.forces.fill(0.0);
+        let gravity = model.gravity;
+        for (s, segment) in model.segments.iter().enumerate() {
+            let motion = &self.kinematics.segments[s];
+            let com = motion.mass_center;
+            for (i, &a) in segment.path.iter().enumerate() {
+                let twist = &self.kinematics.twists[a];
+                self.jacobian_linear[i] = twist.point_jacobian(com);
+                self.jacobian_angular[i] = twist.angular;
+            }
+            let (m, inertia) = (segment.mass_kg, segment.inertia_zz);
+            let com_bias = motion.point_acceleration_bias(com);
+            let force = (gravity - com_bias) * m;
+            let torque = -inertia * motion.angular_bias;
+            for (i, &a) in segment.path.iter().enumerate() {
+                let (jv_a, jw_a) = (self.jacobian_linear[i], self.jacobian_angular[i]);
+                self.forces[a] += jv_a.dot(&force) + jw_a * torque;
+                for (k, &b) in segment.path[..=i].iter().enumerate() {
+                    let entry = m * jv_a.dot(&self.jacobian_linear[k])
+                        + inertia * jw_a * self.jacobian_angular[k];
+                    self.mass[(a, b)] += entry;
+                    if a != b {
+                        self.mass[(b, a)] += entry;
+                    }
+                }
+            }
+        }
+    }
+
+    /// Adds `Jᵀ·force` for a force (ground, N) acting at ground point `x` of a segment.
+    fn add_point_force(
+        &mut self,
+        model: &Model,
+        segment: usize,
+        x: Vector2<f64>,
+        force: Vector2<f64>,
+    ) {
+        for &a in &model.segments[segment].path {
+            self.forces[a] += self.kinematics.twists[a].point_jacobian(x).dot(&force);
+        }
+    }
+
+    fn add_contact_forces(&mut self, model: &Model) {
+        for (i, pair) in model.contact_pairs.iter().enumerate() {
+            let motion = self.kinematics.segments[pair.segment];
+            let center = (motion.pose * nalgebra::Point2::from(pair.center_in_segment)).coords;
+            let height = (center - pair.plane_point).dot(&pair.plane_normal);
+            let depth = pair.radius_m - height;
+            if depth <= 0.0 {
+                self.contacts[i] = ContactSample {
+                    depth_m: depth,
+                    ..ContactSample::default()
+                };
+                continue;
+            }
+            let shift = depth * (0.5 - pair.material.stiffness_share);
+            let point =
+                center - pair.plane_normal * (height + 0.5 * depth) + pair.plane_normal * shift;
+            let (force, normal_force) = pair.material.sphere_force(
+                pair.radius_m,
+                depth,
+                pair.plane_normal,
+                motion.point_velocity(point),
+            );
+            self.contacts[i] = ContactSample {
+                depth_m: depth,
+                point,
+                force,
+                normal_force_n: normal_force,
+            };
+            self.add_point_force(model, pair.segment, point, force);
+        }
+    }
+
+    fn add_passive_forces(&mut self, model: &Model, q: &[f64], qd: &[f64]) {
+        for (i, limit) in model.limits.iter().enumerate() {
+            let c = limit.coordinate;
+            let force = limit.force(q[c], qd[c]);
+            self.limit_forces[i] = force;
+            self.forces[c] += force;
+        }
+        for spring in &model.springs {
+            let c = spring.coordinate;
+            self.forces[c] += spring.force(q[c], qd[c]);
+        }
+    }
+
+    fn add_actuator_forces(&mut self, model: &Model, q: &[f64], qd: &[f64], targets: &[f64]) {
+        for (i, actuator) in model.actuators.iter().enumerate() {
+            let c = actuator.coordinate;
+            let torque = actuator.torque(targets[i], q[c], qd[c]);
+            self.actuator_torques[i] = torque;
+            self.forces[c] += torque;
+        }
+    }
+
+    fn solve(&mut self) -> Result<&[f64], SingularMassMatrix> {
+        let n = self.mass.nrows();
+        let matrix = std::mem::replace(&mut self.mass, DMatrix::zeros(0, 0));
+        let Some(cholesky) = Cholesky::<f64, Dyn>::new(matrix) else {
+            self.mass = DMatrix::zeros(n, n);
+            return Err(SingularMassMatrix);
+        };
+        self.accelerations.copy_from(&self.forces);
+        cholesky.solve_mut(&mut self.accelerations);
+        self.mass = cholesky.unpack_dirty();
+        Ok(self.accelerations.as_slice())
+    }
+}
+
+/// The mass matrix of `model` at `q` (convenience for validation and analysis).
+pub fn mass_matrix(model: &Model, q: &[f64]) -> DMatrix<f64> {
+    Dynamics::new(model).mass_matrix(model, q).clone()
+}

@@ -1,0 +1,768 @@
+//! Compilation of a [`ModelDescription`] into a runnable [`Model`].
+//!
+//! Bodies joined by welds, or by joints whose coordinates are all locked, are merged into one
+//! rigid *segment* with lumped mass properties (parallel-axis theorem; exact for rigid
+//! attachments). Every remaining joint becomes a list of coordinate-dependent terms on the
+//! rotation and the two in-plane translations of its spatial transform.
+
+use std::collections::HashMap;
+
+use nalgebra::{Isometry2, Vector2, Vector3};
+
+use super::description::{Actuation, AxisFunction, ContactShape, ModelDescription};
+use super::{Body, Coordinate, JointAxis, JointTerm, Model, ModelError, Segment};
+use crate::actuation::PdActuator;
+use crate::contact::{ContactPair, PairMaterial, SurfaceMaterial};
+use crate::math::{CoordinateFunction, SimmSpline};
+use crate::passive_forces::{CoordinateLimit, GeneralizedSpring};
+
+const GROUND: &str = "ground";
+
+/// A resolved axis of a joint transform.
+enum ResolvedAxis {
+    Constant(f64),
+    Term(usize, CoordinateFunction),
+}
+
+struct Compiler<'a> {
+    origin: &'a str,
+    description: &'a ModelDescription,
+    splines: HashMap<&'a str, SimmSpline>,
+    coordinate_ids: HashMap<&'a str, usize>,
+    coordinates: Vec<Coordinate>,
+}
+
+pub(super) fn compile(description: ModelDescription, origin: &str) -> Result<Model, ModelError> {
+    let mut compiler = Compiler {
+        origin,
+        description: &description,
+        splines: HashMap::new(),
+        coordinate_ids: HashMap::new(),
+        coordinates: Vec::new(),
+    };
+    compiler.read_splines()?;
+    compiler.check_bodies()?;
+    let joint_order = compiler.joint_order()?;
+    let free_coordinates = compiler.read_coordinates()?;
+    let structure = compiler.build_segments(&joint_order)?;
+    let contact_pairs = compiler.contact_pairs(&structure)?;
+    let (limits, springs) = compiler.passive_forces()?;
+    let actuators = compiler.actuators()?;
+    let root_body = description
+        .joints
+        .iter()
+        .find(|j| j.parent == GROUND)
+        .and_then(|j| structure.bodies.iter().position(|b| b.name == j.child))
+        .ok_or_else(|| compiler.invalid("model", "no joint connects a body to ground"))?;
+    let gravity = Vector2::new(
+        description.gravity_m_per_s2[0],
+        description.gravity_m_per_s2[1],
+    );
+    if !gravity.iter().all(|g| g.is_finite()) {
+        return Err(compiler.invalid("gravity_m_per_s2", "must be finite"));
+    }
+    let coordinates = compiler.coordinates;
+    let model = Model {
+        origin: origin.to_string(),
+        gravity,
+        coordinates,
+        free_coordinates,
+        bodies: structure.bodies,
+        segments: structure.segments,
+        contact_pairs,
+        limits,
+        springs,
+        actuators,
+        root_body,
+        description,
+    };
+    check_mass_matrix(&model)?;
+    Ok(model)
+}
+
+/// Bodies and segments after welds are merged.
+struct Structure {
+    bodies: Vec<Body>,
+    segments: Vec<Segment>,
+}
+
+impl<'a> Compiler<'a> {
+    fn invalid(&self, context: impl Into<String>, reason: impl Into<String>) -> ModelError {
+        ModelError::Invalid {
+            path: self.origin.to_string(),
+            context: context.into(),
+            reason: reason.into(),
+        }
+    }
+
+    fn read_splines(&mut self) -> Result<(), ModelError> {
+        for (name, data) in &self.description.splines {
+            let spline =
+                SimmSpline::new(&data.x, &data.y).map_err(|source| ModelError::Spline {
+                    path: self.origin.to_string(),
+                    name: name.clone(),
+                    source,
+                })?;
+            self.splines.insert(name.as_str(), spline);
+        }
+        Ok(())
+    }
+
+    fn check_bodies(&self) -> Result<(), ModelError> {
+        let mut seen = HashMap::new();
+        for body in &self.description.bodies {
+            let context = format!("body '{}'", body.name);
+            if body.name == GROUND {
+                return Err(self.invalid(
+                    context,
+                    "the name 'ground' is reserved for the ground frame",
+                ));
+            }
+            if seen.insert(body.name.as_str(), ()).is_some() {
+                return Err(self.invalid(context, "defined twice"));
+            }
+            if !(body.mass_kg.is_finite() && body.mass_kg >= 0.0) {
+                return Err(self.invalid(
+                    context,
+                    format!("mass_kg must be ≥ 0, got {}", body.mass_kg),
+                ));
+            }
+            if !(body.inertia_zz_kg_m2.is_finite() && body.inertia_zz_kg_m2 >= 0.0) {
+                return Err(self.invalid(
+                    context,
+                    format!(
+                        "inertia_zz_kg_m2 must be ≥ 0, got {}",
+                        body.inertia_zz_kg_m2
+                    ),
+                ));
+            }
+            if !body.mass_center_m.iter().all(|v| v.is_finite()) {
+                return Err(self.invalid(context, "mass_center_m must be finite"));
+            }
+        }
+        Ok(())
+    }
+
+    /// Joint indices ordered parent before child; checks that the bodies form one tree on ground.
+    fn joint_order(&self) -> Result<Vec<usize>, ModelError> {
+        let joints = &self.description.joints;
+        let body_exists = |name: &str| self.description.bodies.iter().any(|b| b.name == name);
+        let mut joint_of_child: HashMap<&str, usize> = HashMap::new();
+        for (j, joint) in joints.iter().enumerate() {
+            let context = format!("joint '{}'", joint.name);
+            if !body_exists(&joint.child) {
+                return Err(self.invalid(
+                    context,
+                    format!("child body '{}' is not defined", joint.child),
+                ));
+            }
+            if joint.parent != GROUND && !body_exists(&joint.parent) {
+                return Err(self.invalid(
+                    context,
+                    format!("parent body '{}' is not defined", joint.parent),
+                ));
+            }
+            if let Some(&other) = joint_of_child.get(joint.child.as_str()) {
+                return Err(self.invalid(
+                    context,
+                    format!(
+                        "body '{}' is already the child of joint '{}'",
+                        joint.child, joints[other].name
+                    ),
+                ));
+            }
+            joint_of_child.insert(joint.child.as_str(), j);
+        }
+        let mut order = Vec::with_capacity(joints.len());
+        let mut reached = vec![GROUND];
+        while let Some(parent) = reached.pop() {
+            for (j, joint) in joints.iter().enumerate() {
+                if joint.parent == parent {
+                    order.push(j);
+                    reached.push(joint.child.as_str());
+                }
+            }
+        }
+        for body in &self.description.bodies {
+            if !joint_of_child.contains_key(body.name.as_str()) {
+                return Err(self.invalid(
+                    format!("body '{}'", body.name),
+                    "no joint connects it to the model",
+                ));
+            }
+            if !order.iter().any(|&j| joints[j].child == body.name) {
+                return Err(self.invalid(
+                    format!("body '{}'", body.name),
+                    "its joints form a loop that does not reach ground",
+                ));
+            }
+        }
+        Ok(order)
+    }
+
+    /// Reads every coordinate; returns the coordinate ids of the free ones (state order).
+    fn read_coordinates(&mut self) -> Result<Vec<usize>, ModelError> {
+        let mut free = Vec::new();
+        for joint in &self.description.joints {
+            for c in &joint.coordinates {
+                let context = format!("coordinate '{}' of joint '{}'", c.name, joint.name);
+                if self.coordinate_ids.contains_key(c.name.as_str()) {
+                    return Err(
+                        self.invalid(context, "a coordinate of that name is already defined")
+                    );
+                }
+                if !(c.range.iter().all(|v| v.is_finite()) && c.range[0] <= c.range[1]) {
+                    return Err(self.invalid(
+                        context,
+                        format!("range must be finite [min, max], got {:?}", c.range),
+                    ));
+                }
+                if !(c.default_value.is_finite() && c.default_speed.is_finite()) {
+                    return Err(
+                        self.invalid(context, "default_value and default_speed must be finite")
+                    );
+                }
+                let id = self.coordinates.len();
+                let state_index = (!c.locked).then(|| {
+                    free.push(id);
+                    free.len() - 1
+                });
+                self.coordinate_ids.insert(c.name.as_str(), id);
+                self.coordinates.push(Coordinate {
+                    name: c.name.clone(),
+                    motion: c.motion,
+                    range: c.range,
+                    default_value: c.default_value,
+                    default_speed: c.default_speed,
+                    state_index,
+                    joint: joint.name.clone(),
+                });
+            }
+        }
+        Ok(free)
+    }
+
+    fn resolve_axis(
+        &self,
+        joint: &str,
+        axis_name: &str,
+        axis: &AxisFunction,
+    ) -> Result<ResolvedAxis, ModelError> {
+        let context = format!("joint '{joint}' {axis_name}");
+        match (&axis.coordinate, axis.constant) {
+            (None, Some(value)) => {
+                if axis.linear.is_some() || axis.spline.is_some() {
+                    return Err(
+                        self.invalid(context, "a constant axis takes no 'linear' or 'spline'")
+                    );
+                }
+                if !value.is_finite() {
+                    return Err(self.invalid(context, "constant must be finite"));
+                }
+                Ok(ResolvedAxis::Constant(value))
+            }
+            (Some(name), None) => {
+                let function = match (&axis.spline, axis.linear) {
+                    (Some(_), Some(_)) => {
+                        return Err(
+                            self.invalid(context, "give either 'linear' or 'spline', not both")
+                        );
+                    }
+                    (Some(spline), None) => CoordinateFunction::Spline(
+                        self.splines.get(spline.as_str()).cloned().ok_or_else(|| {
+                            self.invalid(
+                                context.clone(),
+                                format!("spline '{spline}' is not defined"),
+                            )
+                        })?,
+                    ),
+                    (None, linear) => {
+                        let [slope, intercept] = linear.unwrap_or([1.0, 0.0]);
+                        CoordinateFunction::Linear { slope, intercept }
+                    }
+                };
+                let id = *self.coordinate_ids.get(name.as_str()).ok_or_else(|| {
+                    self.invalid(
+                        context.clone(),
+                        format!("coordinate '{name}' is not defined"),
+                    )
+                })?;
+                let coordinate = &self.coordinates[id];
+                if coordinate.joint != joint {
+                    return Err(self.invalid(
+                        context,
+                        format!("coordinate '{name}' belongs to joint '{}'; coupling across joints is not supported", coordinate.joint),
+                    ));
+                }
+                Ok(match coordinate.state_index {
+                    Some(index) => ResolvedAxis::Term(index, function),
+                    None => ResolvedAxis::Constant(function.eval(coordinate.default_value).value),
+                })
+            }
+            _ => Err(self.invalid(context, "give exactly one of 'coordinate' or 'constant'")),
+        }
+    }
+
+    fn build_segments(&self, joint_order: &[usize]) -> Result<Structure, ModelError> {
+        let description = self.description;
+        let index_of: HashMap<&str, usize> = description
+            .bodies
+            .iter()
+            .enumerate()
+            .map(|(i, b)| (b.name.as_str(), i))
+            .collect();
+        let n_bodies = description.bodies.len();
+        let mut body_segment: Vec<Option<usize>> = vec![None; n_bodies];
+        let mut body_pose = vec![Isometry2::identity(); n_bodies];
+        let mut body_z = vec![0.0; n_bodies];
+        let mut segments: Vec<Segment> = Vec::new();
+        for &j in joint_order {
+            let joint = &description.joints[j];
+            let child = index_of[joint.child.as_str()];
+            let (parent_segment, parent_pose, parent_z) = match index_of.get(joint.parent.as_str())
+            {
+                Some(&p) => (body_segment[p], body_pose[p], body_z[p]),
+                None => (None, Isometry2::identity(), 0.0),
+            };
+            let mut rotation_constant = 0.0;
+            let mut translation_constant = Vector2::zeros();
+            let mut terms = Vec::new();
+            let axes = [
+                ("rotation", &joint.rotation, JointAxis::Rotation),
+                (
+                    "translation_x",
+                    &joint.translation_x,
+                    JointAxis::TranslationX,
+                ),
+                (
+                    "translation_y",
+                    &joint.translation_y,
+                    JointAxis::TranslationY,
+                ),
+            ];
+            for (axis_name, axis, kind) in axes {
+                let Some(axis) = axis else { continue };
+                match self.resolve_axis(&joint.name, axis_name, axis)? {
+                    ResolvedAxis::Constant(value) => match kind {
+                        JointAxis::Rotation => rotation_constant += value,
+                        JointAxis::TranslationX => translation_constant.x += value,
+                        JointAxis::TranslationY => translation_constant.y += value,
+                    },
+                    ResolvedAxis::Term(coordinate, function) => terms.push(JointTerm {
+                        coordinate,
+                        function,
+                        axis: kind,
+                    }),
+                }
+            }
+            let mut own_coordinates = Vec::new();
+            for c in &joint.coordinates {
+                let Some(index) =
+                    self.coordinates[self.coordinate_ids[c.name.as_str()]].state_index
+                else {
+                    continue;
+                };
+                if !terms.iter().any(|t| t.coordinate == index) {
+                    return Err(self.invalid(
+                        format!("joint '{}'", joint.name),
+                        format!("coordinate '{}' drives none of the joint's axes", c.name),
+                    ));
+                }
+                own_coordinates.push(index);
+            }
+            let [px, py, pz] = joint.location_in_parent_m;
+            let [cx, cy, cz] = joint.location_in_child_m;
+            if ![
+                px,
+                py,
+                pz,
+                cx,
+                cy,
+                cz,
+                joint.orientation_in_parent_rad,
+                joint.orientation_in_child_rad,
+                joint.translation_z_m,
+            ]
+            .iter()
+            .all(|v| v.is_finite())
+            {
+                return Err(self.invalid(
+                    format!("joint '{}'", joint.name),
+                    "frame locations and orientations must be finite",
+                ));
+            }
+            let parent_frame =
+                Isometry2::new(Vector2::new(px, py), joint.orientation_in_parent_rad);
+            let child_frame_inverse =
+                Isometry2::new(Vector2::new(cx, cy), joint.orientation_in_child_rad).inverse();
+            body_z[child] = parent_z + pz + joint.translation_z_m - cz;
+            if terms.is_empty() {
+                let joint_transform = Isometry2::new(translation_constant, rotation_constant);
+                body_segment[child] = parent_segment;
+                body_pose[child] =
+                    parent_pose * parent_frame * joint_transform * child_frame_inverse;
+            } else {
+                let mut path = parent_segment
+                    .map(|p| segments[p].path.clone())
+                    .unwrap_or_default();
+                path.extend(&own_coordinates);
+                segments.push(Segment {
+                    name: joint.child.clone(),
+                    parent: parent_segment,
+                    parent_offset: parent_pose * parent_frame,
+                    child_offset_inverse: child_frame_inverse,
+                    rotation_constant,
+                    translation_constant,
+                    terms,
+                    own_coordinates,
+                    path,
+                    mass_kg: 0.0,
+                    mass_center: Vector2::zeros(),
+                    inertia_zz: 0.0,
+                });
+                body_segment[child] = Some(segments.len() - 1);
+                body_pose[child] = Isometry2::identity();
+            }
+        }
+        let bodies: Vec<Body> = description
+            .bodies
+            .iter()
+            .enumerate()
+            .map(|(i, b)| Body {
+                name: b.name.clone(),
+                segment: body_segment[i],
+                pose_in_segment: body_pose[i],
+                z_m: body_z[i],
+                mass_kg: b.mass_kg,
+                mass_center_m: Vector3::from(b.mass_center_m),
+                inertia_zz_kg_m2: b.inertia_zz_kg_m2,
+            })
+            .collect();
+        lump_mass_properties(&mut segments, &bodies);
+        Ok(Structure { bodies, segments })
+    }
+
+    fn contact_pairs(&self, structure: &Structure) -> Result<Vec<ContactPair>, ModelError> {
+        let geometry = &self.description.contact_geometry;
+        let mut by_name: HashMap<&str, usize> = HashMap::new();
+        for (g, item) in geometry.iter().enumerate() {
+            let context = format!("contact geometry '{}'", item.name);
+            if by_name.insert(item.name.as_str(), g).is_some() {
+                return Err(self.invalid(context, "defined twice"));
+            }
+            if item.body != GROUND && !structure.bodies.iter().any(|b| b.name == item.body) {
+                return Err(self.invalid(context, format!("body '{}' is not defined", item.body)));
+            }
+            match item.shape {
+                ContactShape::Sphere => {
+                    let radius = item
+                        .radius_m
+                        .ok_or_else(|| self.invalid(context.clone(), "a sphere needs radius_m"))?;
+                    if !(radius.is_finite() && radius > 0.0) {
+                        return Err(
+                            self.invalid(context, format!("radius_m must be > 0, got {radius}"))
+                        );
+                    }
+                }
+                ContactShape::HalfSpace => {
+                    let n = item.outward_normal.ok_or_else(|| {
+                        self.invalid(context.clone(), "a half-space needs outward_normal")
+                    })?;
+                    if !(n.iter().all(|v| v.is_finite()) && n[0].hypot(n[1]) > 0.0) {
+                        return Err(self
+                            .invalid(context, "outward_normal must be a finite non-zero vector"));
+                    }
+                }
+            }
+        }
+        let body_of = |name: &str| structure.bodies.iter().position(|b| b.name == name);
+        let mut pairs = Vec::new();
+        for force in &self.description.hunt_crossley_forces {
+            let context = format!("HuntCrossleyForce '{}'", force.name);
+            if !(force.transition_velocity_m_per_s.is_finite()
+                && force.transition_velocity_m_per_s > 0.0)
+            {
+                return Err(self.invalid(context, "transition_velocity_m_per_s must be > 0"));
+            }
+            let mut surfaces: Vec<(usize, SurfaceMaterial)> = Vec::new();
+            for parameters in &force.parameters {
+                let material = SurfaceMaterial {
+                    stiffness: parameters.stiffness,
+                    dissipation_s_per_m: parameters.dissipation_s_per_m,
+                    static_friction: parameters.static_friction,
+                    dynamic_friction: parameters.dynamic_friction,
+                    viscous_friction_s_per_m: parameters.viscous_friction_s_per_m,
+                };
+                let values = [
+                    material.stiffness,
+                    material.dissipation_s_per_m,
+                    material.static_friction,
+                    material.dynamic_friction,
+                    material.viscous_friction_s_per_m,
+                ];
+                if !(values.iter().all(|v| v.is_finite() && *v >= 0.0) && material.stiffness > 0.0)
+                {
+                    return Err(self.invalid(
+                        context,
+                        "stiffness must be > 0 and dissipation and friction ≥ 0",
+                    ));
+                }
+                for name in &parameters.geometry {
+                    let &g = by_name.get(name.as_str()).ok_or_else(|| {
+                        self.invalid(context.clone(), format!("geometry '{name}' is not defined"))
+                    })?;
+                    if surfaces.iter().any(|(other, _)| *other == g) {
+                        return Err(
+                            self.invalid(context, format!("geometry '{name}' is listed twice"))
+                        );
+                    }
+                    surfaces.push((g, material));
+                }
+            }
+            for &(p, plane_material) in &surfaces {
+                if geometry[p].shape != ContactShape::HalfSpace {
+                    continue;
+                }
+                let plane = &geometry[p];
+                let (plane_segment, plane_pose) = match body_of(&plane.body) {
+                    Some(b) => (
+                        structure.bodies[b].segment,
+                        structure.bodies[b].pose_in_segment,
+                    ),
+                    None => (None, Isometry2::identity()),
+                };
+                if plane_segment.is_some() {
+                    return Err(self.invalid(
+                        context.clone(),
+                        format!("half-space '{}' is fixed to moving body '{}'; only half-spaces fixed to ground are supported", plane.name, plane.body),
+                    ));
+                }
+                let [nx, ny] = plane.outward_normal.expect("checked above");
+                let plane_normal = (plane_pose.rotation * Vector2::new(nx, ny)).normalize();
+                let plane_point =
+                    plane_pose * nalgebra::Point2::new(plane.location_m[0], plane.location_m[1]);
+                for &(s, sphere_material) in &surfaces {
+                    let sphere = &geometry[s];
+                    if sphere.shape != ContactShape::Sphere {
+                        continue;
+                    }
+                    let Some(body) = body_of(&sphere.body) else {
+                        continue;
+                    };
+                    let Some(segment) = structure.bodies[body].segment else {
+                        continue;
+                    };
+                    let center = structure.bodies[body].pose_in_segment
+                        * nalgebra::Point2::new(sphere.location_m[0], sphere.location_m[1]);
+                    pairs.push(ContactPair {
+                        force_name: force.name.clone(),
+                        sphere_name: sphere.name.clone(),
+                        plane_name: plane.name.clone(),
+                        body,
+                        segment,
+                        center_in_segment: center.coords,
+                        radius_m: sphere.radius_m.expect("checked above"),
+                        plane_point: plane_point.coords,
+                        plane_normal,
+                        material: PairMaterial::combine(
+                            &plane_material,
+                            &sphere_material,
+                            force.transition_velocity_m_per_s,
+                        ),
+                    });
+                }
+            }
+            self.check_sphere_pairs(&context, &surfaces, structure)?;
+        }
+        Ok(pairs)
+    }
+
+    /// Sphere–sphere contact is only accepted between spheres that can never move relative to
+    /// each other (same segment), where it has no effect.
+    fn check_sphere_pairs(
+        &self,
+        context: &str,
+        surfaces: &[(usize, SurfaceMaterial)],
+        structure: &Structure,
+    ) -> Result<(), ModelError> {
+        let geometry = &self.description.contact_geometry;
+        let segment_of = |g: usize| {
+            structure
+                .bodies
+                .iter()
+                .find(|b| b.name == geometry[g].body)
+                .and_then(|b| b.segment)
+        };
+        let spheres: Vec<usize> = surfaces
+            .iter()
+            .map(|(g, _)| *g)
+            .filter(|&g| geometry[g].shape == ContactShape::Sphere)
+            .collect();
+        for (i, &a) in spheres.iter().enumerate() {
+            for &b in &spheres[i + 1..] {
+                if segment_of(a) != segment_of(b) {
+                    return Err(self.invalid(
+                        context,
+                        format!(
+                            "spheres '{}' and '{}' are on bodies that move relative to each other; sphere–sphere contact is not supported (list them in separate forces)",
+                            geometry[a].name, geometry[b].name
+                        ),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn free_coordinate(&self, context: &str, name: &str) -> Result<Option<usize>, ModelError> {
+        let id = self
+            .coordinate_ids
+            .get(name)
+            .ok_or_else(|| self.invalid(context, format!("coordinate '{name}' is not defined")))?;
+        Ok(self.coordinates[*id].state_index)
+    }
+
+    fn passive_forces(&self) -> Result<(Vec<CoordinateLimit>, Vec<GeneralizedSpring>), ModelError> {
+        let mut limits = Vec::new();
+        for limit in &self.description.coordinate_limit_forces {
+            let context = format!("coordinate limit force '{}'", limit.name);
+            let values = [
+                limit.upper_limit,
+                limit.upper_stiffness,
+                limit.lower_limit,
+                limit.lower_stiffness,
+                limit.damping,
+                limit.transition,
+            ];
+            if !values.iter().all(|v| v.is_finite())
+                || limit.upper_stiffness < 0.0
+                || limit.lower_stiffness < 0.0
+                || limit.damping < 0.0
+                || limit.transition < 0.0
+            {
+                return Err(self.invalid(
+                    context,
+                    "values must be finite; stiffness, damping and transition ≥ 0",
+                ));
+            }
+            let Some(coordinate) = self.free_coordinate(&context, &limit.coordinate)? else {
+                continue;
+            };
+            limits.push(CoordinateLimit {
+                name: limit.name.clone(),
+                coordinate,
+                upper_limit: limit.upper_limit,
+                upper_stiffness: limit.upper_stiffness,
+                lower_limit: limit.lower_limit,
+                lower_stiffness: limit.lower_stiffness,
+                damping: limit.damping,
+                transition: limit.transition,
+            });
+        }
+        let mut springs = Vec::new();
+        for spring in &self.description.spring_generalized_forces {
+            let context = format!("spring '{}'", spring.name);
+            if ![spring.stiffness, spring.rest_length, spring.viscosity]
+                .iter()
+                .all(|v| v.is_finite())
+            {
+                return Err(self.invalid(context, "values must be finite"));
+            }
+            let Some(coordinate) = self.free_coordinate(&context, &spring.coordinate)? else {
+                continue;
+            };
+            springs.push(GeneralizedSpring {
+                name: spring.name.clone(),
+                coordinate,
+                stiffness: spring.stiffness,
+                rest_length: spring.rest_length,
+                viscosity: spring.viscosity,
+            });
+        }
+        Ok((limits, springs))
+    }
+
+    /// PD actuators, present only in the torque-driven actuation.
+    fn actuators(&self) -> Result<Vec<PdActuator>, ModelError> {
+        let mut actuators = Vec::new();
+        if self.description.default_actuation != Actuation::Torque {
+            return Ok(actuators);
+        }
+        for actuator in &self.description.pd_actuators {
+            let context = format!("PD actuator '{}'", actuator.name);
+            if actuators
+                .iter()
+                .any(|a: &PdActuator| a.name == actuator.name)
+            {
+                return Err(self.invalid(context, "defined twice"));
+            }
+            let gains = [
+                actuator.kp_n_m_per_rad,
+                actuator.kd_n_m_s_per_rad,
+                actuator.max_torque_n_m,
+            ];
+            if !gains.iter().all(|v| v.is_finite() && *v >= 0.0) {
+                return Err(self.invalid(context, "kp, kd and max_torque must be finite and ≥ 0"));
+            }
+            let coordinate = self
+                .free_coordinate(&context, &actuator.coordinate)?
+                .ok_or_else(|| {
+                    self.invalid(
+                        context.clone(),
+                        format!("coordinate '{}' is locked", actuator.coordinate),
+                    )
+                })?;
+            actuators.push(PdActuator {
+                name: actuator.name.clone(),
+                coordinate,
+                coordinate_id: self.coordinate_ids[actuator.coordinate.as_str()],
+                kp: actuator.kp_n_m_per_rad,
+                kd: actuator.kd_n_m_s_per_rad,
+                max_torque: actuator.max_torque_n_m,
+                residual: actuator.residual,
+            });
+        }
+        Ok(actuators)
+    }
+}
+
+/// Sums the bodies of each segment into one rigid body (mass, centre of mass, I_zz about it).
+fn lump_mass_properties(segments: &mut [Segment], bodies: &[Body]) {
+    for (s, segment) in segments.iter_mut().enumerate() {
+        let members: Vec<(f64, Vector2<f64>, f64)> = bodies
+            .iter()
+            .filter(|b| b.segment == Some(s))
+            .map(|b| {
+                let com =
+                    b.pose_in_segment * nalgebra::Point2::new(b.mass_center_m.x, b.mass_center_m.y);
+                (b.mass_kg, com.coords, b.inertia_zz_kg_m2)
+            })
+            .collect();
+        let mass: f64 = members.iter().map(|m| m.0).sum();
+        let center = if mass > 0.0 {
+            members.iter().map(|m| m.1 * m.0).sum::<Vector2<f64>>() / mass
+        } else {
+            Vector2::zeros()
+        };
+        segment.mass_kg = mass;
+        segment.mass_center = center;
+        segment.inertia_zz = members
+            .iter()
+            .map(|(m, c, i)| i + m * (c - center).norm_squared())
+            .sum();
+    }
+}
+
+/// Refuses models whose mass matrix is singular (a coordinate that moves no mass).
+fn check_mass_matrix(model: &Model) -> Result<(), ModelError> {
+    let state = model.default_state();
+    let matrix = crate::dynamics::mass_matrix(model, &state.q);
+    if nalgebra::Cholesky::new(matrix).is_none() {
+        return Err(ModelError::Invalid {
+            path: model.origin.clone(),
+            context: "mass matrix".into(),
+            reason: "not positive definite at the default pose: some coordinate moves no mass or inertia".into(),
+        });
+    }
+    Ok(())
+}

@@ -1,0 +1,303 @@
+//! Models: the file format ([`ModelDescription`]), built-in models, variants, and the runnable
+//! [`Model`] that the dynamics evaluate.
+//!
+//! A model is loaded from a gait-rl TOML file, from an OpenSim `.osim` file (through
+//! [`crate::osim`]) or from a built-in name (`default`), optionally changed by a
+//! [`Variant`] (actuation, locked coordinates, mass and height scaling), and then compiled: welded
+//! and locked bodies are merged into rigid *segments*, every joint axis becomes a function of one
+//! free coordinate, and contact pairs get their combined Hunt–Crossley material.
+
+mod builtin;
+mod compile;
+pub mod description;
+mod error;
+mod file;
+pub mod variant;
+
+use std::path::Path;
+
+use nalgebra::{Isometry2, Vector2, Vector3};
+
+pub use description::{Actuation, ModelDescription, Motion};
+pub use error::ModelError;
+pub use variant::Variant;
+
+use crate::actuation::PdActuator;
+use crate::contact::ContactPair;
+use crate::math::CoordinateFunction;
+use crate::passive_forces::{CoordinateLimit, GeneralizedSpring};
+
+/// A generalized coordinate of a compiled model.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Coordinate {
+    /// OpenSim name, e.g. `knee_angle_r`.
+    pub name: String,
+    /// Angle (rad) or length (m).
+    pub motion: Motion,
+    /// Nominal range `[min, max]`, rad or m (not enforced).
+    pub range: [f64; 2],
+    /// Default value, rad or m.
+    pub default_value: f64,
+    /// Default speed, rad/s or m/s.
+    pub default_speed: f64,
+    /// Index in the state vectors, or `None` when locked at `default_value`.
+    pub state_index: Option<usize>,
+    /// Name of the joint that owns it.
+    pub joint: String,
+}
+
+/// A body of a compiled model, attached rigidly to a segment.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Body {
+    /// OpenSim name, e.g. `calcn_r`.
+    pub name: String,
+    /// Segment it moves with.
+    pub(crate) segment: Option<usize>,
+    /// Pose of the body frame in the segment frame (ground frame when `segment` is `None`).
+    pub(crate) pose_in_segment: Isometry2<f64>,
+    /// z of the body origin in ground, m (constant for planar motion).
+    pub z_m: f64,
+    /// Mass, kg.
+    pub mass_kg: f64,
+    /// Centre of mass in the body frame, m.
+    pub mass_center_m: Vector3<f64>,
+    /// Moment of inertia about z through the centre of mass, kg·m².
+    pub inertia_zz_kg_m2: f64,
+}
+
+/// Which transform axis of a joint a [`JointTerm`] drives.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum JointAxis {
+    /// Rotation about +z, rad.
+    Rotation,
+    /// Translation along the joint frame's x axis, m.
+    TranslationX,
+    /// Translation along the joint frame's y axis, m.
+    TranslationY,
+}
+
+/// One coordinate-dependent part of a joint transform.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct JointTerm {
+    /// State index of the argument coordinate.
+    pub coordinate: usize,
+    /// The function of that coordinate.
+    pub function: CoordinateFunction,
+    /// The axis it drives.
+    pub axis: JointAxis,
+}
+
+/// A rigid group of bodies that moves as one, below a joint with at least one free coordinate.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Segment {
+    /// Name of the body whose frame is the segment frame.
+    pub name: String,
+    /// Parent segment, `None` for ground.
+    pub parent: Option<usize>,
+    /// Joint frame F in the parent segment frame.
+    pub parent_offset: Isometry2<f64>,
+    /// Segment frame relative to the joint's moving frame M (inverse of M in the body).
+    pub child_offset_inverse: Isometry2<f64>,
+    /// Constant part of the joint rotation, rad.
+    pub rotation_constant: f64,
+    /// Constant part of the joint translation in F, m.
+    pub translation_constant: Vector2<f64>,
+    /// Coordinate-dependent parts of the transform.
+    pub terms: Vec<JointTerm>,
+    /// State indices of the coordinates this joint owns.
+    pub own_coordinates: Vec<usize>,
+    /// State indices of every coordinate from the root to this segment, root first.
+    pub path: Vec<usize>,
+    /// Mass, kg.
+    pub mass_kg: f64,
+    /// Centre of mass in the segment frame, m.
+    pub mass_center: Vector2<f64>,
+    /// Moment of inertia about z through the centre of mass, kg·m².
+    pub inertia_zz: f64,
+}
+
+/// A compiled, runnable planar model. Immutable; share it between simulators with `Arc`.
+#[derive(Debug, Clone)]
+pub struct Model {
+    pub(crate) origin: String,
+    pub(crate) description: ModelDescription,
+    pub(crate) gravity: Vector2<f64>,
+    pub(crate) coordinates: Vec<Coordinate>,
+    pub(crate) free_coordinates: Vec<usize>,
+    pub(crate) bodies: Vec<Body>,
+    pub(crate) segments: Vec<Segment>,
+    pub(crate) contact_pairs: Vec<ContactPair>,
+    pub(crate) limits: Vec<CoordinateLimit>,
+    pub(crate) springs: Vec<GeneralizedSpring>,
+    pub(crate) actuators: Vec<PdActuator>,
+    pub(crate) root_body: usize,
+}
+
+impl Model {
+    /// Loads a model from a path (`.osim`, `.toml`) or a built-in name (`default`, see
+    /// [`Model::builtin_models`]).
+    pub fn load(source: &str) -> Result<Self, ModelError> {
+        let (description, origin) = file::load_description(source)?;
+        Self::from_description(description, &origin)
+    }
+
+    /// Loads a model file from a path.
+    pub fn load_path(path: &Path) -> Result<Self, ModelError> {
+        let (description, origin) = file::load_description_path(path)?;
+        Self::from_description(description, &origin)
+    }
+
+    /// The built-in default model: Human0914, 9 DoF, sagittal plane (`models/gait9dof.toml`).
+    pub fn load_default() -> Result<Self, ModelError> {
+        Self::load("default")
+    }
+
+    /// (name, one-line summary) of every built-in model.
+    pub fn builtin_models() -> Vec<(&'static str, &'static str)> {
+        builtin::summaries()
+    }
+
+    /// Compiles a description. `origin` names its source in error messages.
+    pub fn from_description(
+        description: ModelDescription,
+        origin: &str,
+    ) -> Result<Self, ModelError> {
+        compile::compile(description, origin)
+    }
+
+    /// This model with another actuation (`torque` adds the PD actuators, `passive` removes every
+    /// actuator and muscle force).
+    pub fn with_actuation(&self, actuation: Actuation) -> Result<Self, ModelError> {
+        self.with_variant(&Variant {
+            actuation: Some(actuation),
+            ..Variant::default()
+        })
+    }
+
+    /// This model changed by a variant.
+    pub fn with_variant(&self, variant: &Variant) -> Result<Self, ModelError> {
+        let description = variant.apply(self.description.clone(), &self.origin)?;
+        Self::from_description(description, &self.origin)
+    }
+
+    /// Where the model came from (path or built-in name).
+    pub fn origin(&self) -> &str {
+        &self.origin
+    }
+
+    /// The description it was compiled from.
+    pub fn description(&self) -> &ModelDescription {
+        &self.description
+    }
+
+    /// Model name.
+    pub fn name(&self) -> &str {
+        &self.description.name
+    }
+
+    /// Gravity in ground (x, y), m/s².
+    pub fn gravity(&self) -> Vector2<f64> {
+        self.gravity
+    }
+
+    /// Every coordinate, locked ones included, in file order.
+    pub fn coordinates(&self) -> &[Coordinate] {
+        &self.coordinates
+    }
+
+    /// Number of free coordinates (the length of `q` and `q̇`).
+    pub fn dof(&self) -> usize {
+        self.free_coordinates.len()
+    }
+
+    /// The free coordinate at state index `i`.
+    pub fn free_coordinate(&self, i: usize) -> &Coordinate {
+        &self.coordinates[self.free_coordinates[i]]
+    }
+
+    /// State index of the coordinate called `name`, if it exists and is free.
+    pub fn state_index(&self, name: &str) -> Option<usize> {
+        self.coordinates
+            .iter()
+            .find(|c| c.name == name)
+            .and_then(|c| c.state_index)
+    }
+
+    /// The coordinate called `name`.
+    pub fn coordinate(&self, name: &str) -> Option<&Coordinate> {
+        self.coordinates.iter().find(|c| c.name == name)
+    }
+
+    /// Every body except ground.
+    pub fn bodies(&self) -> &[Body] {
+        &self.bodies
+    }
+
+    /// Index of the body called `name`.
+    pub fn body_index(&self, name: &str) -> Option<usize> {
+        self.bodies.iter().position(|b| b.name == name)
+    }
+
+    /// The root body (child of the first joint on ground, the pelvis of gait models).
+    pub fn root_body(&self) -> &Body {
+        &self.bodies[self.root_body]
+    }
+
+    /// Total mass, kg.
+    pub fn total_mass_kg(&self) -> f64 {
+        self.bodies.iter().map(|b| b.mass_kg).sum()
+    }
+
+    /// Contact pairs (sphere against half-space).
+    pub fn contact_pairs(&self) -> &[ContactPair] {
+        &self.contact_pairs
+    }
+
+    /// Coordinate limit forces.
+    pub fn coordinate_limits(&self) -> &[CoordinateLimit] {
+        &self.limits
+    }
+
+    /// Generalized springs.
+    pub fn springs(&self) -> &[GeneralizedSpring] {
+        &self.springs
+    }
+
+    /// PD actuators; the controls of a step are their targets, in this order.
+    pub fn actuators(&self) -> &[PdActuator] {
+        &self.actuators
+    }
+
+    /// Muscles read from the model file (their dynamics arrive with sim-core part 2).
+    pub fn muscles(&self) -> &[description::MuscleDescription] {
+        &self.description.muscles
+    }
+
+    /// The default state: every free coordinate at its default value and speed, time 0.
+    pub fn default_state(&self) -> crate::State {
+        let q = self
+            .free_coordinates
+            .iter()
+            .map(|&c| self.coordinates[c].default_value)
+            .collect();
+        let qd = self
+            .free_coordinates
+            .iter()
+            .map(|&c| self.coordinates[c].default_speed)
+            .collect();
+        crate::State { time_s: 0.0, q, qd }
+    }
+
+    /// Controls that hold the default pose: each PD actuator targets its coordinate's default.
+    pub fn default_controls(&self) -> Vec<f64> {
+        self.actuators
+            .iter()
+            .map(|a| self.coordinates[a.coordinate_id].default_value)
+            .collect()
+    }
+
+    /// Number of segments (rigid groups with their own joint).
+    pub fn segment_count(&self) -> usize {
+        self.segments.len()
+    }
+}

@@ -1,0 +1,261 @@
+//! The built-in default model against the check values of `shared/design/model-spec.md`
+//! (computed there with OpenSim 4.6 from Human0914.osim), and physical invariants.
+
+use std::sync::Arc;
+
+use nalgebra::Vector3;
+use rand::{RngExt, SeedableRng};
+use sim_core::dynamics::{Dynamics, ForceSelection};
+use sim_core::kinematics::Kinematics;
+use sim_core::{Actuation, Model, Simulator, State};
+
+/// The spec prints positions to 5 decimals (±0.5e-5 m).
+const PRINTED_POSITION_M: f64 = 6e-6;
+
+fn zero_pose(model: &Model) -> State {
+    State {
+        time_s: 0.0,
+        q: vec![0.0; model.dof()],
+        qd: vec![0.0; model.dof()],
+    }
+}
+
+#[test]
+fn total_mass_is_the_studys() {
+    let model = Model::load_default().unwrap();
+    assert!(
+        (model.total_mass_kg() - 75.1646).abs() < 1e-9,
+        "{}",
+        model.total_mass_kg()
+    );
+    assert_eq!(model.dof(), 9);
+}
+
+#[test]
+fn zero_pose_geometry_matches_opensim() {
+    let model = Model::load_default().unwrap();
+    let state = zero_pose(&model);
+    let mut kinematics = Kinematics::new(&model);
+    kinematics.update(&model, &state.q, &state.qd);
+    let expected = [
+        ("femur_r", -0.0707, -0.0661),
+        ("tibia_r", -0.0752, -0.46192),
+        ("talus_r", -0.0752, -0.89192),
+        ("calcn_r", -0.12397, -0.93387),
+        ("toes_r", 0.05483, -0.93587),
+        ("torso", -0.1007, 0.0815),
+    ];
+    for (name, x, y) in expected {
+        let b = model.body_index(name).unwrap();
+        let p = kinematics.body_point(&model, b, Vector3::zeros()).position;
+        assert!(
+            (p.x - x).abs() < PRINTED_POSITION_M && (p.y - y).abs() < PRINTED_POSITION_M,
+            "{name}: {p:?} vs ({x}, {y})"
+        );
+    }
+    let com = kinematics.center_of_mass(&model).position;
+    assert!(
+        (com.x + 0.096008).abs() < PRINTED_POSITION_M
+            && (com.y - 0.022663).abs() < PRINTED_POSITION_M,
+        "COM {com:?}"
+    );
+    let calcn = model.body_index("calcn_r").unwrap();
+    let heel = kinematics
+        .body_point(&model, calcn, Vector3::new(0.01, 0.02, -0.005))
+        .position;
+    assert!(
+        (heel.x + 0.11397).abs() < PRINTED_POSITION_M
+            && (heel.y + 0.91387).abs() < PRINTED_POSITION_M,
+        "heel {heel:?}"
+    );
+}
+
+#[test]
+fn standing_contact_height_matches_the_spec() {
+    // With all angles 0 the toe spheres touch y = 0 at pelvis_ty = 0.95587 m (spec §4.4).
+    let model = Model::load_default().unwrap();
+    let mut state = zero_pose(&model);
+    let ty = model.state_index("pelvis_ty").unwrap();
+    let mut sim = Simulator::new(Arc::new(model));
+    state.q[ty] = 0.95587 + 1e-4;
+    let apart = sim.outputs(&state, &[]).unwrap();
+    assert!(apart.contacts.iter().all(|c| c.normal_force_n == 0.0));
+    state.q[ty] = 0.95587 - 1e-4;
+    let touching = sim.outputs(&state, &[]).unwrap();
+    let toes: Vec<f64> = touching.contacts.iter().map(|c| c.normal_force_n).collect();
+    assert!(
+        toes.iter().filter(|&&f| f > 0.0).count() == 2,
+        "only the two toe spheres touch: {toes:?}"
+    );
+}
+
+fn random_state(model: &Model, rng: &mut rand_chacha::ChaCha8Rng) -> State {
+    let mut state = model.default_state();
+    for i in 0..model.dof() {
+        let [lo, hi] = model.free_coordinate(i).range;
+        state.q[i] = rng.random_range(lo..hi);
+        state.qd[i] = rng.random_range(-3.0..3.0);
+    }
+    state
+}
+
+#[test]
+fn mass_matrix_is_symmetric_positive_definite() {
+    let model = Model::load_default().unwrap();
+    let mut dynamics = Dynamics::new(&model);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+    for _ in 0..200 {
+        let state = random_state(&model, &mut rng);
+        let m = dynamics.mass_matrix(&model, &state.q).clone();
+        let asymmetry = (&m - m.transpose()).abs().max();
+        assert!(asymmetry < 1e-12 * m.abs().max(), "asymmetry {asymmetry}");
+        let eigen = m.symmetric_eigenvalues();
+        assert!(eigen.min() > 0.0, "eigenvalues {eigen}");
+    }
+}
+
+/// Without contact, limit forces or actuators the model is conservative: RK4 must keep the sum
+/// of kinetic and potential energy over a 1 s flight up to its O(h⁴) error. Wrong Coriolis or
+/// spline-curvature terms break this at once.
+#[test]
+fn free_flight_conserves_energy() {
+    let model = Arc::new(
+        Model::load_default()
+            .unwrap()
+            .with_actuation(Actuation::Passive)
+            .unwrap(),
+    );
+    let mut sim = Simulator::new(model.clone());
+    sim.set_force_selection(ForceSelection {
+        contact: false,
+        passive: false,
+        actuators: false,
+    });
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+    let mut state = random_state(&model, &mut rng);
+    let energy = |sim: &mut Simulator, state: &State| {
+        let out = sim.outputs(state, &[]).unwrap();
+        let m = sim_core::dynamics::mass_matrix(&model, &state.q);
+        let qd = nalgebra::DVector::from_column_slice(&state.qd);
+        let kinetic = 0.5 * (qd.transpose() * m * &qd)[0];
+        let potential =
+            -model.total_mass_kg() * model.gravity().dot(&out.center_of_mass.position.xy());
+        kinetic + potential
+    };
+    let start = energy(&mut sim, &state);
+    let mut worst: f64 = 0.0;
+    for _ in 0..100 {
+        sim.step(&mut state, &[], 0.01).unwrap();
+        worst = worst.max((energy(&mut sim, &state) - start).abs());
+    }
+    assert!(
+        worst < 1e-6 * start.abs().max(100.0),
+        "energy drift {worst} J of {start} J"
+    );
+}
+
+/// Mass matrix and kinetic energy agree with finite differences of point velocities: the
+/// kinetic energy ½ q̇ᵀMq̇ equals Σ ½ m v_com² + ½ I ω² computed from body outputs.
+#[test]
+fn mass_matrix_gives_the_kinetic_energy_of_the_bodies() {
+    let model = Arc::new(Model::load_default().unwrap());
+    let mut sim = Simulator::new(model.clone());
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+    for _ in 0..50 {
+        let state = random_state(&model, &mut rng);
+        let out = sim.outputs(&state, &[]).unwrap();
+        let from_bodies: f64 = model
+            .bodies()
+            .iter()
+            .zip(&out.bodies)
+            .map(|(b, o)| {
+                0.5 * b.mass_kg * o.mass_center.velocity.norm_squared()
+                    + 0.5 * b.inertia_zz_kg_m2 * o.angular_velocity_rad_per_s.powi(2)
+            })
+            .sum();
+        let m = sim_core::dynamics::mass_matrix(&model, &state.q);
+        let qd = nalgebra::DVector::from_column_slice(&state.qd);
+        let from_matrix = 0.5 * (qd.transpose() * m * &qd)[0];
+        assert!(
+            (from_bodies - from_matrix).abs() < 1e-9 * from_matrix.max(1.0),
+            "{from_bodies} vs {from_matrix}"
+        );
+    }
+}
+
+#[test]
+fn bias_forces_match_a_finite_difference_of_the_lagrangian() {
+    // c(q, q̇) = Ṁq̇ − ∂T/∂q; with no forces M q̈ = −c + g, so compare the dynamics' h = g − c.
+    let model = Arc::new(Model::load_default().unwrap());
+    let mut dynamics = Dynamics::new(&model);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+    let n = model.dof();
+    let h = 1e-6;
+    for _ in 0..20 {
+        let state = random_state(&model, &mut rng);
+        let computed = dynamics
+            .inertial_and_gravity_forces(&model, &state.q, &state.qd)
+            .clone();
+        let m_at = |q: &[f64]| sim_core::dynamics::mass_matrix(&model, q);
+        let qd = nalgebra::DVector::from_column_slice(&state.qd);
+        let shifted = |k: usize, s: f64| {
+            let mut q = state.q.clone();
+            q[k] += s;
+            q
+        };
+        // Ṁ q̇ = Σ_k ∂M/∂q_k q̇_k q̇
+        let mut m_dot = nalgebra::DMatrix::zeros(n, n);
+        let mut dt_dq = nalgebra::DVector::zeros(n);
+        for k in 0..n {
+            let dm = (m_at(&shifted(k, h)) - m_at(&shifted(k, -h))) / (2.0 * h);
+            m_dot += &dm * state.qd[k];
+            dt_dq[k] = 0.5 * (qd.transpose() * &dm * &qd)[0];
+        }
+        let coriolis = m_dot * &qd - dt_dq;
+        let potential = |q: &[f64]| {
+            let mut kin = Kinematics::new(&model);
+            kin.update(&model, q, &vec![0.0; n]);
+            -model.total_mass_kg()
+                * model
+                    .gravity()
+                    .dot(&kin.center_of_mass(&model).position.xy())
+        };
+        let gravity = nalgebra::DVector::from_fn(n, |k, _| {
+            -(potential(&shifted(k, h)) - potential(&shifted(k, -h))) / (2.0 * h)
+        });
+        let expected = gravity - coriolis;
+        let error = (&computed - &expected).abs().max();
+        assert!(
+            error < 1e-5 * expected.abs().max().max(1.0),
+            "error {error}: {computed} vs {expected}"
+        );
+    }
+}
+
+#[test]
+fn actuated_variant_has_the_studys_actuators() {
+    let model = Model::load("torque").unwrap();
+    let names: Vec<&str> = model.actuators().iter().map(|a| a.name.as_str()).collect();
+    assert_eq!(
+        names,
+        [
+            "pelvis_tilt",
+            "hip_flexion_r",
+            "knee_angle_r",
+            "ankle_angle_r",
+            "hip_flexion_l",
+            "knee_angle_l",
+            "ankle_angle_l"
+        ]
+    );
+    assert!(model.actuators()[0].residual);
+    let locked = Model::load("locked_knee").unwrap();
+    assert_eq!(locked.dof(), 8);
+    assert!(locked.actuators().iter().all(|a| a.name != "knee_angle_r"));
+    assert!(
+        locked
+            .coordinate_limits()
+            .iter()
+            .all(|l| l.name != "KneeLimit_r")
+    );
+}

@@ -1,0 +1,1 @@
+//! Cross-crate integration tests of gait-rl live in `tests/`; this library is empty.
