@@ -11,9 +11,17 @@
 //! 7. both act at the middle of the overlap (shifted by d·(½ − s) for unequal stiffness), directly
 //!    below the sphere centre.
 //!
-//! Surface 1 is the half-space, surface 2 the sphere. Simbody scales friction by `f`, not by the
-//! clamped normal force, so a sphere leaving the ground faster than 1/(1.5·c) gets a small
-//! friction force *along* its slip; that is reproduced on purpose (agreement with OpenSim).
+//! Surface 1 is the half-space, surface 2 the sphere.
+//!
+//! **OpenSim 4.6's order effect, reproduced on purpose.** When a contact of a
+//! `HuntCrossleyForce` separates faster than its elastic force can hold (f < 0, approach speed
+//! below −1/(1.5·c)), OpenSim 4.6 applies no force for it *and none for the contacts of the same
+//! `HuntCrossleyForce` that follow it* in the order its geometry is listed, while the ones
+//! before it keep theirs. Measured with `opensim==4.6` on Human0914 (contact set
+//! `platform r_heel r_toe`): with the heel lifting off at 0.75 m/s and the toe pressing at
+//! 3.4 m/s both report 0 N; with the toe lifting off and the heel pressing the heel reports
+//! 700 N. gait-rl follows OpenSim so that simulations agree; [`PairMaterial::sphere_force`]
+//! returns `None` for such a contact and the dynamics skip the rest of its force.
 
 use nalgebra::Vector2;
 
@@ -85,7 +93,8 @@ impl PairMaterial {
 
     /// Force on the sphere (ground axes, N) for penetration `depth` (m, > 0) of a sphere of
     /// `radius` (m) into a plane with outward unit `normal`, when the sphere's material point at
-    /// the contact moves with `point_velocity` (m/s). Returns (total force, normal part).
+    /// the contact moves with `point_velocity` (m/s). Returns (total force, normal part), or
+    /// `None` when the contact separates so fast that f < 0 (see the module docs).
     #[inline]
     pub fn sphere_force(
         &self,
@@ -93,7 +102,7 @@ impl PairMaterial {
         depth: f64,
         normal: Vector2<f64>,
         point_velocity: Vector2<f64>,
-    ) -> (Vector2<f64>, f64) {
+    ) -> Option<(Vector2<f64>, f64)> {
         // Relative velocity of surface 1 (ground, at rest) with respect to surface 2 (sphere).
         let relative = -point_velocity;
         let approach_speed = relative.dot(&normal);
@@ -101,8 +110,10 @@ impl PairMaterial {
         let k = self.stiffness;
         let hertz = (4.0 / 3.0) * k * depth * (radius * k * depth).sqrt();
         let f = hertz * (1.0 + 1.5 * self.dissipation_s_per_m * approach_speed);
-        let normal_force = f.max(0.0);
-        let mut force = normal * normal_force;
+        if f < 0.0 {
+            return None;
+        }
+        let mut force = normal * f;
         let slip = tangential.norm();
         if slip != 0.0 {
             let ratio = slip / self.transition_velocity_m_per_s;
@@ -112,7 +123,44 @@ impl PairMaterial {
                     + self.viscous_friction_s_per_m * slip);
             force += tangential * (friction / slip);
         }
-        (force, normal_force)
+        Some((force, f))
+    }
+}
+
+impl PairMaterial {
+    /// Velocity derivatives of [`PairMaterial::sphere_force`], for linearly implicit integration:
+    /// (∂F_n/∂v_n, ∂F_t/∂v_t) ≤ 0, N·s/m, with v the sphere point's velocity along the outward
+    /// normal and along the slip. The Stribeck region's small positive slope and the coupling of
+    /// friction to the normal speed are left out, which keeps the matrix symmetric negative
+    /// semidefinite (a W-method keeps its order with an approximate Jacobian).
+    #[inline]
+    pub fn damping(
+        &self,
+        radius: f64,
+        depth: f64,
+        normal: Vector2<f64>,
+        point_velocity: Vector2<f64>,
+    ) -> (f64, f64) {
+        let k = self.stiffness;
+        let hertz = (4.0 / 3.0) * k * depth * (radius * k * depth).sqrt();
+        let approach_speed = -point_velocity.dot(&normal);
+        let f = hertz * (1.0 + 1.5 * self.dissipation_s_per_m * approach_speed);
+        if f < 0.0 {
+            return (0.0, 0.0);
+        }
+        let normal_coefficient = -1.5 * self.dissipation_s_per_m * hertz;
+        let slip = (point_velocity - normal * point_velocity.dot(&normal)).norm();
+        let vt = self.transition_velocity_m_per_s;
+        let r = slip / vt;
+        let delta = self.static_friction - self.dynamic_friction;
+        let slope = if r < 1.0 {
+            (self.dynamic_friction + 2.0 * delta / (1.0 + r * r)
+                - 4.0 * delta * r * r / (1.0 + r * r).powi(2))
+                / vt
+        } else {
+            -4.0 * delta * r / (vt * (1.0 + r * r).powi(2))
+        } + self.viscous_friction_s_per_m;
+        (normal_coefficient, -f * slope.max(0.0))
     }
 }
 
@@ -121,6 +169,9 @@ impl PairMaterial {
 pub struct ContactPair {
     /// Name of the `HuntCrossleyForce` it belongs to (e.g. `foot_r`).
     pub force_name: String,
+    /// Index of that force among the model's Hunt–Crossley forces (pairs of one force are
+    /// contiguous and in OpenSim's processing order).
+    pub(crate) force_index: usize,
     /// Sphere geometry name (e.g. `r_heel`).
     pub sphere_name: String,
     /// Half-space geometry name (e.g. `platform`).
@@ -165,14 +216,20 @@ mod tests {
         let m = human0914();
         assert!((m.stiffness - 7937.005).abs() < 1e-3, "k = {}", m.stiffness);
         let up = Vector2::new(0.0, 1.0);
-        let (rest, _) = m.sphere_force(0.04, 0.005901, up, Vector2::zeros());
+        let (rest, _) = m
+            .sphere_force(0.04, 0.005901, up, Vector2::zeros())
+            .unwrap();
         assert!((rest.y - 85.47).abs() < PRINTED_DIGITS_N, "at rest {rest}");
-        let (pressing, _) = m.sphere_force(0.04, 0.005901, up, Vector2::new(0.0, -0.1));
+        let (pressing, _) = m
+            .sphere_force(0.04, 0.005901, up, Vector2::new(0.0, -0.1))
+            .unwrap();
         assert!(
             (pressing.y - 98.30).abs() < PRINTED_DIGITS_N,
             "moving down {pressing}"
         );
-        let (slipping, _) = m.sphere_force(0.04, 0.005901, up, Vector2::new(0.5, 0.0));
+        let (slipping, _) = m
+            .sphere_force(0.04, 0.005901, up, Vector2::new(0.5, 0.0))
+            .unwrap();
         assert!(
             (slipping.x + 94.68).abs() < PRINTED_DIGITS_N,
             "slipping {slipping}"
@@ -184,10 +241,49 @@ mod tests {
         let m = human0914();
         let up = Vector2::new(0.0, 1.0);
         for v in [-1.0, -0.05, 0.05, 1.0] {
-            let (f, _) = m.sphere_force(0.04, 0.01, up, Vector2::new(v, 0.0));
+            let (f, _) = m
+                .sphere_force(0.04, 0.01, up, Vector2::new(v, 0.0))
+                .unwrap();
             assert!(f.x * v < 0.0, "v = {v}, f = {f}");
         }
-        let (f, _) = m.sphere_force(0.04, 0.01, up, Vector2::zeros());
+        let (f, _) = m.sphere_force(0.04, 0.01, up, Vector2::zeros()).unwrap();
         assert_eq!(f.x, 0.0);
+    }
+
+    #[test]
+    fn damping_matches_finite_differences_of_the_force() {
+        let m = human0914();
+        let up = Vector2::new(0.0, 1.0);
+        for (vx, vy) in [(0.03, -0.2), (-0.05, 0.1), (0.4, -0.1), (-1.0, 0.2)] {
+            let v = Vector2::new(vx, vy);
+            let (cn, ct) = m.damping(0.04, 0.01, up, v);
+            let h = 1e-7;
+            let fy = |dv: Vector2<f64>| m.sphere_force(0.04, 0.01, up, v + dv).unwrap().0;
+            let dn = (fy(Vector2::new(0.0, h)).y - fy(Vector2::new(0.0, -h)).y) / (2.0 * h);
+            let dt = (fy(Vector2::new(h, 0.0)).x - fy(Vector2::new(-h, 0.0)).x) / (2.0 * h);
+            assert!(
+                (cn - dn).abs() < 1e-4 * dn.abs().max(1.0),
+                "normal {cn} vs {dn} at {v}"
+            );
+            assert!(
+                (ct - dt.min(0.0)).abs() < 1e-4 * dt.abs().max(1.0),
+                "tangential {ct} vs {dt} at {v}"
+            );
+        }
+    }
+
+    #[test]
+    fn fast_separation_gives_no_force() {
+        // f = f_H·(1 + 1.5·c·ḋ) < 0 for ḋ < −1/(1.5·c) = −0.667 m/s.
+        let m = human0914();
+        let up = Vector2::new(0.0, 1.0);
+        assert!(
+            m.sphere_force(0.04, 0.01, up, Vector2::new(0.3, 0.6))
+                .is_some()
+        );
+        assert!(
+            m.sphere_force(0.04, 0.01, up, Vector2::new(0.3, 0.7))
+                .is_none()
+        );
     }
 }

@@ -59,6 +59,9 @@ pub struct Dynamics {
     accelerations: DVector<f64>,
     jacobian_linear: Vec<Vector2<f64>>,
     jacobian_angular: Vec<f64>,
+    damping: DMatrix<f64>,
+    with_damping: bool,
+    projection: Vec<f64>,
     /// Per contact pair, at the last evaluation.
     pub contacts: Vec<ContactSample>,
     /// Per coordinate limit force, N·m or N, at the last evaluation.
@@ -78,6 +81,9 @@ impl Dynamics {
             accelerations: DVector::zeros(n),
             jacobian_linear: vec![Vector2::zeros(); n],
             jacobian_angular: vec![0.0; n],
+            damping: DMatrix::zeros(n, n),
+            with_damping: false,
+            projection: vec![0.0; n],
             contacts: vec![ContactSample::default(); model.contact_pairs.len()],
             limit_forces: vec![0.0; model.limits.len()],
             actuator_torques: vec![0.0; model.actuators.len()],
@@ -105,6 +111,44 @@ impl Dynamics {
             self.add_actuator_forces(model, q, qd, targets);
         }
         self.solve()
+    }
+
+    /// Assembles, without solving, the mass matrix M, the generalized forces h and their
+    /// velocity derivative D = ∂h/∂q̇ of the stiff terms (contact damping and friction, PD and
+    /// limit damping, spring viscosity; Coriolis terms are left out), for linearly implicit
+    /// integration. Read them with [`Self::mass`], [`Self::generalized_forces`], [`Self::damping`].
+    pub fn linearize(
+        &mut self,
+        model: &Model,
+        q: &[f64],
+        qd: &[f64],
+        targets: &[f64],
+        selection: ForceSelection,
+    ) {
+        self.with_damping = true;
+        self.damping.fill(0.0);
+        self.kinematics.update(model, q, qd);
+        self.assemble_mass_and_inertial_forces(model);
+        if selection.contact {
+            self.add_contact_forces(model);
+        }
+        if selection.passive {
+            self.add_passive_forces(model, q, qd);
+        }
+        if selection.actuators {
+            self.add_actuator_forces(model, q, qd, targets);
+        }
+        self.with_damping = false;
+    }
+
+    /// Mass matrix assembled by the last [`Self::linearize`] or [`Self::mass_matrix`].
+    pub fn mass(&self) -> &DMatrix<f64> {
+        &self.mass
+    }
+
+    /// D = ∂h/∂q̇ assembled by the last [`Self::linearize`].
+    pub fn damping(&self) -> &DMatrix<f64> {
+        &self.damping
     }
 
     /// The mass matrix at (q, q̇) (q̇ does not affect it), kg·m² / kg·m / kg.
@@ -177,27 +221,33 @@ impl Dynamics {
     }
 
     fn add_contact_forces(&mut self, model: &Model) {
+        // OpenSim 4.6 drops the rest of a force's contacts after one separating contact (see
+        // `crate::contact`); `ended` is the force whose remaining pairs are skipped.
+        let mut ended = None;
         for (i, pair) in model.contact_pairs.iter().enumerate() {
             let motion = self.kinematics.segments[pair.segment];
             let center = (motion.pose * nalgebra::Point2::from(pair.center_in_segment)).coords;
             let height = (center - pair.plane_point).dot(&pair.plane_normal);
             let depth = pair.radius_m - height;
-            if depth <= 0.0 {
-                self.contacts[i] = ContactSample {
-                    depth_m: depth,
-                    ..ContactSample::default()
-                };
+            self.contacts[i] = ContactSample {
+                depth_m: depth,
+                ..ContactSample::default()
+            };
+            if depth <= 0.0 || ended == Some(pair.force_index) {
                 continue;
             }
             let shift = depth * (0.5 - pair.material.stiffness_share);
             let point =
                 center - pair.plane_normal * (height + 0.5 * depth) + pair.plane_normal * shift;
-            let (force, normal_force) = pair.material.sphere_force(
+            let Some((force, normal_force)) = pair.material.sphere_force(
                 pair.radius_m,
                 depth,
                 pair.plane_normal,
                 motion.point_velocity(point),
-            );
+            ) else {
+                ended = Some(pair.force_index);
+                continue;
+            };
             self.contacts[i] = ContactSample {
                 depth_m: depth,
                 point,
@@ -205,6 +255,39 @@ impl Dynamics {
                 normal_force_n: normal_force,
             };
             self.add_point_force(model, pair.segment, point, force);
+            if self.with_damping {
+                let velocity = motion.point_velocity(point);
+                let (along_normal, along_slip) =
+                    pair.material
+                        .damping(pair.radius_m, depth, pair.plane_normal, velocity);
+                let tangent = crate::kinematics::perp(pair.plane_normal);
+                self.add_point_damping(model, pair.segment, point, pair.plane_normal, along_normal);
+                self.add_point_damping(model, pair.segment, point, tangent, along_slip);
+            }
+        }
+    }
+
+    /// Adds `c·(Jᵀu)(Jᵀu)ᵀ` to D: a damping `c` (N·s/m) of the velocity along unit `u` of ground
+    /// point `x` of a segment.
+    fn add_point_damping(
+        &mut self,
+        model: &Model,
+        segment: usize,
+        x: Vector2<f64>,
+        u: Vector2<f64>,
+        c: f64,
+    ) {
+        if c == 0.0 {
+            return;
+        }
+        let path = &model.segments[segment].path;
+        for (i, &a) in path.iter().enumerate() {
+            self.projection[i] = self.kinematics.twists[a].point_jacobian(x).dot(&u);
+        }
+        for (i, &a) in path.iter().enumerate() {
+            for (k, &b) in path.iter().enumerate() {
+                self.damping[(a, b)] += c * self.projection[i] * self.projection[k];
+            }
         }
     }
 
@@ -214,10 +297,16 @@ impl Dynamics {
             let force = limit.force(q[c], qd[c]);
             self.limit_forces[i] = force;
             self.forces[c] += force;
+            if self.with_damping {
+                self.damping[(c, c)] += limit.damping_derivative(q[c]);
+            }
         }
         for spring in &model.springs {
             let c = spring.coordinate;
             self.forces[c] += spring.force(q[c], qd[c]);
+            if self.with_damping {
+                self.damping[(c, c)] -= spring.viscosity;
+            }
         }
     }
 
@@ -227,6 +316,9 @@ impl Dynamics {
             let torque = actuator.torque(targets[i], q[c], qd[c]);
             self.actuator_torques[i] = torque;
             self.forces[c] += torque;
+            if self.with_damping && torque.abs() < actuator.max_torque {
+                self.damping[(c, c)] -= actuator.kd;
+            }
         }
     }
 

@@ -30,6 +30,6 @@ pub mod state_file;
 pub mod storage;
 
 pub use integrator::{IntegrationParameters, Integrator};
-pub use model::{Actuation, Model, ModelDescription, ModelError};
+pub use model::{Actuation, Model, ModelDescription, ModelError, Variant};
 pub use simulator::{Outputs, Simulator, State, StepError};
 pub use storage::{Table, TableError};

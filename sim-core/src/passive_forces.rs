@@ -54,6 +54,29 @@ impl CoordinateLimit {
     }
 }
 
+impl CoordinateLimit {
+    /// ∂τ/∂q̇ at coordinate value `q` (≤ 0), N·m·s/rad or N·s/m.
+    #[inline]
+    pub fn damping_derivative(&self, q: f64) -> f64 {
+        let k_up = step_between(
+            0.0,
+            self.upper_stiffness,
+            self.upper_limit,
+            self.upper_limit + self.transition,
+            q,
+        );
+        let k_lo = step_between(
+            self.lower_stiffness,
+            0.0,
+            self.lower_limit - self.transition,
+            self.lower_limit,
+            q,
+        );
+        let ratio = |k: f64, full: f64| if full == 0.0 { 0.0 } else { k / full };
+        -self.damping * (ratio(k_up, self.upper_stiffness) + ratio(k_lo, self.lower_stiffness))
+    }
+}
+
 /// OpenSim `SpringGeneralizedForce`: `τ = −stiffness·(q − rest_length) − viscosity·q̇`.
 /// Source: `OpenSim/Simulation/Model/SpringGeneralizedForce.cpp` [OSC].
 #[derive(Debug, Clone, PartialEq)]

@@ -2,7 +2,7 @@
 
 use std::sync::Arc;
 
-use nalgebra::{Vector2, Vector3};
+use nalgebra::{DMatrix, DVector, Vector2, Vector3};
 use thiserror::Error;
 
 use crate::dynamics::{Dynamics, ForceSelection};
@@ -90,6 +90,33 @@ pub struct Simulator {
     stage_qd: Vec<f64>,
     sum_qd: Vec<f64>,
     sum_qdd: Vec<f64>,
+    rosenbrock: Rosenbrock,
+}
+
+/// Workspace of the ROS2 step.
+#[derive(Debug, Clone)]
+struct Rosenbrock {
+    mass: DMatrix<f64>,
+    iteration: DMatrix<f64>,
+    k1_q: DVector<f64>,
+    k1_v: DVector<f64>,
+    k2_q: DVector<f64>,
+    k2_v: DVector<f64>,
+    rhs: DVector<f64>,
+}
+
+impl Rosenbrock {
+    fn new(n: usize) -> Self {
+        Self {
+            mass: DMatrix::zeros(n, n),
+            iteration: DMatrix::zeros(n, n),
+            k1_q: DVector::zeros(n),
+            k1_v: DVector::zeros(n),
+            k2_q: DVector::zeros(n),
+            k2_v: DVector::zeros(n),
+            rhs: DVector::zeros(n),
+        }
+    }
 }
 
 impl Simulator {
@@ -112,6 +139,7 @@ impl Simulator {
             stage_qd: vec![0.0; n],
             sum_qd: vec![0.0; n],
             sum_qdd: vec![0.0; n],
+            rosenbrock: Rosenbrock::new(n),
         }
     }
 
@@ -153,6 +181,7 @@ impl Simulator {
             let result = match self.parameters.integrator {
                 Integrator::Rk4 => self.rk4_step(state, controls, h),
                 Integrator::SemiImplicitEuler => self.euler_step(state, controls, h),
+                Integrator::Ros2 => self.ros2_step(state, controls, h),
             }
             .map_err(|_| StepError::SingularMassMatrix { time_s: t })
             .and_then(|()| self.check_finite(state, t));
@@ -299,6 +328,69 @@ impl Simulator {
             self.sum_qdd[i] += a[i];
             state.q[i] += h / 6.0 * self.sum_qd[i];
             state.qd[i] += h / 6.0 * self.sum_qdd[i];
+        }
+        Ok(())
+    }
+
+    /// One ROS2 step for y = (q, q̇), f = (q̇, M⁻¹h), with the approximate Jacobian
+    /// J = [[0, I], [0, M⁻¹D]] (D = ∂h/∂q̇ of the stiff terms):
+    /// W k₁ = f(yₙ), W k₂ = f(yₙ + h·k₁) − 2k₁, yₙ₊₁ = yₙ + h·(3/2·k₁ + 1/2·k₂), W = I − γhJ,
+    /// γ = 1 + 1/√2. With this J, W k = r is solved as k_v = (M − γhD)⁻¹ M r_v,
+    /// k_q = r_q + γh·k_v; M − γhD is symmetric positive definite (D ≼ 0) and factored once.
+    fn ros2_step(
+        &mut self,
+        state: &mut State,
+        controls: &[f64],
+        h: f64,
+    ) -> Result<(), crate::dynamics::SingularMassMatrix> {
+        const GAMMA: f64 = 1.0 + std::f64::consts::FRAC_1_SQRT_2;
+        let n = state.q.len();
+        let model = &self.model;
+        let ws = &mut self.rosenbrock;
+        self.dynamics
+            .linearize(model, &state.q, &state.qd, controls, self.forces);
+        ws.mass.copy_from(self.dynamics.mass());
+        ws.iteration
+            .zip_zip_apply(&ws.mass, self.dynamics.damping(), |w, m, d| {
+                *w = m - GAMMA * h * d
+            });
+        let matrix = std::mem::replace(&mut ws.iteration, DMatrix::zeros(0, 0));
+        let Some(factor) = nalgebra::Cholesky::new(matrix) else {
+            ws.iteration = DMatrix::zeros(n, n);
+            return Err(crate::dynamics::SingularMassMatrix);
+        };
+        ws.k1_v.copy_from(self.dynamics.generalized_forces());
+        factor.solve_mut(&mut ws.k1_v);
+        for i in 0..n {
+            ws.k1_q[i] = state.qd[i] + GAMMA * h * ws.k1_v[i];
+            self.stage_q[i] = state.q[i] + h * ws.k1_q[i];
+            self.stage_qd[i] = state.qd[i] + h * ws.k1_v[i];
+        }
+        let stage = self.dynamics.accelerations(
+            model,
+            &self.stage_q,
+            &self.stage_qd,
+            controls,
+            self.forces,
+        );
+        let stage = match stage {
+            Ok(a) => a,
+            Err(e) => {
+                ws.iteration = factor.unpack_dirty();
+                return Err(e);
+            }
+        };
+        for i in 0..n {
+            ws.k2_v[i] = stage[i] - 2.0 * ws.k1_v[i];
+        }
+        ws.mass.mul_to(&ws.k2_v, &mut ws.rhs);
+        ws.k2_v.copy_from(&ws.rhs);
+        factor.solve_mut(&mut ws.k2_v);
+        ws.iteration = factor.unpack_dirty();
+        for i in 0..n {
+            ws.k2_q[i] = self.stage_qd[i] - 2.0 * ws.k1_q[i] + GAMMA * h * ws.k2_v[i];
+            state.q[i] += h * (1.5 * ws.k1_q[i] + 0.5 * ws.k2_q[i]);
+            state.qd[i] += h * (1.5 * ws.k1_v[i] + 0.5 * ws.k2_v[i]);
         }
         Ok(())
     }

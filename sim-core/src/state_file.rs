@@ -229,9 +229,7 @@ impl ControlSchedule {
     pub fn at(&self, t_s: f64, out: &mut [f64]) {
         let k = self.times.partition_point(|&t| t <= t_s);
         for (value, column) in out.iter_mut().zip(&self.columns) {
-            *value = if column.len() == 1 {
-                column[0]
-            } else if k == 0 {
+            *value = if column.len() == 1 || k == 0 {
                 column[0]
             } else if k >= self.times.len() {
                 column[self.times.len() - 1]

@@ -129,10 +129,10 @@ impl Table {
                     .filter(|l| !l.contains('='))
                     .unwrap_or_default();
                 for line in &lines[..end] {
-                    if let Some((key, value)) = line.split_once('=') {
-                        if key.trim().eq_ignore_ascii_case("inDegrees") {
-                            table.in_degrees = value.trim().eq_ignore_ascii_case("yes");
-                        }
+                    if let Some((key, value)) = line.split_once('=')
+                        && key.trim().eq_ignore_ascii_case("inDegrees")
+                    {
+                        table.in_degrees = value.trim().eq_ignore_ascii_case("yes");
                     }
                 }
                 let labels = (end + 1..lines.len())

@@ -7,7 +7,7 @@ use nalgebra::Vector3;
 use rand::{RngExt, SeedableRng};
 use sim_core::dynamics::{Dynamics, ForceSelection};
 use sim_core::kinematics::Kinematics;
-use sim_core::{Actuation, Model, Simulator, State};
+use sim_core::{Actuation, IntegrationParameters, Integrator, Model, Simulator, State};
 
 /// The spec prints positions to 5 decimals (±0.5e-5 m).
 const PRINTED_POSITION_M: f64 = 6e-6;
@@ -125,7 +125,11 @@ fn free_flight_conserves_energy() {
             .with_actuation(Actuation::Passive)
             .unwrap(),
     );
-    let mut sim = Simulator::new(model.clone());
+    let rk4 = IntegrationParameters {
+        integrator: Integrator::Rk4,
+        ..IntegrationParameters::default()
+    };
+    let mut sim = Simulator::with_parameters(model.clone(), rk4);
     sim.set_force_selection(ForceSelection {
         contact: false,
         passive: false,
@@ -258,4 +262,136 @@ fn actuated_variant_has_the_studys_actuators() {
             .iter()
             .all(|l| l.name != "KneeLimit_r")
     );
+}
+
+/// Each integrator converges at its order on a smooth motion (free flight): halving the step
+/// divides the error after 0.3 s by about 2^order. The knees are locked: their translation
+/// splines are only C², which caps RK4's observed order where a knot is crossed.
+#[test]
+fn integrators_converge_at_their_order() {
+    let variant = sim_core::Variant {
+        actuation: Some(Actuation::Passive),
+        locked_coordinates: [
+            ("knee_angle_r".to_string(), -0.3),
+            ("knee_angle_l".to_string(), -0.6),
+        ]
+        .into(),
+        ..Default::default()
+    };
+    let model = Arc::new(
+        Model::load_default()
+            .unwrap()
+            .with_variant(&variant)
+            .unwrap(),
+    );
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+    let start = random_state(&model, &mut rng);
+    let run = |integrator: Integrator, max_step_s: f64| {
+        let mut sim = Simulator::with_parameters(
+            model.clone(),
+            IntegrationParameters {
+                integrator,
+                max_step_s,
+                ..IntegrationParameters::default()
+            },
+        );
+        sim.set_force_selection(ForceSelection {
+            contact: false,
+            passive: false,
+            actuators: false,
+        });
+        let mut state = start.clone();
+        for _ in 0..30 {
+            sim.step(&mut state, &[], 0.01).unwrap();
+        }
+        state.q
+    };
+    let exact = run(Integrator::Rk4, 1.25e-5);
+    let error = |q: Vec<f64>| {
+        q.iter()
+            .zip(&exact)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max)
+    };
+    for (integrator, order) in [
+        (Integrator::Rk4, 4.0),
+        (Integrator::Ros2, 2.0),
+        (Integrator::SemiImplicitEuler, 1.0),
+    ] {
+        let coarse = error(run(integrator, 1e-2));
+        let fine = error(run(integrator, 5e-3));
+        let observed = (coarse / fine).log2();
+        assert!(
+            (observed - order).abs() < 0.5,
+            "{integrator:?}: observed order {observed:.2} ({coarse:.2e} → {fine:.2e})"
+        );
+    }
+}
+
+#[test]
+fn step_errors_are_reported_and_leave_the_state_unchanged() {
+    let model = Arc::new(Model::load("torque").unwrap());
+    let mut sim = Simulator::new(model.clone());
+    let mut state = model.default_state();
+    let before = state.clone();
+    let mut controls = model.default_controls();
+    controls[2] = f64::NAN;
+    let error = sim.step(&mut state, &controls, 0.01).unwrap_err();
+    assert_eq!(
+        error.to_string(),
+        "control of actuator 'knee_angle_r' is not finite: NaN"
+    );
+    assert_eq!(state, before);
+    let error = sim.step(&mut state, &controls[..3], 0.01).unwrap_err();
+    assert!(matches!(
+        error,
+        sim_core::StepError::ControlCount {
+            expected: 7,
+            got: 3
+        }
+    ));
+    let error = sim
+        .step(&mut state, &model.default_controls(), -0.01)
+        .unwrap_err();
+    assert!(matches!(error, sim_core::StepError::InvalidStep(_)));
+    state.qd[0] = f64::INFINITY;
+    let error = sim
+        .step(&mut state, &model.default_controls(), 0.01)
+        .unwrap_err();
+    assert!(error.to_string().contains("pelvis_tilt"), "{error}");
+}
+
+#[test]
+fn divergence_is_reported_not_panicked() {
+    // A pelvis thrown into the ground at 500 m/s makes the stiff contact blow up.
+    let model = Arc::new(Model::load("torque").unwrap());
+    let parameters = IntegrationParameters {
+        integrator: Integrator::SemiImplicitEuler,
+        max_step_s: 0.01,
+        divergence_speed: 1000.0,
+    };
+    let mut sim = Simulator::with_parameters(model.clone(), parameters);
+    let mut state = model.default_state();
+    state.qd[model.state_index("pelvis_ty").unwrap()] = -500.0;
+    let before = state.clone();
+    let mut error = None;
+    for _ in 0..100 {
+        if let Err(e) = sim.step(&mut state, &model.default_controls(), 0.01) {
+            error = Some(e);
+            break;
+        }
+    }
+    let error = error.expect("the simulation must report divergence");
+    assert!(
+        matches!(
+            error,
+            sim_core::StepError::Diverged { .. } | sim_core::StepError::NonFinite { .. }
+        ),
+        "{error}"
+    );
+    assert!(
+        state.q.iter().chain(&state.qd).all(|v| v.is_finite()),
+        "the state before the failed step is kept"
+    );
+    let _ = before;
 }

@@ -199,6 +199,7 @@ mod tests {
     use super::*;
 
     /// Knee translation splines of Human0914 (`../shared/design/model-params.toml`).
+    #[allow(clippy::approx_constant)] // knots as printed in the model file, not π fractions
     fn knee_splines() -> (SimmSpline, SimmSpline) {
         let tx = SimmSpline::new(
             &[

@@ -477,7 +477,7 @@ impl<'a> Compiler<'a> {
         }
         let body_of = |name: &str| structure.bodies.iter().position(|b| b.name == name);
         let mut pairs = Vec::new();
-        for force in &self.description.hunt_crossley_forces {
+        for (force_index, force) in self.description.hunt_crossley_forces.iter().enumerate() {
             let context = format!("HuntCrossleyForce '{}'", force.name);
             if !(force.transition_velocity_m_per_s.is_finite()
                 && force.transition_velocity_m_per_s > 0.0)
@@ -556,6 +556,7 @@ impl<'a> Compiler<'a> {
                         * nalgebra::Point2::new(sphere.location_m[0], sphere.location_m[1]);
                     pairs.push(ContactPair {
                         force_name: force.name.clone(),
+                        force_index,
                         sphere_name: sphere.name.clone(),
                         plane_name: plane.name.clone(),
                         body,

@@ -82,10 +82,10 @@ impl Reader<'_> {
                 mass_center_m: self.vec3_or(body, "mass_center", [0.0; 3])?,
                 inertia_zz_kg_m2: inertia_zz,
             });
-            if self.format == Format::V3 {
-                if let Some(joint) = body.child("Joint").and_then(|j| j.children.first()) {
-                    raw_joints.push(self.raw_joint_v3(joint, name)?);
-                }
+            if self.format == Format::V3
+                && let Some(joint) = body.child("Joint").and_then(|j| j.children.first())
+            {
+                raw_joints.push(self.raw_joint_v3(joint, name)?);
             }
         }
         if self.format == Format::V4 {
@@ -260,7 +260,7 @@ impl Reader<'_> {
                 )?;
             }
             spatial if SPATIAL_JOINTS.contains(&spatial) => {
-                return Err(self.non_planar(element, format!("a {spatial} rotates about more than one axis; planar models use WeldJoint, PinJoint, SliderJoint, PlanarJoint or CustomJoint")));
+                return Err(self.unsupported(element, format!("a {spatial} rotates about more than one axis, which a planar model cannot; supported: WeldJoint, PinJoint, SliderJoint, PlanarJoint, CustomJoint")));
             }
             other => {
                 return Err(self.unsupported(element, format!("unknown joint type {other}; supported: WeldJoint, PinJoint, SliderJoint, PlanarJoint, CustomJoint")));
@@ -341,14 +341,14 @@ impl Reader<'_> {
                 ));
             }
             let coordinate = names.first().copied();
-            if let Some(c) = coordinate {
-                if !coordinates.iter().any(|own| own == c) {
-                    return Err(self.bad(
-                        joint_element,
-                        "SpatialTransform",
-                        format!("{axis_name} uses coordinate '{c}', which the joint does not own"),
-                    ));
-                }
+            if let Some(c) = coordinate
+                && !coordinates.iter().any(|own| own == c)
+            {
+                return Err(self.bad(
+                    joint_element,
+                    "SpatialTransform",
+                    format!("{axis_name} uses coordinate '{c}', which the joint does not own"),
+                ));
             }
             let function = self.axis_function(joint_element, axis, coordinate.is_some())?;
             let [ax, ay, az] = self.vec3_or(axis, "axis", [0.0; 3])?;
@@ -374,10 +374,10 @@ impl Reader<'_> {
                     coordinate,
                     function.scaled(uz.signum()),
                 )?;
-                if let Some(c) = coordinate {
-                    if let Some(own) = coordinates.iter().find(|own| own.as_str() == c) {
-                        rotational.push(own.as_str());
-                    }
+                if let Some(c) = coordinate
+                    && let Some(own) = coordinates.iter().find(|own| own.as_str() == c)
+                {
+                    rotational.push(own.as_str());
                 }
             } else if along(ux) {
                 self.add_to_axis(

@@ -1,0 +1,240 @@
+//! `gait model inspect` and `gait model list`.
+
+use sim_core::Model;
+use sim_core::model::Motion;
+use sim_core::model::description::{ContactShape, JointDescription};
+
+pub fn list() {
+    for (name, summary) in Model::builtin_models() {
+        println!("{name:<12} {summary}");
+    }
+}
+
+fn axis(name: &str, axis: &Option<sim_core::model::description::AxisFunction>) -> Option<String> {
+    let axis = axis.as_ref()?;
+    Some(match (&axis.coordinate, axis.constant) {
+        (Some(c), _) => match (&axis.spline, axis.linear) {
+            (Some(s), _) => format!("{name}={c} via spline '{s}'"),
+            (None, Some([a, b])) if (a, b) != (1.0, 0.0) => format!("{name}={a}·{c}{b:+}"),
+            _ => format!("{name}={c}"),
+        },
+        (None, Some(v)) => format!("{name}={v}"),
+        (None, None) => format!("{name}=?"),
+    })
+}
+
+fn joint_kind(joint: &JointDescription) -> String {
+    let axes: Vec<String> = [
+        axis("rotation", &joint.rotation),
+        axis("x", &joint.translation_x),
+        axis("y", &joint.translation_y),
+    ]
+    .into_iter()
+    .flatten()
+    .collect();
+    if axes.is_empty() {
+        "weld".into()
+    } else {
+        axes.join(", ")
+    }
+}
+
+fn value(motion: Motion, v: f64) -> String {
+    match motion {
+        Motion::Rotational => format!("{:.2}°", v.to_degrees()),
+        Motion::Translational => format!("{v:.4} m"),
+    }
+}
+
+pub fn run(source: &str) -> anyhow::Result<()> {
+    let model = Model::load(source)?;
+    let description = model.description();
+    println!("model      {}", model.name());
+    println!("source     {}", model.origin());
+    println!("actuation  {:?}", description.default_actuation);
+    println!(
+        "mass       {:.4} kg total; {} free coordinates; {} rigid segments",
+        model.total_mass_kg(),
+        model.dof(),
+        model.segment_count()
+    );
+    println!(
+        "gravity    ({}, {}) m/s²",
+        description.gravity_m_per_s2[0], description.gravity_m_per_s2[1]
+    );
+
+    println!("\nbodies ({})", model.bodies().len());
+    println!(
+        "  {:<14} {:>9} {:>28} {:>12}",
+        "name", "mass kg", "COM in body (x, y, z) m", "I_zz kg·m²"
+    );
+    for body in model.bodies() {
+        let c = body.mass_center_m;
+        println!(
+            "  {:<14} {:>9.4} {:>28} {:>12.5}",
+            body.name,
+            body.mass_kg,
+            format!("({:.4}, {:.4}, {:.4})", c.x, c.y, c.z),
+            body.inertia_zz_kg_m2
+        );
+    }
+
+    println!("\njoints ({})", description.joints.len());
+    for joint in &description.joints {
+        let [x, y, z] = joint.location_in_parent_m;
+        println!(
+            "  {:<16} {:>9} → {:<10} at ({x:.4}, {y:.4}, {z:.4}) in parent: {}",
+            joint.name,
+            joint.parent,
+            joint.child,
+            joint_kind(joint)
+        );
+    }
+
+    println!(
+        "\ncoordinates ({}, {} free)",
+        model.coordinates().len(),
+        model.dof()
+    );
+    println!(
+        "  {:<18} {:<14} {:>24} {:>12} {:>14}",
+        "name", "motion", "range", "default", "default speed"
+    );
+    for c in model.coordinates() {
+        let range = format!(
+            "[{}, {}]",
+            value(c.motion, c.range[0]),
+            value(c.motion, c.range[1])
+        );
+        let lock = if c.state_index.is_none() {
+            "  (locked)"
+        } else {
+            ""
+        };
+        let unit = if c.motion == Motion::Rotational {
+            "rad/s"
+        } else {
+            "m/s"
+        };
+        println!(
+            "  {:<18} {:<14} {:>24} {:>12} {:>8.4} {unit}{lock}",
+            c.name,
+            format!("{:?}", c.motion).to_lowercase(),
+            range,
+            value(c.motion, c.default_value),
+            c.default_speed
+        );
+    }
+
+    println!(
+        "\ncontact ({} sphere–ground pairs)",
+        model.contact_pairs().len()
+    );
+    for geometry in &description.contact_geometry {
+        let [x, y, z] = geometry.location_m;
+        match geometry.shape {
+            ContactShape::Sphere => println!(
+                "  sphere {:<12} on {:<10} centre ({x:.4}, {y:.4}, {z:.4}) m, radius {:.4} m",
+                geometry.name,
+                geometry.body,
+                geometry.radius_m.unwrap_or(0.0)
+            ),
+            ContactShape::HalfSpace => {
+                let n = geometry.outward_normal.unwrap_or([0.0, 1.0]);
+                println!(
+                    "  half-space {:<8} on {:<10} through ({x:.4}, {y:.4}) m, normal ({:.3}, {:.3})",
+                    geometry.name, geometry.body, n[0], n[1]
+                );
+            }
+        }
+    }
+    for force in &description.hunt_crossley_forces {
+        for p in &force.parameters {
+            println!(
+                "  HuntCrossleyForce {}: [{}] stiffness {:e}, dissipation {} s/m, μ static {} dynamic {} viscous {} s/m, transition {} m/s",
+                force.name,
+                p.geometry.join(", "),
+                p.stiffness,
+                p.dissipation_s_per_m,
+                p.static_friction,
+                p.dynamic_friction,
+                p.viscous_friction_s_per_m,
+                force.transition_velocity_m_per_s
+            );
+        }
+    }
+
+    if !model.coordinate_limits().is_empty() || !model.springs().is_empty() {
+        println!("\npassive forces");
+    }
+    for limit in model.coordinate_limits() {
+        let motion = model.free_coordinate(limit.coordinate).motion;
+        println!(
+            "  CoordinateLimitForce {} on {}: [{}, {}], stiffness {:.3}/{:.3}, damping {:.3}, transition {}",
+            limit.name,
+            model.free_coordinate(limit.coordinate).name,
+            value(motion, limit.lower_limit),
+            value(motion, limit.upper_limit),
+            limit.lower_stiffness,
+            limit.upper_stiffness,
+            limit.damping,
+            value(motion, limit.transition)
+        );
+    }
+    for spring in model.springs() {
+        println!(
+            "  SpringGeneralizedForce {} on {}: stiffness {}, rest {}, viscosity {}",
+            spring.name,
+            model.free_coordinate(spring.coordinate).name,
+            spring.stiffness,
+            spring.rest_length,
+            spring.viscosity
+        );
+    }
+
+    println!(
+        "\nPD actuators ({} active; {} defined for the torque variant)",
+        model.actuators().len(),
+        description.pd_actuators.len()
+    );
+    for a in &description.pd_actuators {
+        println!(
+            "  {:<16} on {:<16} K_P {:>6.1} N·m/rad  K_D {:>4.1} N·m·s/rad  max {:>5.1} N·m{}",
+            a.name,
+            a.coordinate,
+            a.kp_n_m_per_rad,
+            a.kd_n_m_s_per_rad,
+            a.max_torque_n_m,
+            if a.residual {
+                "  (residual on the root)"
+            } else {
+                ""
+            }
+        );
+    }
+
+    println!(
+        "\nmuscles ({}; read from the file, simulated from sim-core part 2 on)",
+        model.muscles().len()
+    );
+    if !model.muscles().is_empty() {
+        println!(
+            "  {:<16} {:<24} {:>9} {:>8} {:>8} {:>8} {:>6} {:>7}",
+            "name", "model", "F_max N", "l_opt m", "l_s m", "α_opt°", "v_max", "points"
+        );
+    }
+    for m in model.muscles() {
+        println!(
+            "  {:<16} {:<24} {:>9.1} {:>8.4} {:>8.4} {:>8.2} {:>6.1} {:>7}",
+            m.name,
+            format!("{:?}", m.model),
+            m.max_isometric_force_n,
+            m.optimal_fiber_length_m,
+            m.tendon_slack_length_m,
+            m.pennation_angle_at_optimal_rad.to_degrees(),
+            m.max_contraction_velocity_lopt_per_s,
+            m.path.len()
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,235 @@
+//! `gait sim` and `gait bench sim`.
+
+use std::path::Path;
+use std::sync::Arc;
+use std::time::Instant;
+
+use anyhow::{Context, bail};
+use sim_core::state_file::{ControlSchedule, state_from_table};
+use sim_core::{Actuation, IntegrationParameters, Integrator, Model, Simulator, State, Table};
+
+use crate::{IntegrationArgs, IntegratorArg, ModelArgs, SimArgs};
+
+fn load_model(args: &ModelArgs) -> anyhow::Result<Model> {
+    let model = Model::load(&args.model)?;
+    Ok(match (args.torque, args.passive) {
+        (true, _) => model.with_actuation(Actuation::Torque)?,
+        (_, true) => model.with_actuation(Actuation::Passive)?,
+        _ => model,
+    })
+}
+
+fn parameters(args: &IntegrationArgs) -> anyhow::Result<IntegrationParameters> {
+    if !(args.dt.is_finite() && args.dt > 0.0) {
+        bail!("--dt must be a positive number of seconds, got {}", args.dt);
+    }
+    if !(args.control_dt.is_finite() && args.control_dt > 0.0) {
+        bail!(
+            "--control-dt must be a positive number of seconds, got {}",
+            args.control_dt
+        );
+    }
+    Ok(IntegrationParameters {
+        integrator: match args.integrator {
+            IntegratorArg::Rk4 => Integrator::Rk4,
+            IntegratorArg::Euler => Integrator::SemiImplicitEuler,
+            IntegratorArg::Ros2 => Integrator::Ros2,
+        },
+        max_step_s: args.dt,
+        ..IntegrationParameters::default()
+    })
+}
+
+fn note_list(what: &str, items: &[String]) {
+    if !items.is_empty() {
+        eprintln!("note: {what} ({}): {}", items.len(), items.join(", "));
+    }
+}
+
+fn initial_state(model: &Model, init: Option<&Path>) -> anyhow::Result<State> {
+    let Some(path) = init else {
+        return Ok(model.default_state());
+    };
+    let table = Table::read(path)?;
+    let read = state_from_table(model, &table, 0);
+    note_list(
+        &format!(
+            "{}: columns ignored (not free coordinates of the model)",
+            path.display()
+        ),
+        &read.ignored,
+    );
+    note_list(
+        &format!(
+            "{}: coordinates not in the file, left at their defaults",
+            path.display()
+        ),
+        &read.defaulted,
+    );
+    let mut state = read.state;
+    state.time_s = 0.0;
+    Ok(state)
+}
+
+fn control_schedule(model: &Model, controls: Option<&str>) -> anyhow::Result<ControlSchedule> {
+    let n = model.actuators().len();
+    let fallback = model.default_controls();
+    let Some(controls) = controls else {
+        return Ok(ControlSchedule::from_table(
+            model,
+            &Table::new("", vec!["time".into()]),
+            &fallback,
+        )
+        .schedule);
+    };
+    if let Ok(value) = controls.trim().parse::<f64>() {
+        if !value.is_finite() {
+            bail!("--controls {controls}: the constant control must be a finite number");
+        }
+        if n == 0 {
+            eprintln!("note: the model has no actuators; --controls {controls} has no effect");
+        }
+        return Ok(ControlSchedule::constant(n, value));
+    }
+    let path = Path::new(controls);
+    if !path.exists() {
+        bail!("--controls {controls}: neither a number nor an existing file");
+    }
+    let table = Table::read(path)?;
+    let read = ControlSchedule::from_table(model, &table, &fallback);
+    note_list(
+        &format!("{controls}: columns ignored (no actuator of that name)"),
+        &read.ignored,
+    );
+    note_list(
+        &format!("{controls}: actuators without a column, holding their default targets"),
+        &read.defaulted,
+    );
+    Ok(read.schedule)
+}
+
+/// Output columns: time, every coordinate value, every coordinate speed.
+fn output_labels(model: &Model) -> Vec<String> {
+    let mut labels = vec!["time".to_string()];
+    labels.extend(model.coordinates().iter().map(|c| c.name.clone()));
+    labels.extend(
+        model
+            .coordinates()
+            .iter()
+            .map(|c| format!("{}_speed", c.name)),
+    );
+    labels
+}
+
+fn output_row(model: &Model, state: &State) -> Vec<f64> {
+    let mut row = vec![state.time_s];
+    row.extend(
+        model
+            .coordinates()
+            .iter()
+            .map(|c| c.state_index.map_or(c.default_value, |i| state.q[i])),
+    );
+    row.extend(
+        model
+            .coordinates()
+            .iter()
+            .map(|c| c.state_index.map_or(0.0, |i| state.qd[i])),
+    );
+    row
+}
+
+pub fn run(args: &SimArgs) -> anyhow::Result<()> {
+    if !(args.duration.is_finite() && args.duration > 0.0) {
+        bail!(
+            "--duration must be a positive number of seconds, got {}",
+            args.duration
+        );
+    }
+    let model = Arc::new(load_model(&args.model)?);
+    let parameters = parameters(&args.integration)?;
+    let mut state = initial_state(&model, args.init.as_deref())?;
+    let schedule = control_schedule(&model, args.controls.as_deref())?;
+    let mut simulator = Simulator::with_parameters(model.clone(), parameters);
+    let mut table = Table::new(
+        &format!("gait sim: {}", model.name()),
+        output_labels(&model),
+    );
+    let mut controls = vec![0.0; model.actuators().len()];
+    let control_dt = args.integration.control_dt;
+    let steps = (args.duration / control_dt).round().max(1.0) as usize;
+    table.push_row(output_row(&model, &state));
+    for k in 0..steps {
+        schedule.at(state.time_s, &mut controls);
+        simulator
+            .step(&mut state, &controls, control_dt)
+            .with_context(|| {
+                format!(
+                    "simulation stopped after {:.3} s; {} rows kept in {}",
+                    state.time_s,
+                    k + 1,
+                    args.out.display()
+                )
+            })
+            .inspect_err(|_| {
+                let _ = table.write(&args.out);
+            })?;
+        state.time_s = (k + 1) as f64 * control_dt;
+        table.push_row(output_row(&model, &state));
+    }
+    table
+        .write(&args.out)
+        .with_context(|| format!("cannot write {}", args.out.display()))?;
+    eprintln!(
+        "wrote {} ({} rows, {:.3} s at {} Hz)",
+        args.out.display(),
+        table.rows.len(),
+        args.duration,
+        (1.0 / control_dt).round()
+    );
+    Ok(())
+}
+
+pub fn bench(
+    model_args: &ModelArgs,
+    duration: f64,
+    integration: &IntegrationArgs,
+) -> anyhow::Result<()> {
+    if !(duration.is_finite() && duration > 0.0) {
+        bail!("--duration must be a positive number of seconds, got {duration}");
+    }
+    let model = Arc::new(load_model(model_args)?);
+    let parameters = parameters(integration)?;
+    let mut simulator = Simulator::with_parameters(model.clone(), parameters);
+    let controls = model.default_controls();
+    let control_dt = integration.control_dt;
+    let steps = (duration / control_dt).round().max(1.0) as usize;
+    let mut state = model.default_state();
+    let mut restarts = 0;
+    let start = Instant::now();
+    for _ in 0..steps {
+        if simulator.step(&mut state, &controls, control_dt).is_err() {
+            // A fallen or diverged model restarts from its default state; the cost is counted.
+            restarts += 1;
+            state = model.default_state();
+        }
+    }
+    let wall = start.elapsed().as_secs_f64();
+    let simulated = steps as f64 * control_dt;
+    let substeps = parameters.substeps(control_dt);
+    println!(
+        "model={} actuation={:?} dof={} integrator={:?} dt={} s control_dt={} s",
+        model.name(),
+        model.description().default_actuation,
+        model.dof(),
+        parameters.integrator,
+        control_dt / substeps as f64,
+        control_dt
+    );
+    println!(
+        "simulated={simulated:.3} s wall={wall:.4} s control_steps_per_s={:.0} integration_steps_per_s={:.0} restarts={restarts}",
+        steps as f64 / wall,
+        (steps * substeps) as f64 / wall
+    );
+    println!("realtime_factor={:.1}", simulated / wall);
+    Ok(())
+}

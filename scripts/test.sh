@@ -1,0 +1,13 @@
+#!/usr/bin/env bash
+# The test command: installs what is missing, then checks formatting, lints and runs every test.
+# The OpenSim agreement tests print their worst cases (--show-output).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+source scripts/env.sh
+scripts/setup.sh
+cargo fmt --all -- --check
+cargo clippy --workspace --all-targets -- -D warnings
+cargo test --workspace --all-targets
+cargo test --workspace --doc
+# Again, printing the worst cases of the OpenSim agreement (compiled and cached: seconds).
+cargo test -p gait-integration-tests --test opensim_agreement -- --show-output --test-threads 1

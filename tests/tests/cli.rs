@@ -1,0 +1,347 @@
+//! The `gait` command as a user meets it: model inspection, forward simulation, the round trip
+//! of its output through OpenSim, and clear errors on bad input (issue 2, checks 2 and 4).
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn gait(args: &[&str]) -> Output {
+    Command::new(common::gait())
+        .args(args)
+        .output()
+        .expect("gait runs")
+}
+
+fn stderr(output: &Output) -> String {
+    String::from_utf8_lossy(&output.stderr).into_owned()
+}
+
+fn stdout(output: &Output) -> String {
+    String::from_utf8_lossy(&output.stdout).into_owned()
+}
+
+/// A fresh directory for one test's files.
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("gait-cli-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn write(dir: &Path, name: &str, text: &str) -> String {
+    let path = dir.join(name);
+    std::fs::write(&path, text).unwrap();
+    path.display().to_string()
+}
+
+/// A one-link OpenSim 4 model whose joint is given by `joint`.
+fn one_link_model(joint: &str) -> String {
+    format!(
+        r#"<?xml version="1.0" encoding="UTF-8" ?>
+<OpenSimDocument Version="40000">
+  <Model name="one_link">
+    <gravity>0 -9.80665 0</gravity>
+    <BodySet name="bodyset"><objects>
+      <Body name="link"><mass>1</mass><mass_center>0 -0.5 0</mass_center><inertia>0.1 0.1 0.1 0 0 0</inertia></Body>
+    </objects></BodySet>
+    <JointSet name="jointset"><objects>
+{joint}
+    </objects></JointSet>
+  </Model>
+</OpenSimDocument>
+"#
+    )
+}
+
+#[test]
+fn inspect_prints_the_default_model() {
+    let output = gait(&["model", "inspect", "default"]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let text = stdout(&output);
+    for needle in [
+        "75.1646 kg",
+        "9 free coordinates",
+        "knee_angle_r",
+        "[-120.00°, 10.00°]",
+        "KneeLimit_r",
+        "r_heel",
+        "foot_r",
+    ] {
+        assert!(
+            text.contains(needle),
+            "inspect output lacks '{needle}':\n{text}"
+        );
+    }
+}
+
+#[test]
+fn inspect_reads_opensim_files() {
+    let path = common::shared_dir().join("data/models/Human0914.osim");
+    let output = gait(&["model", "inspect", path.to_str().unwrap()]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let text = stdout(&output);
+    assert!(
+        text.contains("75.1646 kg")
+            && text.contains("Millard2012Equilibrium")
+            && text.contains("vasti_r"),
+        "{text}"
+    );
+}
+
+#[test]
+fn missing_model_file_is_named() {
+    let output = gait(&["model", "inspect", "/nonexistent/model.osim"]);
+    assert!(!output.status.success());
+    let message = stderr(&output);
+    assert!(
+        message.contains("/nonexistent/model.osim") && message.contains("cannot read"),
+        "{message}"
+    );
+}
+
+#[test]
+fn malformed_xml_reports_file_and_line() {
+    let dir = scratch("malformed");
+    let path = write(
+        &dir,
+        "broken.osim",
+        "<?xml version=\"1.0\"?>\n<OpenSimDocument Version=\"40000\">\n<Model name=\"x\">\n<BodySet>\n</Model>\n",
+    );
+    let output = gait(&["model", "inspect", &path]);
+    assert!(!output.status.success());
+    let message = stderr(&output);
+    assert!(
+        message.contains(&format!("{path}:")) && message.contains("malformed XML"),
+        "{message}"
+    );
+}
+
+#[test]
+fn unsupported_joint_is_refused_by_name() {
+    let dir = scratch("ball");
+    let joint = r#"      <BallJoint name="shoulder">
+        <socket_parent_frame>/ground</socket_parent_frame><socket_child_frame>/bodyset/link</socket_child_frame>
+        <coordinates>
+          <Coordinate name="q1"/><Coordinate name="q2"/><Coordinate name="q3"/>
+        </coordinates>
+      </BallJoint>"#;
+    let path = write(&dir, "ball.osim", &one_link_model(joint));
+    let output = gait(&["model", "inspect", &path]);
+    assert!(!output.status.success());
+    let message = stderr(&output);
+    assert!(
+        message.contains("unsupported BallJoint 'shoulder'")
+            && message.contains("more than one axis"),
+        "{message}"
+    );
+    assert!(
+        message.contains(&format!("{path}:9:")),
+        "line of the <BallJoint> element: {message}"
+    );
+}
+
+#[test]
+fn non_planar_joint_is_refused_with_the_reason() {
+    let dir = scratch("tilted");
+    let joint = r#"      <CustomJoint name="hinge">
+        <socket_parent_frame>/ground</socket_parent_frame><socket_child_frame>/bodyset/link</socket_child_frame>
+        <coordinates><Coordinate name="roll"/></coordinates>
+        <SpatialTransform>
+          <TransformAxis name="rotation1"><coordinates>roll</coordinates><axis>1 0 0</axis><LinearFunction name="function"><coefficients>1 0</coefficients></LinearFunction></TransformAxis>
+        </SpatialTransform>
+      </CustomJoint>"#;
+    let path = write(&dir, "tilted.osim", &one_link_model(joint));
+    let output = gait(&["model", "inspect", &path]);
+    assert!(!output.status.success());
+    let message = stderr(&output);
+    assert!(
+        message.contains("CustomJoint 'hinge' is not planar")
+            && message.contains("only rotations about z"),
+        "{message}"
+    );
+}
+
+#[test]
+fn a_real_3d_model_is_refused_as_non_planar() {
+    let models = common::osim_rl_models();
+    let output = gait(&[
+        "model",
+        "inspect",
+        models
+            .join("gait14dof22musc_20170320.osim")
+            .to_str()
+            .unwrap(),
+    ]);
+    assert!(!output.status.success());
+    let message = stderr(&output);
+    assert!(
+        message.contains("is not planar") && message.contains("ground_pelvis"),
+        "{message}"
+    );
+}
+
+#[test]
+fn planar_one_link_model_simulates_like_a_pendulum() {
+    // A 1 kg rod pivoting at its top: I_pivot = 0.1 + 0.25 = 0.35 kg·m², so the small-angle
+    // period is 2π·√(I/(m·g·l)) = 2π·√(0.35/(9.80665·0.5)) = 1.6785 s.
+    let dir = scratch("pendulum");
+    let joint = r#"      <PinJoint name="pivot">
+        <socket_parent_frame>/ground</socket_parent_frame><socket_child_frame>/bodyset/link</socket_child_frame>
+        <coordinates><Coordinate name="swing"><default_value>0.01</default_value><range>-3 3</range></Coordinate></coordinates>
+      </PinJoint>"#;
+    let path = write(&dir, "pendulum.osim", &one_link_model(joint));
+    let out = dir.join("swing.csv");
+    let output = gait(&[
+        "sim",
+        "--model",
+        &path,
+        "--duration",
+        "1.6785",
+        "--control-dt",
+        "0.0005",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let table = sim_core::Table::read(&out).unwrap();
+    let swing = table.column("swing").unwrap();
+    let last = table.rows.last().unwrap()[swing];
+    assert!(
+        (last - 0.01).abs() < 2e-5,
+        "after one period the angle is {last}, expected 0.01"
+    );
+}
+
+#[test]
+fn sim_output_is_read_by_opensim() {
+    let dir = scratch("roundtrip");
+    let out = dir.join("walk.sto");
+    let init = common::shared_dir().join("data/models/InitStateGait10.sto");
+    let output = gait(&[
+        "sim",
+        "--model",
+        "default",
+        "--torque",
+        "--init",
+        init.to_str().unwrap(),
+        "--controls",
+        "0.05",
+        "--duration",
+        "0.3",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let message = stderr(&output);
+    assert!(
+        message.contains("columns ignored") && message.contains("lumbar_extension"),
+        "the ignored columns are listed once: {message}"
+    );
+    let ours = sim_core::Table::read(&out).unwrap();
+    let report = common::run_python(&[
+        "-c",
+        "import sys, opensim as osim\nt = osim.TimeSeriesTable(sys.argv[1])\nlabels = list(t.getColumnLabels())\nprint(t.getNumRows(), len(labels), t.getIndependentColumn()[-1], t.getDependentColumn('knee_angle_r')[10], 'hip_flexion_r_speed' in labels)",
+        out.to_str().unwrap(),
+    ]);
+    let fields: Vec<&str> = report.split_whitespace().collect();
+    assert_eq!(
+        fields[0].parse::<usize>().unwrap(),
+        31,
+        "rows at 100 Hz: {report}"
+    );
+    assert_eq!(
+        fields[1].parse::<usize>().unwrap(),
+        ours.labels.len() - 1,
+        "{report}"
+    );
+    assert!(
+        (fields[2].parse::<f64>().unwrap() - 0.3).abs() < 1e-9,
+        "{report}"
+    );
+    let knee = ours.rows[10][ours.column("knee_angle_r").unwrap()];
+    assert!(
+        (fields[3].parse::<f64>().unwrap() - knee).abs() < 1e-9,
+        "{report} vs {knee}"
+    );
+    assert_eq!(fields[4], "True");
+}
+
+#[test]
+fn non_numeric_state_values_are_reported_with_line_and_column() {
+    let dir = scratch("badstate");
+    let path = write(
+        &dir,
+        "init.sto",
+        "state\nversion=1\nendheader\ntime\thip_flexion_r\tknee_angle_r\n0\t0.1\tfast\n",
+    );
+    let output = gait(&[
+        "sim",
+        "--init",
+        &path,
+        "--duration",
+        "0.1",
+        "--out",
+        dir.join("x.sto").to_str().unwrap(),
+    ]);
+    assert!(!output.status.success());
+    let message = stderr(&output);
+    assert!(
+        message.contains(&format!(
+            "{path}:5: column 'knee_angle_r' holds 'fast', expected a number"
+        )),
+        "{message}"
+    );
+}
+
+#[test]
+fn nan_controls_are_refused() {
+    let dir = scratch("nan");
+    let out = dir.join("x.sto");
+    let output = gait(&[
+        "sim",
+        "--torque",
+        "--controls",
+        "NaN",
+        "--duration",
+        "0.1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!output.status.success());
+    assert!(
+        stderr(&output).contains("must be a finite number"),
+        "{}",
+        stderr(&output)
+    );
+    let controls = write(&dir, "controls.csv", "time,knee_angle_r\n0,0.1\n0.05,nan\n");
+    let output = gait(&[
+        "sim",
+        "--torque",
+        "--controls",
+        &controls,
+        "--duration",
+        "0.1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!output.status.success());
+    let message = stderr(&output);
+    assert!(
+        message.contains(&format!("{controls}:3: column 'knee_angle_r' is NaN")),
+        "{message}"
+    );
+}
+
+#[test]
+fn bench_reports_the_realtime_factor() {
+    let output = gait(&["bench", "sim", "--torque", "--duration", "0.5"]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let text = stdout(&output);
+    let last = text.lines().last().unwrap_or("");
+    let factor: f64 = last
+        .strip_prefix("realtime_factor=")
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("{text}"));
+    assert!(factor > 0.0);
+}

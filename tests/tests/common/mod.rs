@@ -1,0 +1,171 @@
+//! Shared helpers of the integration tests: paths, the Python of the setup step, and the
+//! OpenSim reference values.
+
+#![allow(dead_code)] // each test binary uses a different subset
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::process::Command;
+use std::sync::OnceLock;
+
+use serde::Deserialize;
+
+/// The repository root.
+pub fn repo_root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("tests/ is inside the repository")
+        .to_path_buf()
+}
+
+/// `../shared` next to the repository (or `GAIT_SHARED_DIR`).
+pub fn shared_dir() -> PathBuf {
+    std::env::var_os("GAIT_SHARED_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| repo_root().join("../shared"))
+}
+
+/// The cache of the setup step (`GAIT_CACHE_DIR`, default `~/.cache/gait-rl`).
+pub fn cache_dir() -> PathBuf {
+    std::env::var_os("GAIT_CACHE_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| {
+            PathBuf::from(std::env::var_os("HOME").expect("HOME is set")).join(".cache/gait-rl")
+        })
+}
+
+/// The Python with `opensim` installed by `scripts/setup.sh`.
+pub fn python() -> PathBuf {
+    let python = std::env::var_os("GAIT_PYTHON")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| cache_dir().join("venv/bin/python"));
+    assert!(
+        python.exists(),
+        "{} not found: run scripts/setup.sh (it creates the Python environment with opensim), or set GAIT_PYTHON",
+        python.display()
+    );
+    python
+}
+
+/// Runs a Python script of the repository with the setup step's Python; panics with its output
+/// on failure.
+pub fn run_python(args: &[&str]) -> String {
+    let output = Command::new(python())
+        .args(args)
+        .current_dir(repo_root())
+        .output()
+        .expect("python starts");
+    assert!(
+        output.status.success(),
+        "python {args:?} failed:\n{}\n{}",
+        String::from_utf8_lossy(&output.stdout),
+        String::from_utf8_lossy(&output.stderr)
+    );
+    String::from_utf8_lossy(&output.stdout).into_owned()
+}
+
+/// The `gait` binary built for these tests.
+pub fn gait() -> PathBuf {
+    let target = std::env::var_os("CARGO_TARGET_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| repo_root().join("target"));
+    let profile = if cfg!(debug_assertions) {
+        "debug"
+    } else {
+        "release"
+    };
+    let path = target.join(profile).join("gait");
+    if !path.exists() {
+        let status = Command::new(env!("CARGO"))
+            .args(["build", "-p", "gait-cli"])
+            .current_dir(repo_root())
+            .status()
+            .expect("cargo runs");
+        assert!(status.success(), "building gait failed");
+    }
+    path
+}
+
+/// OpenSim reference values (`scripts/opensim_reference.py`).
+#[derive(Debug, Deserialize)]
+pub struct Reference {
+    pub opensim_version: String,
+    pub models: BTreeMap<String, ModelReference>,
+}
+
+#[derive(Debug, Deserialize)]
+pub struct ModelReference {
+    pub path: String,
+    pub path_v4: String,
+    pub coordinates: Vec<String>,
+    pub poses: Vec<Pose>,
+    pub contact: Vec<ContactCase>,
+    pub passive: Passive,
+}
+
+#[derive(Debug, Deserialize)]
+pub struct Pose {
+    pub q: BTreeMap<String, f64>,
+    pub u: BTreeMap<String, f64>,
+    pub mass_matrix: Vec<Vec<f64>>,
+    pub gravity_minus_coriolis: Vec<f64>,
+    pub gravity: Vec<f64>,
+    pub bodies: BTreeMap<String, BodyReference>,
+    pub com: [f64; 3],
+    pub com_velocity: [f64; 3],
+}
+
+#[derive(Debug, Deserialize)]
+pub struct BodyReference {
+    pub origin: [f64; 3],
+    pub origin_velocity: [f64; 3],
+    pub com: [f64; 3],
+    pub com_velocity: [f64; 3],
+}
+
+#[derive(Debug, Deserialize)]
+pub struct ContactCase {
+    pub q: BTreeMap<String, f64>,
+    pub u: BTreeMap<String, f64>,
+    /// Per force, per body: force x, force y, moment z about the body origin.
+    pub forces: BTreeMap<String, BTreeMap<String, [f64; 3]>>,
+}
+
+#[derive(Debug, Deserialize)]
+pub struct Passive {
+    pub init: StateReference,
+    pub times: Vec<f64>,
+    pub q: BTreeMap<String, Vec<f64>>,
+    /// Largest difference of each coordinate between OpenSim at accuracy 1e-5 and 1e-6.
+    pub convergence: BTreeMap<String, f64>,
+}
+
+#[derive(Debug, Deserialize)]
+pub struct StateReference {
+    pub q: BTreeMap<String, f64>,
+    pub u: BTreeMap<String, f64>,
+}
+
+/// The reference, computed on first use (minutes) and cached.
+pub fn reference() -> &'static Reference {
+    static REFERENCE: OnceLock<Reference> = OnceLock::new();
+    REFERENCE.get_or_init(|| {
+        let dir = cache_dir().join("opensim-reference");
+        let dir_arg = dir.display().to_string();
+        run_python(&[
+            "scripts/opensim_reference.py",
+            "--out",
+            &dir_arg,
+            "--if-stale",
+        ]);
+        let text =
+            std::fs::read_to_string(dir.join("reference.json")).expect("reference.json written");
+        serde_json::from_str(&text).expect("reference.json parses")
+    })
+}
+
+/// The osim-rl 3.0.11 model folder (downloaded from PyPI by the reference script).
+pub fn osim_rl_models() -> PathBuf {
+    reference();
+    cache_dir().join("opensim-reference/osim-rl/osim-rl-3.0.11/osim/models")
+}
