@@ -7,6 +7,7 @@ source scripts/env.sh
 scripts/setup.sh
 cargo fmt --all -- --check
 cargo clippy --workspace --all-targets -- -D warnings
+RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --quiet
 cargo test --workspace --all-targets
 cargo test --workspace --doc
 # Again, printing the worst cases of the OpenSim agreement (compiled and cached: seconds).

@@ -113,6 +113,11 @@ struct SimArgs {
     /// Output file (.sto, or .csv).
     #[arg(long)]
     out: PathBuf,
+    /// Also write every per-step output (accelerations, body and COM positions and velocities,
+    /// absolute and relative to the pelvis, contact wrenches, limit forces, actuator torques and
+    /// powers) to this .csv or .sto file.
+    #[arg(long)]
+    outputs: Option<PathBuf>,
     #[command(flatten)]
     integration: IntegrationArgs,
 }

@@ -138,6 +138,92 @@ fn output_row(model: &Model, state: &State) -> Vec<f64> {
     row
 }
 
+/// Column labels of `--outputs`, SI units in the names.
+fn outputs_labels(model: &Model) -> Vec<String> {
+    let mut labels = vec!["time".to_string()];
+    labels.extend(
+        (0..model.dof()).map(|i| format!("{}_acceleration", model.free_coordinate(i).name)),
+    );
+    let root = &model.root_body().name;
+    let mut point = |name: &str| {
+        for (frame, suffix) in [("", ""), ("_rel", root.as_str())] {
+            let tag = if frame.is_empty() {
+                String::new()
+            } else {
+                format!("_rel_{suffix}")
+            };
+            for axis in ["x", "y", "z"] {
+                labels.push(format!("{name}{tag}_pos_{axis}_m"));
+            }
+            for axis in ["x", "y"] {
+                labels.push(format!("{name}{tag}_vel_{axis}_m_per_s"));
+            }
+        }
+    };
+    for body in model.bodies() {
+        point(&body.name);
+        point(&format!("{}_com", body.name));
+    }
+    point("com");
+    for pair in model.contact_pairs() {
+        let s = &pair.sphere_name;
+        labels.extend([
+            format!("{s}_depth_m"),
+            format!("{s}_force_x_n"),
+            format!("{s}_force_y_n"),
+            format!("{s}_torque_z_n_m"),
+        ]);
+    }
+    labels.extend(
+        model
+            .coordinate_limits()
+            .iter()
+            .map(|l| format!("{}_n_m", l.name)),
+    );
+    for a in model.actuators() {
+        labels.extend([
+            format!("{}_torque_n_m", a.name),
+            format!("{}_power_w", a.name),
+        ]);
+    }
+    labels
+}
+
+fn outputs_row(out: &sim_core::Outputs) -> Vec<f64> {
+    let mut row = vec![out.time_s];
+    row.extend(&out.qdd);
+    let mut point = |p: &sim_core::kinematics::PointKinematics| {
+        let relative = out.relative_to_root(p);
+        for q in [p, &relative] {
+            row.extend([
+                q.position.x,
+                q.position.y,
+                q.position.z,
+                q.velocity.x,
+                q.velocity.y,
+            ]);
+        }
+    };
+    for body in &out.bodies {
+        point(&body.origin);
+        point(&body.mass_center);
+    }
+    point(&out.center_of_mass);
+    for c in &out.contacts {
+        row.extend([
+            c.depth_m,
+            c.force_n.x,
+            c.force_n.y,
+            c.torque_about_body_origin_n_m,
+        ]);
+    }
+    row.extend(&out.coordinate_limit_forces);
+    for (tau, power) in out.actuator_torques_n_m.iter().zip(&out.actuator_powers_w) {
+        row.extend([*tau, *power]);
+    }
+    row
+}
+
 pub fn run(args: &SimArgs) -> anyhow::Result<()> {
     if !(args.duration.is_finite() && args.duration > 0.0) {
         bail!(
@@ -154,31 +240,55 @@ pub fn run(args: &SimArgs) -> anyhow::Result<()> {
         &format!("gait sim: {}", model.name()),
         output_labels(&model),
     );
+    let mut outputs = Table::new(
+        &format!("gait sim outputs: {}", model.name()),
+        outputs_labels(&model),
+    );
     let mut controls = vec![0.0; model.actuators().len()];
     let control_dt = args.integration.control_dt;
     let steps = (args.duration / control_dt).round().max(1.0) as usize;
+    let write_all = |table: &Table, outputs: &Table| -> anyhow::Result<()> {
+        table
+            .write(&args.out)
+            .with_context(|| format!("cannot write {}", args.out.display()))?;
+        if let Some(path) = &args.outputs {
+            outputs
+                .write(path)
+                .with_context(|| format!("cannot write {}", path.display()))?;
+        }
+        Ok(())
+    };
     table.push_row(output_row(&model, &state));
-    for k in 0..steps {
+    for k in 0..=steps {
         schedule.at(state.time_s, &mut controls);
-        simulator
-            .step(&mut state, &controls, control_dt)
-            .with_context(|| {
+        if args.outputs.is_some() {
+            outputs.push_row(outputs_row(&simulator.outputs(&state, &controls)?));
+        }
+        if k == steps {
+            break;
+        }
+        if let Err(error) = simulator.step(&mut state, &controls, control_dt) {
+            write_all(&table, &outputs)?;
+            return Err(error).with_context(|| {
                 format!(
                     "simulation stopped after {:.3} s; {} rows kept in {}",
                     state.time_s,
                     k + 1,
                     args.out.display()
                 )
-            })
-            .inspect_err(|_| {
-                let _ = table.write(&args.out);
-            })?;
+            });
+        }
         state.time_s = (k + 1) as f64 * control_dt;
         table.push_row(output_row(&model, &state));
     }
-    table
-        .write(&args.out)
-        .with_context(|| format!("cannot write {}", args.out.display()))?;
+    write_all(&table, &outputs)?;
+    if let Some(path) = &args.outputs {
+        eprintln!(
+            "wrote {} ({} columns)",
+            path.display(),
+            outputs.labels.len()
+        );
+    }
     eprintln!(
         "wrote {} ({} rows, {:.3} s at {} Hz)",
         args.out.display(),

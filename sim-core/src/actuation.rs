@@ -2,7 +2,7 @@
 //!
 //! `τ = clamp(K_P·(q_target − q) − K_D·q̇, −τ_max, τ_max)`, applied as a generalized force on the
 //! coordinate. The study's gains are K_P 100 N·m/rad (ankle 50), K_D 5 N·m·s/rad (ankle 2) and
-//! τ_max 200 N·m ([THESIS] "Actions and Control", `../shared/design/model-params.toml`
+//! τ_max 200 N·m (\[THESIS\] "Actions and Control", `../shared/design/model-params.toml`
 //! `[thesis_controller]`).
 
 /// The study's proportional gain for hips, knees and the pelvis-tilt residual, N·m/rad.

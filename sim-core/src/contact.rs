@@ -1,6 +1,6 @@
 //! Foot–ground contact: spheres against half-spaces with OpenSim's `HuntCrossleyForce`.
 //!
-//! The law is Simbody's (`Simbody/src/HuntCrossleyForce.cpp` [SB]; `model-spec.md` §6):
+//! The law is Simbody's (`Simbody/src/HuntCrossleyForce.cpp` \[SB\]; `model-spec.md` §6):
 //! 1. each surface's stiffness property E is stored as k = E^(2/3);
 //! 2. for a pair, s = k₂/(k₁+k₂), k = k₁·s, c = c₁·s + c₂·(1−s);
 //! 3. penetration d = R − height of the sphere centre above the plane (no force for d ≤ 0);

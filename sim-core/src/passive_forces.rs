@@ -7,7 +7,7 @@ use crate::math::step_between;
 /// `τ = −K_up(q)·(q − q_up) + K_lo(q)·(q_lo − q) − D·(K_up(q)/K_up + K_lo(q)/K_lo)·q̇`, where
 /// `K_up(q)` rises from 0 at `q_up` to `K_up` at `q_up + transition` and `K_lo(q)` falls from
 /// `K_lo` at `q_lo − transition` to 0 at `q_lo`, both along Simbody's C2 step. Inside the limits
-/// the force is zero. Source: `OpenSim/Simulation/Model/CoordinateLimitForce.cpp` [OSC]; the
+/// the force is zero. Source: `OpenSim/Simulation/Model/CoordinateLimitForce.cpp` \[OSC\]; the
 /// file's degree-based units are converted when the model is read (`model-spec.md` §7).
 #[derive(Debug, Clone, PartialEq)]
 pub struct CoordinateLimit {
@@ -78,7 +78,7 @@ impl CoordinateLimit {
 }
 
 /// OpenSim `SpringGeneralizedForce`: `τ = −stiffness·(q − rest_length) − viscosity·q̇`.
-/// Source: `OpenSim/Simulation/Model/SpringGeneralizedForce.cpp` [OSC].
+/// Source: `OpenSim/Simulation/Model/SpringGeneralizedForce.cpp` \[OSC\].
 #[derive(Debug, Clone, PartialEq)]
 pub struct GeneralizedSpring {
     /// Force name.

@@ -126,7 +126,7 @@ impl Variant {
 /// The study's PD actuation for any planar gait model: every free rotational coordinate of a
 /// joint below the root gets K_P 100 / K_D 5 N·m(·s)/rad (coordinates named `ankle…` 50 / 2),
 /// 200 N·m; each free rotational coordinate of a joint on ground gets the same PD as a residual
-/// actuator (the study's pelvis-tilt actuator). Gains: [THESIS], `model-params.toml`
+/// actuator (the study's pelvis-tilt actuator). Gains: \[THESIS\], `model-params.toml`
 /// `[thesis_controller]`.
 pub fn study_pd_actuators(description: &ModelDescription) -> Vec<PdActuatorDescription> {
     let mut actuators = Vec::new();
