@@ -8,7 +8,7 @@
 
 use nalgebra::{Cholesky, DMatrix, DVector, Dyn, Vector2};
 
-use crate::kinematics::Kinematics;
+use crate::kinematics::{perp, Kinematics};
 use crate::model::Model;
 
 /// Contact state of one sphere–plane pair at the last evaluation.
@@ -57,8 +57,7 @@ pub struct Dynamics {
     mass: DMatrix<f64>,
     forces: DVector<f64>,
     accelerations: DVector<f64>,
-    jacobian_linear: Vec<Vector2<f64>>,
-    jacobian_angular: Vec<f64>,
+    composites: Vec<Composite>,
     damping: DMatrix<f64>,
     with_damping: bool,
     projection: Vec<f64>,
@@ -79,8 +78,7 @@ impl Dynamics {
             mass: DMatrix::zeros(n, n),
             forces: DVector::zeros(n),
             accelerations: DVector::zeros(n),
-            jacobian_linear: vec![Vector2::zeros(); n],
-            jacobian_angular: vec![0.0; n],
+            composites: vec![Composite::default(); model.segments.len()],
             damping: DMatrix::zeros(n, n),
             with_damping: false,
             projection: vec![0.0; n],
@@ -100,10 +98,11 @@ impl Dynamics {
         selection: ForceSelection,
     ) -> Result<&[f64], SingularMassMatrix> {
         self.kinematics.update(model, q, qd);
-        self.assemble_mass_and_inertial_forces(model);
+        self.begin_rigid_body_terms(model);
         if selection.contact {
             self.add_contact_forces(model);
         }
+        self.finish_rigid_body_terms(model);
         if selection.passive {
             self.add_passive_forces(model, q, qd);
         }
@@ -128,10 +127,11 @@ impl Dynamics {
         self.with_damping = true;
         self.damping.fill(0.0);
         self.kinematics.update(model, q, qd);
-        self.assemble_mass_and_inertial_forces(model);
+        self.begin_rigid_body_terms(model);
         if selection.contact {
             self.add_contact_forces(model);
         }
+        self.finish_rigid_body_terms(model);
         if selection.passive {
             self.add_passive_forces(model, q, qd);
         }
@@ -155,7 +155,8 @@ impl Dynamics {
     pub fn mass_matrix(&mut self, model: &Model, q: &[f64]) -> &DMatrix<f64> {
         let zero = vec![0.0; q.len()];
         self.kinematics.update(model, q, &zero);
-        self.assemble_mass_and_inertial_forces(model);
+        self.begin_rigid_body_terms(model);
+        self.finish_rigid_body_terms(model);
         &self.mass
     }
 
@@ -167,7 +168,8 @@ impl Dynamics {
         qd: &[f64],
     ) -> &DVector<f64> {
         self.kinematics.update(model, q, qd);
-        self.assemble_mass_and_inertial_forces(model);
+        self.begin_rigid_body_terms(model);
+        self.finish_rigid_body_terms(model);
         &self.forces
     }
 
@@ -176,47 +178,55 @@ impl Dynamics {
         &self.forces
     }
 
-    fn assemble_mass_and_inertial_forces(&mut self, model: &Model) {
-        self.mass.fill(0.0);
-        self.forces.fill(0.0);
-        let gravity = model.gravity;
+    /// Each segment's own inertia about the ground origin and its gravity and inertial wrench.
+    fn begin_rigid_body_terms(&mut self, model: &Model) {
         for (s, segment) in model.segments.iter().enumerate() {
             let motion = &self.kinematics.segments[s];
-            let com = motion.mass_center;
-            for (i, &a) in segment.path.iter().enumerate() {
-                let twist = &self.kinematics.twists[a];
-                self.jacobian_linear[i] = twist.point_jacobian(com);
-                self.jacobian_angular[i] = twist.angular;
-            }
-            let (m, inertia) = (segment.mass_kg, segment.inertia_zz);
-            let com_bias = motion.point_acceleration_bias(com);
-            let force = (gravity - com_bias) * m;
-            let torque = -inertia * motion.angular_bias;
-            for (i, &a) in segment.path.iter().enumerate() {
-                let (jv_a, jw_a) = (self.jacobian_linear[i], self.jacobian_angular[i]);
-                self.forces[a] += jv_a.dot(&force) + jw_a * torque;
-                for (k, &b) in segment.path[..=i].iter().enumerate() {
-                    let entry = m * jv_a.dot(&self.jacobian_linear[k])
-                        + inertia * jw_a * self.jacobian_angular[k];
-                    self.mass[(a, b)] += entry;
-                    if a != b {
-                        self.mass[(b, a)] += entry;
-                    }
-                }
-            }
+            let (m, c) = (segment.mass_kg, motion.mass_center);
+            let force = (model.gravity - motion.point_acceleration_bias(c)) * m;
+            self.composites[s] = Composite {
+                mass: m,
+                first_moment: c * m,
+                inertia_about_origin: segment.inertia_zz + m * c.norm_squared(),
+                force,
+                torque: -segment.inertia_zz * motion.angular_bias + cross(c, force),
+            };
         }
     }
 
-    /// Adds `Jᵀ·force` for a force (ground, N) acting at ground point `x` of a segment.
-    fn add_point_force(
-        &mut self,
-        model: &Model,
-        segment: usize,
-        x: Vector2<f64>,
-        force: Vector2<f64>,
-    ) {
-        for &a in &model.segments[segment].path {
-            self.forces[a] += self.kinematics.twists[a].point_jacobian(x).dot(&force);
+    /// Adds a force (ground, N) acting at ground point `x` of a segment to its wrench.
+    fn add_point_force(&mut self, segment: usize, x: Vector2<f64>, force: Vector2<f64>) {
+        let composite = &mut self.composites[segment];
+        composite.force += force;
+        composite.torque += cross(x, force);
+    }
+
+    /// Sums inertias and wrenches over subtrees (children first), then projects them on the
+    /// coordinate twists: `M_ab = s_aᵀ I_sub(b) s_b` for a on the path of b's segment, and
+    /// `h_b = s_bᵀ W_sub(b)` (composite-rigid-body algorithm in planar ground coordinates).
+    fn finish_rigid_body_terms(&mut self, model: &Model) {
+        for s in (0..model.segments.len()).rev() {
+            if let Some(parent) = model.segments[s].parent {
+                let child = self.composites[s];
+                self.composites[parent].accumulate(&child);
+            }
+        }
+        self.mass.fill(0.0);
+        self.forces.fill(0.0);
+        for (s, segment) in model.segments.iter().enumerate() {
+            let composite = &self.composites[s];
+            for &b in &segment.own_coordinates {
+                let (omega_b, u_b) = self.kinematics.twists[b].at_origin();
+                let moment = composite.inertia_about_origin * omega_b + cross(composite.first_moment, u_b);
+                let momentum = u_b * composite.mass + perp(composite.first_moment) * omega_b;
+                for &a in &segment.path {
+                    let (omega_a, u_a) = self.kinematics.twists[a].at_origin();
+                    let entry = omega_a * moment + u_a.dot(&momentum);
+                    self.mass[(a, b)] = entry;
+                    self.mass[(b, a)] = entry;
+                }
+                self.forces[b] = omega_b * composite.torque + u_b.dot(&composite.force);
+            }
         }
     }
 
@@ -254,7 +264,7 @@ impl Dynamics {
                 force,
                 normal_force_n: normal_force,
             };
-            self.add_point_force(model, pair.segment, point, force);
+            self.add_point_force(pair.segment, point, force);
             if self.with_damping {
                 let velocity = motion.point_velocity(point);
                 let (along_normal, along_slip) =
@@ -339,4 +349,35 @@ impl Dynamics {
 /// The mass matrix of `model` at `q` (convenience for validation and analysis).
 pub fn mass_matrix(model: &Model, q: &[f64]) -> DMatrix<f64> {
     Dynamics::new(model).mass_matrix(model, q).clone()
+}
+
+/// Inertia and wrench of a segment or of a subtree, about the ground origin in ground axes.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+struct Composite {
+    /// Mass, kg.
+    mass: f64,
+    /// Σ m·c, kg·m.
+    first_moment: Vector2<f64>,
+    /// Σ (I_c + m|c|²), kg·m².
+    inertia_about_origin: f64,
+    /// Applied force (gravity, contact) minus m·a₀ of the bias accelerations, N.
+    force: Vector2<f64>,
+    /// Its moment about the origin, minus I_c·α₀, N·m.
+    torque: f64,
+}
+
+impl Composite {
+    fn accumulate(&mut self, other: &Self) {
+        self.mass += other.mass;
+        self.first_moment += other.first_moment;
+        self.inertia_about_origin += other.inertia_about_origin;
+        self.force += other.force;
+        self.torque += other.torque;
+    }
+}
+
+/// z component of the cross product of two in-plane vectors.
+#[inline]
+fn cross(a: Vector2<f64>, b: Vector2<f64>) -> f64 {
+    a.x * b.y - a.y * b.x
 }

@@ -85,6 +85,13 @@ impl CoordinateTwist {
     pub fn point_jacobian(&self, x: Vector2<f64>) -> Vector2<f64> {
         self.linear + perp(x - self.pivot) * self.angular
     }
+
+    /// The twist as (angular rate, velocity of the point at the ground origin): the point `x`
+    /// moves with `u + ω·ẑ×x`.
+    #[inline]
+    pub fn at_origin(&self) -> (f64, Vector2<f64>) {
+        (self.angular, self.linear - perp(self.pivot) * self.angular)
+    }
 }
 
 /// Kinematic state of every segment and coordinate twist at one (q, q̇).
