@@ -192,12 +192,23 @@ pub fn run(source: &str) -> anyhow::Result<()> {
         );
     }
 
-    println!(
-        "\nPD actuators ({} active; {} defined for the torque variant)",
-        model.actuators().len(),
-        description.pd_actuators.len()
-    );
-    for a in &description.pd_actuators {
+    let generated;
+    let pd_actuators = if description.pd_actuators.is_empty() {
+        generated = sim_core::model::variant::study_pd_actuators(description);
+        println!(
+            "\nPD actuators: none in the file; --torque adds the study's set ({}):",
+            generated.len()
+        );
+        &generated
+    } else {
+        println!(
+            "\nPD actuators ({} active; {} defined for the torque variant)",
+            model.actuators().len(),
+            description.pd_actuators.len()
+        );
+        &description.pd_actuators
+    };
+    for a in pd_actuators {
         println!(
             "  {:<16} on {:<16} K_P {:>6.1} N·m/rad  K_D {:>4.1} N·m·s/rad  max {:>5.1} N·m{}",
             a.name,

@@ -8,7 +8,7 @@
 
 use nalgebra::{Cholesky, DMatrix, DVector, Dyn, Vector2};
 
-use crate::kinematics::{perp, Kinematics};
+use crate::kinematics::{Kinematics, perp};
 use crate::model::Model;
 
 /// Contact state of one sphere–plane pair at the last evaluation.
@@ -97,6 +97,19 @@ impl Dynamics {
         targets: &[f64],
         selection: ForceSelection,
     ) -> Result<&[f64], SingularMassMatrix> {
+        self.assemble(model, q, qd, targets, selection);
+        self.solve()
+    }
+
+    /// Kinematics, then M and h with the selected forces (and D when `with_damping` is set).
+    fn assemble(
+        &mut self,
+        model: &Model,
+        q: &[f64],
+        qd: &[f64],
+        targets: &[f64],
+        selection: ForceSelection,
+    ) {
         self.kinematics.update(model, q, qd);
         self.begin_rigid_body_terms(model);
         if selection.contact {
@@ -109,7 +122,6 @@ impl Dynamics {
         if selection.actuators {
             self.add_actuator_forces(model, q, qd, targets);
         }
-        self.solve()
     }
 
     /// Assembles, without solving, the mass matrix M, the generalized forces h and their
@@ -126,18 +138,7 @@ impl Dynamics {
     ) {
         self.with_damping = true;
         self.damping.fill(0.0);
-        self.kinematics.update(model, q, qd);
-        self.begin_rigid_body_terms(model);
-        if selection.contact {
-            self.add_contact_forces(model);
-        }
-        self.finish_rigid_body_terms(model);
-        if selection.passive {
-            self.add_passive_forces(model, q, qd);
-        }
-        if selection.actuators {
-            self.add_actuator_forces(model, q, qd, targets);
-        }
+        self.assemble(model, q, qd, targets, selection);
         self.with_damping = false;
     }
 
@@ -217,7 +218,8 @@ impl Dynamics {
             let composite = &self.composites[s];
             for &b in &segment.own_coordinates {
                 let (omega_b, u_b) = self.kinematics.twists[b].at_origin();
-                let moment = composite.inertia_about_origin * omega_b + cross(composite.first_moment, u_b);
+                let moment =
+                    composite.inertia_about_origin * omega_b + cross(composite.first_moment, u_b);
                 let momentum = u_b * composite.mass + perp(composite.first_moment) * omega_b;
                 for &a in &segment.path {
                     let (omega_a, u_a) = self.kinematics.twists[a].at_origin();

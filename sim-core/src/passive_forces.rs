@@ -33,31 +33,18 @@ impl CoordinateLimit {
     /// Generalized force at coordinate value `q` and speed `qd`, N·m or N.
     #[inline]
     pub fn force(&self, q: f64, qd: f64) -> f64 {
-        let k_up = step_between(
-            0.0,
-            self.upper_stiffness,
-            self.upper_limit,
-            self.upper_limit + self.transition,
-            q,
-        );
-        let k_lo = step_between(
-            self.lower_stiffness,
-            0.0,
-            self.lower_limit - self.transition,
-            self.lower_limit,
-            q,
-        );
-        let ratio = |k: f64, full: f64| if full == 0.0 { 0.0 } else { k / full };
-        let damping =
-            self.damping * (ratio(k_up, self.upper_stiffness) + ratio(k_lo, self.lower_stiffness));
+        let (k_up, k_lo, damping) = self.profile(q);
         -k_up * (q - self.upper_limit) + k_lo * (self.lower_limit - q) - damping * qd
     }
-}
 
-impl CoordinateLimit {
     /// ∂τ/∂q̇ at coordinate value `q` (≤ 0), N·m·s/rad or N·s/m.
     #[inline]
     pub fn damping_derivative(&self, q: f64) -> f64 {
+        -self.profile(q).2
+    }
+    /// (K_up(q), K_lo(q), D·(K_up(q)/K_up + K_lo(q)/K_lo)) at coordinate value `q`.
+    #[inline]
+    fn profile(&self, q: f64) -> (f64, f64, f64) {
         let k_up = step_between(
             0.0,
             self.upper_stiffness,
@@ -73,7 +60,11 @@ impl CoordinateLimit {
             q,
         );
         let ratio = |k: f64, full: f64| if full == 0.0 { 0.0 } else { k / full };
-        -self.damping * (ratio(k_up, self.upper_stiffness) + ratio(k_lo, self.lower_stiffness))
+        (
+            k_up,
+            k_lo,
+            self.damping * (ratio(k_up, self.upper_stiffness) + ratio(k_lo, self.lower_stiffness)),
+        )
     }
 }
 

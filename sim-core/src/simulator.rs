@@ -282,50 +282,32 @@ impl Simulator {
         controls: &[f64],
         h: f64,
     ) -> Result<(), crate::dynamics::SingularMassMatrix> {
+        // Stage i is evaluated at yₙ + cᵢ·h·kᵢ₋₁ and weighted by wᵢ/6.
+        const NEXT_STAGE: [f64; 3] = [0.5, 0.5, 1.0];
+        const WEIGHT: [f64; 4] = [1.0, 2.0, 2.0, 1.0];
         let n = state.q.len();
-        let model = &self.model;
-        // Stage 1 at the start.
-        let a = self
-            .dynamics
-            .accelerations(model, &state.q, &state.qd, controls, self.forces)?;
-        for i in 0..n {
-            self.sum_qd[i] = state.qd[i];
-            self.sum_qdd[i] = a[i];
-            self.stage_q[i] = state.q[i] + 0.5 * h * state.qd[i];
-            self.stage_qd[i] = state.qd[i] + 0.5 * h * a[i];
-        }
-        // Stages 2 and 3 at the midpoint.
-        for _ in 0..2 {
+        self.stage_q.copy_from_slice(&state.q);
+        self.stage_qd.copy_from_slice(&state.qd);
+        self.sum_qd.fill(0.0);
+        self.sum_qdd.fill(0.0);
+        for (stage, weight) in WEIGHT.into_iter().enumerate() {
             let a = self.dynamics.accelerations(
-                model,
+                &self.model,
                 &self.stage_q,
                 &self.stage_qd,
                 controls,
                 self.forces,
             )?;
             for i in 0..n {
-                let v = self.stage_qd[i];
-                self.sum_qd[i] += 2.0 * v;
-                self.sum_qdd[i] += 2.0 * a[i];
-                self.stage_q[i] = state.q[i] + 0.5 * h * v;
-                self.stage_qd[i] = state.qd[i] + 0.5 * h * a[i];
+                self.sum_qd[i] += weight * self.stage_qd[i];
+                self.sum_qdd[i] += weight * a[i];
+                if let Some(c) = NEXT_STAGE.get(stage) {
+                    self.stage_q[i] = state.q[i] + c * h * self.stage_qd[i];
+                    self.stage_qd[i] = state.qd[i] + c * h * a[i];
+                }
             }
         }
-        // The third stage's slopes move the last stage to the end of the step.
         for i in 0..n {
-            self.stage_q[i] = state.q[i] + 2.0 * (self.stage_q[i] - state.q[i]);
-            self.stage_qd[i] = state.qd[i] + 2.0 * (self.stage_qd[i] - state.qd[i]);
-        }
-        let a = self.dynamics.accelerations(
-            model,
-            &self.stage_q,
-            &self.stage_qd,
-            controls,
-            self.forces,
-        )?;
-        for i in 0..n {
-            self.sum_qd[i] += self.stage_qd[i];
-            self.sum_qdd[i] += a[i];
             state.q[i] += h / 6.0 * self.sum_qd[i];
             state.qd[i] += h / 6.0 * self.sum_qdd[i];
         }

@@ -399,7 +399,11 @@ fn divergence_is_reported_not_panicked() {
 #[test]
 fn mass_and_height_scaling_are_variants() {
     let base = Model::load_default().unwrap();
-    let variant = sim_core::Variant { mass_scale: Some(1.2), height_scale: Some(1.1), ..Default::default() };
+    let variant = sim_core::Variant {
+        mass_scale: Some(1.2),
+        height_scale: Some(1.1),
+        ..Default::default()
+    };
     let scaled = base.with_variant(&variant).unwrap();
     assert!((scaled.total_mass_kg() - 1.2 * base.total_mass_kg()).abs() < 1e-9);
     // Every mass-matrix entry scales with m·h^k (k = 2 for angle–angle, 1 for angle–length,
@@ -421,17 +425,41 @@ fn model_file_errors_name_the_file_and_field() {
     let dir = std::env::temp_dir().join(format!("gait-model-errors-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let unknown_key = dir.join("typo.toml");
-    std::fs::write(&unknown_key, "extends = \"default\"\n[variant]\nlocked_coordinate = { knee_angle_r = 0.0 }\n").unwrap();
-    let message = Model::load(unknown_key.to_str().unwrap()).unwrap_err().to_string();
-    assert!(message.contains("typo.toml") && message.contains("locked_coordinate"), "{message}");
+    std::fs::write(
+        &unknown_key,
+        "extends = \"default\"\n[variant]\nlocked_coordinate = { knee_angle_r = 0.0 }\n",
+    )
+    .unwrap();
+    let message = Model::load(unknown_key.to_str().unwrap())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        message.contains("typo.toml") && message.contains("locked_coordinate"),
+        "{message}"
+    );
     let unknown_coordinate = dir.join("lock.toml");
-    std::fs::write(&unknown_coordinate, "extends = \"default\"\n[variant]\nlocked_coordinates = { knee_r = 0.0 }\n").unwrap();
-    let message = Model::load(unknown_coordinate.to_str().unwrap()).unwrap_err().to_string();
-    assert!(message.contains("lock.toml") && message.contains("coordinate 'knee_r' is not in the model"), "{message}");
+    std::fs::write(
+        &unknown_coordinate,
+        "extends = \"default\"\n[variant]\nlocked_coordinates = { knee_r = 0.0 }\n",
+    )
+    .unwrap();
+    let message = Model::load(unknown_coordinate.to_str().unwrap())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        message.contains("lock.toml")
+            && message.contains("coordinate 'knee_r' is not in the model"),
+        "{message}"
+    );
     let bad_extension = dir.join("model.json");
     std::fs::write(&bad_extension, "{}").unwrap();
-    let message = Model::load(bad_extension.to_str().unwrap()).unwrap_err().to_string();
-    assert!(message.contains("expected an OpenSim .osim file"), "{message}");
+    let message = Model::load(bad_extension.to_str().unwrap())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        message.contains("expected an OpenSim .osim file"),
+        "{message}"
+    );
 }
 
 /// Property: whatever finite state and controls come in (extreme poses, speeds, targets), a
@@ -447,7 +475,9 @@ fn steps_never_panic_on_extreme_input() {
             state.q[i] = rng.random_range(-50.0..50.0);
             state.qd[i] = rng.random_range(-500.0..500.0);
         }
-        let controls: Vec<f64> = (0..model.actuators().len()).map(|_| rng.random_range(-1e6..1e6)).collect();
+        let controls: Vec<f64> = (0..model.actuators().len())
+            .map(|_| rng.random_range(-1e6..1e6))
+            .collect();
         let _ = sim.step(&mut state, &controls, 0.01);
         assert!(state.q.iter().chain(&state.qd).all(|v| v.is_finite()));
     }
