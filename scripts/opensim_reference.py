@@ -289,7 +289,9 @@ def main():
         converted = osim.Model(str(path))
         converted.initSystem()
         converted.printToXML(str(v4))
-        entry = {"path": str(path), "path_v4": str(v4)}
+        # Files under OUT are recorded relative to it, so the cache can move.
+        entry = {"path": os.path.relpath(path, args.out) if path.is_relative_to(args.out) else str(path),
+                 "path_v4": v4.name}
         entry.update(poses(path, rng))
         entry["contact"] = contact(path, rng)
         entry["passive"] = passive_with_convergence(path)

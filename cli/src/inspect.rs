@@ -225,16 +225,17 @@ pub fn run(source: &str) -> anyhow::Result<()> {
     }
 
     println!(
-        "\nmuscles ({}; read from the file, simulated from sim-core part 2 on)",
+        "\nmuscles ({} in the file, {} simulated with this actuation)",
+        description.muscles.len(),
         model.muscles().len()
     );
-    if !model.muscles().is_empty() {
+    if !description.muscles.is_empty() {
         println!(
             "  {:<16} {:<24} {:>9} {:>8} {:>8} {:>8} {:>6} {:>7}",
             "name", "model", "F_max N", "l_opt m", "l_s m", "α_opt°", "v_max", "points"
         );
     }
-    for m in model.muscles() {
+    for m in &description.muscles {
         println!(
             "  {:<16} {:<24} {:>9.1} {:>8.4} {:>8.4} {:>8.2} {:>6.1} {:>7}",
             m.name,

@@ -48,15 +48,7 @@ enum ModelCommand {
 #[derive(Subcommand)]
 enum BenchCommand {
     /// Simulate on one core and report the speed; ends with `realtime_factor=X`.
-    Sim {
-        #[command(flatten)]
-        model: ModelArgs,
-        /// Simulated duration, s.
-        #[arg(long, default_value_t = 10.0)]
-        duration: f64,
-        #[command(flatten)]
-        integration: IntegrationArgs,
-    },
+    Sim(BenchSimArgs),
 }
 
 /// Which model, and how it is actuated.
@@ -76,7 +68,7 @@ struct ModelArgs {
 #[derive(Args, Clone)]
 struct IntegrationArgs {
     /// Integration method.
-    #[arg(long, value_enum, default_value_t = IntegratorArg::Ros2)]
+    #[arg(long, value_enum, default_value_t = IntegratorArg::ImplicitEuler)]
     integrator: IntegratorArg,
     /// Longest integration step, s.
     #[arg(long, default_value_t = 0.001)]
@@ -94,6 +86,30 @@ enum IntegratorArg {
     Euler,
     /// ROS2 Rosenbrock W-method, linearly implicit in contact and actuator damping.
     Ros2,
+    /// Euler linearly implicit in contact and actuator damping (MuJoCo's "implicitfast").
+    ImplicitEuler,
+}
+
+#[derive(Args)]
+struct BenchSimArgs {
+    #[command(flatten)]
+    model: ModelArgs,
+    /// Initial state of every episode: OpenSim .sto/.mot or CSV (first row); model defaults
+    /// otherwise.
+    #[arg(long)]
+    init: Option<PathBuf>,
+    /// Controls: a .sto/.mot/CSV file with one column per actuator or muscle, or one constant
+    /// for all (muscle excitations, or PD targets in rad).
+    #[arg(long)]
+    controls: Option<String>,
+    /// Simulated duration of one episode, s.
+    #[arg(long, default_value_t = 10.0)]
+    duration: f64,
+    /// Episodes, each from the initial state; the speed is over all of them.
+    #[arg(long, default_value_t = 1)]
+    episodes: usize,
+    #[command(flatten)]
+    integration: IntegrationArgs,
 }
 
 #[derive(Args)]
@@ -103,8 +119,10 @@ struct SimArgs {
     /// Initial state: OpenSim .sto/.mot or CSV (first row is used); model defaults otherwise.
     #[arg(long)]
     init: Option<PathBuf>,
-    /// Controls: a .sto/.mot/CSV file with one column per actuator, or one constant for all.
-    /// For PD actuators the control is the target angle (rad).
+    /// Controls: a .sto/.mot/CSV file with one column per actuator or muscle (named as the
+    /// model names them; muscle columns may also be `<muscle>.excitation` or
+    /// `/forceset/<muscle>`), or one constant for all. PD controls are target angles (rad),
+    /// muscle controls excitations in [0, 1].
     #[arg(long)]
     controls: Option<String>,
     /// Simulated duration, s.
@@ -131,11 +149,7 @@ fn main() -> ExitCode {
             Ok(())
         }
         Command::Sim(args) => simulate::run(&args),
-        Command::Bench(BenchCommand::Sim {
-            model,
-            duration,
-            integration,
-        }) => simulate::bench(&model, duration, &integration),
+        Command::Bench(BenchCommand::Sim(args)) => simulate::bench(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -8,7 +8,7 @@ use anyhow::{Context, bail};
 use sim_core::state_file::{ControlSchedule, state_from_table};
 use sim_core::{Actuation, IntegrationParameters, Integrator, Model, Simulator, State, Table};
 
-use crate::{IntegrationArgs, IntegratorArg, ModelArgs, SimArgs};
+use crate::{BenchSimArgs, IntegrationArgs, IntegratorArg, ModelArgs, SimArgs};
 
 fn load_model(args: &ModelArgs) -> anyhow::Result<Model> {
     let model = Model::load(&args.model)?;
@@ -34,16 +34,24 @@ fn parameters(args: &IntegrationArgs) -> anyhow::Result<IntegrationParameters> {
             IntegratorArg::Rk4 => Integrator::Rk4,
             IntegratorArg::Euler => Integrator::SemiImplicitEuler,
             IntegratorArg::Ros2 => Integrator::Ros2,
+            IntegratorArg::ImplicitEuler => Integrator::ImplicitEuler,
         },
         max_step_s: args.dt,
         ..IntegrationParameters::default()
     })
 }
 
+/// Prints a note listing `items` (the first 12, then how many more).
 fn note_list(what: &str, items: &[String]) {
-    if !items.is_empty() {
-        eprintln!("note: {what} ({}): {}", items.len(), items.join(", "));
+    const SHOWN: usize = 12;
+    if items.is_empty() {
+        return;
     }
+    let mut list = items[..items.len().min(SHOWN)].join(", ");
+    if items.len() > SHOWN {
+        list.push_str(&format!(", … ({} more)", items.len() - SHOWN));
+    }
+    eprintln!("note: {what} ({}): {list}", items.len());
 }
 
 fn initial_state(model: &Model, init: Option<&Path>) -> anyhow::Result<State> {
@@ -54,7 +62,7 @@ fn initial_state(model: &Model, init: Option<&Path>) -> anyhow::Result<State> {
     let read = state_from_table(model, &table, 0);
     note_list(
         &format!(
-            "{}: columns ignored (not free coordinates of the model)",
+            "{}: columns ignored (not free coordinates or muscle states of the model)",
             path.display()
         ),
         &read.ignored,
@@ -72,7 +80,7 @@ fn initial_state(model: &Model, init: Option<&Path>) -> anyhow::Result<State> {
 }
 
 fn control_schedule(model: &Model, controls: Option<&str>) -> anyhow::Result<ControlSchedule> {
-    let n = model.actuators().len();
+    let n = model.control_names().len();
     let fallback = model.default_controls();
     let Some(controls) = controls else {
         return Ok(ControlSchedule::from_table(
@@ -87,7 +95,12 @@ fn control_schedule(model: &Model, controls: Option<&str>) -> anyhow::Result<Con
             bail!("--controls {controls}: the constant control must be a finite number");
         }
         if n == 0 {
-            eprintln!("note: the model has no actuators; --controls {controls} has no effect");
+            eprintln!(
+                "note: the model has no actuators or muscles; --controls {controls} has no effect"
+            );
+        }
+        if !model.muscles().is_empty() && !(0.0..=1.0).contains(&value) {
+            bail!("--controls {controls}: a muscle excitation must lie in [0, 1]");
         }
         return Ok(ControlSchedule::constant(n, value));
     }
@@ -98,11 +111,13 @@ fn control_schedule(model: &Model, controls: Option<&str>) -> anyhow::Result<Con
     let table = Table::read(path)?;
     let read = ControlSchedule::from_table(model, &table, &fallback);
     note_list(
-        &format!("{controls}: columns ignored (no actuator of that name)"),
+        &format!("{controls}: columns ignored (no actuator or muscle of that name)"),
         &read.ignored,
     );
     note_list(
-        &format!("{controls}: actuators without a column, holding their default targets"),
+        &format!(
+            "{controls}: controls without a column, held at their defaults (PD: the default pose; muscles: the default activation)"
+        ),
         &read.defaulted,
     );
     Ok(read.schedule)
@@ -244,7 +259,7 @@ pub fn run(args: &SimArgs) -> anyhow::Result<()> {
         &format!("gait sim outputs: {}", model.name()),
         outputs_labels(&model),
     );
-    let mut controls = vec![0.0; model.actuators().len()];
+    let mut controls = vec![0.0; model.control_names().len()];
     let control_dt = args.integration.control_dt;
     let steps = (args.duration / control_dt).round().max(1.0) as usize;
     let write_all = |table: &Table, outputs: &Table| -> anyhow::Result<()> {
@@ -299,46 +314,56 @@ pub fn run(args: &SimArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-pub fn bench(
-    model_args: &ModelArgs,
-    duration: f64,
-    integration: &IntegrationArgs,
-) -> anyhow::Result<()> {
-    if !(duration.is_finite() && duration > 0.0) {
-        bail!("--duration must be a positive number of seconds, got {duration}");
+pub fn bench(args: &BenchSimArgs) -> anyhow::Result<()> {
+    if !(args.duration.is_finite() && args.duration > 0.0) {
+        bail!(
+            "--duration must be a positive number of seconds, got {}",
+            args.duration
+        );
     }
-    let model = Arc::new(load_model(model_args)?);
-    let parameters = parameters(integration)?;
+    if args.episodes == 0 {
+        bail!("--episodes must be at least 1");
+    }
+    let model = Arc::new(load_model(&args.model)?);
+    let parameters = parameters(&args.integration)?;
+    let initial = initial_state(&model, args.init.as_deref())?;
+    let schedule = control_schedule(&model, args.controls.as_deref())?;
     let mut simulator = Simulator::with_parameters(model.clone(), parameters);
-    let controls = model.default_controls();
-    let control_dt = integration.control_dt;
-    let steps = (duration / control_dt).round().max(1.0) as usize;
-    let mut state = model.default_state();
+    let mut controls = vec![0.0; model.control_names().len()];
+    let control_dt = args.integration.control_dt;
+    let steps = (args.duration / control_dt).round().max(1.0) as usize;
     let mut restarts = 0;
     let start = Instant::now();
-    for _ in 0..steps {
-        if simulator.step(&mut state, &controls, control_dt).is_err() {
-            // A fallen or diverged model restarts from its default state; the cost is counted.
-            restarts += 1;
-            state = model.default_state();
+    for _ in 0..args.episodes {
+        let mut state = initial.clone();
+        for _ in 0..steps {
+            schedule.at(state.time_s, &mut controls);
+            if simulator.step(&mut state, &controls, control_dt).is_err() {
+                // A fallen or diverged model restarts from its initial state; the cost is counted.
+                restarts += 1;
+                state = initial.clone();
+            }
         }
     }
     let wall = start.elapsed().as_secs_f64();
-    let simulated = steps as f64 * control_dt;
+    let total_steps = steps * args.episodes;
+    let simulated = total_steps as f64 * control_dt;
     let substeps = parameters.substeps(control_dt);
     println!(
-        "model={} actuation={:?} dof={} integrator={:?} dt={} s control_dt={} s",
+        "model={} actuation={:?} dof={} muscles={} integrator={:?} dt={} s control_dt={} s",
         model.name(),
         model.description().default_actuation,
         model.dof(),
+        model.muscles().len(),
         parameters.integrator,
-        control_dt / substeps as f64,
+        parameters.max_step_s,
         control_dt
     );
     println!(
-        "simulated={simulated:.3} s wall={wall:.4} s control_steps_per_s={:.0} integration_steps_per_s={:.0} restarts={restarts}",
-        steps as f64 / wall,
-        (steps * substeps) as f64 / wall
+        "episodes={} simulated={simulated:.3} s wall={wall:.4} s control_steps_per_s={:.0} integration_steps_per_s={:.0} restarts={restarts}",
+        args.episodes,
+        total_steps as f64 / wall,
+        (total_steps * substeps) as f64 / wall
     );
     println!("realtime_factor={:.1}", simulated / wall);
     Ok(())

@@ -1,12 +1,12 @@
 //! Criterion benches of the simulator step, grouped by regime: flight (no contact) vs stance
-//! (feet loaded), passive vs PD torque-driven; one 10 ms control step (ten 1 ms RK4 steps) and
-//! one evaluation of the equations of motion.
+//! (feet loaded); passive, PD torque-driven and muscle-driven (14 Millard muscles); one 10 ms
+//! control step (ten 1 ms ROS2 steps) and one evaluation of the equations of motion.
 
 use std::sync::Arc;
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use sim_core::dynamics::{Dynamics, ForceSelection};
-use sim_core::{Actuation, Model, Simulator, State};
+use sim_core::{Actuation, Model, State};
 
 fn stance_state(model: &Model) -> State {
     // The SCONE gait initial state: heel of the right foot and toes of the left loaded.
@@ -24,6 +24,7 @@ fn benches(c: &mut Criterion) {
     let variants = [
         ("passive", base.with_actuation(Actuation::Passive).unwrap()),
         ("torque", base.with_actuation(Actuation::Torque).unwrap()),
+        ("muscles", base.clone()),
     ];
     let mut group = c.benchmark_group("control_step_10ms");
     group.throughput(Throughput::Elements(1));
@@ -34,7 +35,7 @@ fn benches(c: &mut Criterion) {
             ("flight", flight_state(&model)),
             ("stance", stance_state(&model)),
         ] {
-            let mut sim = Simulator::new(model.clone());
+            let mut sim = sim_core::Simulator::new(model.clone());
             group.bench_with_input(BenchmarkId::new(*name, regime), &start, |b, start| {
                 b.iter_batched_ref(
                     || start.clone(),
@@ -47,23 +48,18 @@ fn benches(c: &mut Criterion) {
     group.finish();
 
     let mut group = c.benchmark_group("equations_of_motion");
-    let model = Arc::new(variants[1].1.clone());
-    let controls = model.default_controls();
-    let mut dynamics = Dynamics::new(&model);
-    let state = stance_state(&model);
-    group.bench_function("torque_stance", |b| {
-        b.iter(|| {
-            dynamics
-                .accelerations(
-                    &model,
-                    &state.q,
-                    &state.qd,
-                    &controls,
-                    ForceSelection::default(),
-                )
-                .unwrap()[0]
-        })
-    });
+    for (name, model) in &variants[1..] {
+        let controls = model.default_controls();
+        let mut dynamics = Dynamics::new(model);
+        let state = stance_state(model);
+        group.bench_function(format!("{name}_stance"), |b| {
+            b.iter(|| {
+                dynamics
+                    .accelerations(model, &state.view(), &controls, ForceSelection::default())
+                    .unwrap()[0]
+            })
+        });
+    }
     group.finish();
 }
 

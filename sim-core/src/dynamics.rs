@@ -10,6 +10,41 @@ use nalgebra::{Cholesky, DMatrix, DVector, Dyn, Vector2};
 
 use crate::kinematics::{Kinematics, perp};
 use crate::model::Model;
+use crate::muscle::path::{PathForce, PathScratch};
+use crate::muscle::{Contraction, PathMotion};
+
+/// The state the equations of motion are evaluated at: coordinates and speeds (state order),
+/// muscle activations and fibre lengths (muscle order; empty without muscles).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StateView<'a> {
+    /// Coordinates, rad or m.
+    pub q: &'a [f64],
+    /// Speeds, rad/s or m/s.
+    pub qd: &'a [f64],
+    /// Muscle activations.
+    pub activation: &'a [f64],
+    /// Muscle fibre lengths, m.
+    pub fiber_length: &'a [f64],
+}
+
+/// One muscle at the last evaluation.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct MuscleSample {
+    /// Path length and lengthening speed.
+    pub path: PathMotion,
+    /// Fibre and tendon.
+    pub contraction: Contraction,
+    /// Excitation used (clamped to [a_min, 1]).
+    pub excitation: f64,
+    /// Activation used (clamped to [a_min, 1]).
+    pub activation: f64,
+    /// da/dt, 1/s.
+    pub activation_rate: f64,
+    /// ∂(da/dt)/∂a, 1/s.
+    pub activation_slope: f64,
+    /// Partial derivatives of dl_M/dt.
+    pub fiber_velocity_slopes: crate::muscle::FiberVelocitySlopes,
+}
 
 /// Contact state of one sphere–plane pair at the last evaluation.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -33,6 +68,8 @@ pub struct ForceSelection {
     pub passive: bool,
     /// PD actuators.
     pub actuators: bool,
+    /// Muscle tensions.
+    pub muscles: bool,
 }
 
 impl Default for ForceSelection {
@@ -41,6 +78,20 @@ impl Default for ForceSelection {
             contact: true,
             passive: true,
             actuators: true,
+            muscles: true,
+        }
+    }
+}
+
+impl ForceSelection {
+    /// Only gravity and inertia (and contact, limits and springs as chosen): no actuator, no
+    /// muscle.
+    pub fn unactuated(contact: bool, passive: bool) -> Self {
+        Self {
+            contact,
+            passive,
+            actuators: false,
+            muscles: false,
         }
     }
 }
@@ -60,13 +111,17 @@ pub struct Dynamics {
     composites: Vec<Composite>,
     damping: DMatrix<f64>,
     with_damping: bool,
-    projection: Vec<f64>,
+    projection: Vec<Vector2<f64>>,
     /// Per contact pair, at the last evaluation.
     pub contacts: Vec<ContactSample>,
     /// Per coordinate limit force, N·m or N, at the last evaluation.
     pub limit_forces: Vec<f64>,
     /// Per PD actuator, N·m, at the last evaluation.
     pub actuator_torques: Vec<f64>,
+    /// Per muscle, at the last evaluation with muscles.
+    pub muscles: Vec<MuscleSample>,
+    paths: Vec<PathScratch>,
+    coordinate_forces: Vec<f64>,
 }
 
 impl Dynamics {
@@ -81,47 +136,149 @@ impl Dynamics {
             composites: vec![Composite::default(); model.segments.len()],
             damping: DMatrix::zeros(n, n),
             with_damping: false,
-            projection: vec![0.0; n],
+            projection: vec![Vector2::zeros(); n],
             contacts: vec![ContactSample::default(); model.contact_pairs.len()],
             limit_forces: vec![0.0; model.limits.len()],
             actuator_torques: vec![0.0; model.actuators.len()],
+            muscles: vec![MuscleSample::default(); model.muscles.len()],
+            paths: model
+                .muscles
+                .iter()
+                .map(|m| PathScratch::new(&m.path))
+                .collect(),
+            coordinate_forces: vec![0.0; n],
         }
     }
 
-    /// Generalized accelerations q̈ at (q, q̇) with PD `targets` (one per actuator).
+    /// Generalized accelerations q̈ at `state` under `controls` (the PD targets, then the muscle
+    /// excitations, in model order); the muscles' state derivatives are left in
+    /// [`Self::muscles`].
     pub fn accelerations(
         &mut self,
         model: &Model,
-        q: &[f64],
-        qd: &[f64],
-        targets: &[f64],
+        state: &StateView<'_>,
+        controls: &[f64],
         selection: ForceSelection,
     ) -> Result<&[f64], SingularMassMatrix> {
-        self.assemble(model, q, qd, targets, selection);
+        self.assemble(model, state, controls, selection);
         self.solve()
     }
 
-    /// Kinematics, then M and h with the selected forces (and D when `with_damping` is set).
-    fn assemble(
+    /// Assembles, without solving, the mass matrix M and the generalized forces h of the selected
+    /// forces at (q, q̇) (and D when called through [`Self::linearize`]); read them with
+    /// [`Self::mass`] and [`Self::generalized_forces`], the contacts with [`Self::contacts`].
+    pub fn assemble(
         &mut self,
         model: &Model,
-        q: &[f64],
-        qd: &[f64],
-        targets: &[f64],
+        state: &StateView<'_>,
+        controls: &[f64],
         selection: ForceSelection,
     ) {
+        let (q, qd) = (state.q, state.qd);
+        let (targets, excitations) = controls.split_at(model.actuators.len().min(controls.len()));
         self.kinematics.update(model, q, qd);
         self.begin_rigid_body_terms(model);
         if selection.contact {
             self.add_contact_forces(model);
         }
+        self.coordinate_forces.fill(0.0);
+        if selection.muscles && !model.muscles.is_empty() {
+            self.add_muscle_forces(model, state, excitations);
+        }
         self.finish_rigid_body_terms(model);
+        for (force, extra) in self.forces.iter_mut().zip(&self.coordinate_forces) {
+            *force += extra;
+        }
         if selection.passive {
             self.add_passive_forces(model, q, qd);
         }
         if selection.actuators {
             self.add_actuator_forces(model, q, qd, targets);
         }
+    }
+
+    /// Muscle paths, contraction and activation dynamics, and the forces of the tensions.
+    fn add_muscle_forces(&mut self, model: &Model, state: &StateView<'_>, excitations: &[f64]) {
+        for (m, muscle) in model.muscles.iter().enumerate() {
+            let path =
+                muscle
+                    .path
+                    .evaluate(&self.kinematics, state.q, state.qd, &mut self.paths[m]);
+            let activation = muscle.activation.clamp(state.activation[m]);
+            // The previous evaluation's velocity starts the fibre-velocity solve.
+            let guess = self.muscles[m].contraction.normalized_fiber_velocity;
+            let (contraction, fiber_velocity_slopes) = muscle.contraction.contraction_from_guess(
+                activation,
+                state.fiber_length[m],
+                path,
+                guess,
+            );
+            let excitation = excitations
+                .get(m)
+                .copied()
+                .unwrap_or(muscle.default_activation);
+            self.muscles[m] = MuscleSample {
+                path,
+                contraction,
+                excitation: muscle.activation.clamp(excitation),
+                activation,
+                activation_rate: muscle.activation.rate(state.activation[m], excitation),
+                activation_slope: muscle
+                    .activation
+                    .rate_slope(state.activation[m], excitation),
+                fiber_velocity_slopes,
+            };
+            let (composites, coordinate_forces) =
+                (&mut self.composites, &mut self.coordinate_forces);
+            muscle
+                .path
+                .for_each_force(
+                    &self.paths[m],
+                    contraction.tendon_force_n,
+                    |force| match force {
+                        PathForce::Point {
+                            segment,
+                            point,
+                            force,
+                        } => {
+                            let composite = &mut composites[segment];
+                            composite.force += force;
+                            composite.torque += cross(point, force);
+                        }
+                        PathForce::Coordinate { coordinate, force } => {
+                            coordinate_forces[coordinate] += force
+                        }
+                    },
+                );
+        }
+    }
+
+    /// Sets every fibre length of `state` to its equilibrium with the tendon at the state's pose,
+    /// speeds and activations (OpenSim's `equilibrateMuscles`).
+    pub fn equilibrate_muscles(
+        &mut self,
+        model: &Model,
+        state: &mut crate::State,
+    ) -> Result<(), crate::muscle::MuscleError> {
+        self.kinematics.update(model, &state.q, &state.qd);
+        for (m, muscle) in model.muscles.iter().enumerate() {
+            let path =
+                muscle
+                    .path
+                    .evaluate(&self.kinematics, &state.q, &state.qd, &mut self.paths[m]);
+            state.fiber_length[m] = muscle
+                .contraction
+                .equilibrium_fiber_length(state.activation[m], path)?;
+        }
+        Ok(())
+    }
+
+    /// Moment arms r = −∂L/∂q of muscle `m` about every free coordinate at the last evaluation
+    /// with muscles (written into `out`), m.
+    pub fn moment_arms(&self, model: &Model, m: usize, out: &mut [f64]) {
+        model.muscles[m]
+            .path
+            .moment_arms(model, &self.kinematics, &self.paths[m], out);
     }
 
     /// Assembles, without solving, the mass matrix M, the generalized forces h and their
@@ -131,14 +288,13 @@ impl Dynamics {
     pub fn linearize(
         &mut self,
         model: &Model,
-        q: &[f64],
-        qd: &[f64],
-        targets: &[f64],
+        state: &StateView<'_>,
+        controls: &[f64],
         selection: ForceSelection,
     ) {
         self.with_damping = true;
         self.damping.fill(0.0);
-        self.assemble(model, q, qd, targets, selection);
+        self.assemble(model, state, controls, selection);
         self.with_damping = false;
     }
 
@@ -272,33 +428,36 @@ impl Dynamics {
                 let (along_normal, along_slip) =
                     pair.material
                         .damping(pair.radius_m, depth, pair.plane_normal, velocity);
-                let tangent = crate::kinematics::perp(pair.plane_normal);
-                self.add_point_damping(model, pair.segment, point, pair.plane_normal, along_normal);
-                self.add_point_damping(model, pair.segment, point, tangent, along_slip);
+                let (n, t) = (
+                    pair.plane_normal,
+                    crate::kinematics::perp(pair.plane_normal),
+                );
+                // C = c_n·n·nᵀ + c_t·t·tᵀ, the damping of the contact point's velocity.
+                let tensor = n * n.transpose() * along_normal + t * t.transpose() * along_slip;
+                self.add_point_damping(model, pair.segment, point, &tensor);
             }
         }
     }
 
-    /// Adds `c·(Jᵀu)(Jᵀu)ᵀ` to D: a damping `c` (N·s/m) of the velocity along unit `u` of ground
-    /// point `x` of a segment.
+    /// Adds `Jᵀ·C·J` to D: a damping `C` (2×2, N·s/m, ground axes) of the velocity of ground
+    /// point `x` of a segment, J = ∂ẋ/∂q̇.
     fn add_point_damping(
         &mut self,
         model: &Model,
         segment: usize,
         x: Vector2<f64>,
-        u: Vector2<f64>,
-        c: f64,
+        tensor: &nalgebra::Matrix2<f64>,
     ) {
-        if c == 0.0 {
-            return;
-        }
         let path = &model.segments[segment].path;
         for (i, &a) in path.iter().enumerate() {
-            self.projection[i] = self.kinematics.twists[a].point_jacobian(x).dot(&u);
+            self.projection[i] = self.kinematics.twists[a].point_jacobian(x);
         }
-        for (i, &a) in path.iter().enumerate() {
-            for (k, &b) in path.iter().enumerate() {
-                self.damping[(a, b)] += c * self.projection[i] * self.projection[k];
+        let n = self.damping.nrows();
+        let damping = self.damping.as_mut_slice();
+        for (k, &b) in path.iter().enumerate() {
+            let column = tensor * self.projection[k];
+            for (i, &a) in path.iter().enumerate() {
+                damping[a + b * n] += self.projection[i].dot(&column);
             }
         }
     }

@@ -1,18 +1,26 @@
 //! Fixed-step integration of the equations of motion.
 //!
-//! The default is ROS2 with a 1 ms step: a 2nd-order, L-stable Rosenbrock W-method (Verwer,
-//! Spee, Blom & Hundsdorfer, SIAM J. Sci. Comput. 20(4):1456–1480, 1999), linearly implicit in
-//! the velocity-dependent forces. The choice was measured, not assumed (README, "Simulator
-//! accuracy and speed"). The stiffest terms of these models are velocity terms: the
-//! Hunt–Crossley friction below its 0.1 m/s transition velocity (≈ 10·f_n N·s/m, 7000 N·s/m for
-//! a foot carrying body weight) and the contact damping. They bound explicit methods to steps
-//! of a fraction of a millisecond: against OpenSim's error-controlled RungeKuttaMerson on
-//! Human0914's 0.3 s passive fall, RK4 at 1 ms is off by 0.88° RMS and needs 0.25 ms to agree,
-//! semi-implicit Euler needs ~0.1 ms; ROS2 treats those terms implicitly and is off by 0.65° at
-//! 1 ms (0.21° at 0.5 ms) for two evaluations per step, and stays stable however hard a foot is
-//! loaded. Its W-method property keeps second order with the approximate Jacobian used here
-//! (damping only). A variable-step method would make the cost of an RL step depend on the
-//! state; RK4 and semi-implicit Euler remain available.
+//! The default is linearly implicit Euler with a 1 ms step (MuJoCo's "implicitfast" scheme,
+//! Todorov, Erez & Tassa, IROS 2012, extended to the muscle states). The choice was measured
+//! against OpenSim, not assumed (README, "Simulator accuracy and speed"):
+//!
+//! - The stiffest terms of these models are velocity terms: the Hunt–Crossley friction below its
+//!   0.1 m/s transition velocity (≈ 10·f_n N·s/m, 7000 N·s/m for a foot carrying body weight)
+//!   and the contact damping. Explicit methods need a fraction of a millisecond for them
+//!   (against OpenSim's error-controlled RungeKuttaMerson on Human0914's 0.3 s passive fall, RK4
+//!   at 1 ms is off by 0.88° RMS, semi-implicit Euler needs ~0.1 ms). Implicit Euler solves
+//!   (M − hD)·Δq̇ = h·h with D = ∂h/∂q̇ of those terms, which costs no more than the explicit
+//!   solve of M·q̈ = h: one evaluation per step.
+//! - Each fibre length is linearly implicit in its own slope ∂l̇_M/∂l_M and, through the path,
+//!   follows the skeleton over the step (∂l̇_M/∂L·L̇). Without that coupling a fibre lags its
+//!   path by one step, which cost 0.9° RMS on Human0914's 0.3 s muscle-driven test.
+//! - Measured on the 0.3 s tests at 1 ms: passive fall 0.50° RMS (Human0914), muscle-driven
+//!   0.35° (Human0914), 0.54° and 0.38° (osim-rl's Thelen models); at 2 ms 0.41° and 0.71° on
+//!   Human0914. ROS2 (2nd order, two evaluations per step) is off by 0.65° on the passive fall
+//!   at 1 ms and 0.19° on the muscle-driven test.
+//!
+//! A variable-step method would make the cost of an RL step depend on the state; RK4,
+//! semi-implicit Euler and ROS2 remain available.
 
 use serde::{Deserialize, Serialize};
 
@@ -27,8 +35,13 @@ pub enum Integrator {
     /// ROS2, the 2nd-order L-stable Rosenbrock W-method of Verwer, Spee, Blom & Hundsdorfer
     /// (SIAM J. Sci. Comput. 20(4), 1999), linearly implicit in the stiff velocity-dependent
     /// forces (contact damping and friction, PD damping). Two evaluations per step.
-    #[default]
     Ros2,
+    /// Linearly implicit Euler (MuJoCo's "implicitfast"): the velocity update solves
+    /// (M − hD)·Δq̇ = h·h(q, q̇) with D = ∂h/∂q̇ of the stiff velocity-dependent forces, then
+    /// q ← q + h·q̇; muscle states are linearly implicit in their own diagonal slope. One
+    /// evaluation per step, 1st order.
+    #[default]
+    ImplicitEuler,
 }
 
 /// Settings of the fixed-step integrator.
@@ -59,7 +72,7 @@ fn default_divergence_speed() -> f64 {
 impl Default for IntegrationParameters {
     fn default() -> Self {
         Self {
-            integrator: Integrator::Ros2,
+            integrator: Integrator::ImplicitEuler,
             max_step_s: default_max_step_s(),
             divergence_speed: default_divergence_speed(),
         }

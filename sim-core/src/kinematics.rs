@@ -193,6 +193,14 @@ impl Kinematics {
     }
 
     /// Motion of the segment a body belongs to (ground for bodies welded to ground).
+    pub(crate) fn segment_motion_ref(&self, segment: Option<usize>) -> &SegmentMotion {
+        match segment {
+            Some(s) => &self.segments[s],
+            None => &SegmentMotion::GROUND,
+        }
+    }
+
+    /// Motion of a segment (`None`: ground).
     pub(crate) fn segment_motion(&self, segment: Option<usize>) -> SegmentMotion {
         segment
             .map(|s| self.segments[s])

@@ -17,12 +17,14 @@
 //! ```
 
 pub mod actuation;
+pub mod analysis;
 pub mod contact;
 pub mod dynamics;
 pub mod integrator;
 pub mod kinematics;
 pub mod math;
 pub mod model;
+pub mod muscle;
 pub mod osim;
 pub mod passive_forces;
 pub mod simulator;

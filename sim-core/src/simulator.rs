@@ -5,13 +5,14 @@ use std::sync::Arc;
 use nalgebra::{DMatrix, DVector, Vector2, Vector3};
 use thiserror::Error;
 
-use crate::dynamics::{Dynamics, ForceSelection};
+use crate::dynamics::{Dynamics, ForceSelection, SingularMassMatrix, StateView};
 use crate::integrator::{IntegrationParameters, Integrator};
 use crate::kinematics::PointKinematics;
 use crate::model::Model;
 
-/// Simulation state: time and the free coordinates with their speeds (state order of
-/// [`Model::free_coordinate`]; rad, m, rad/s, m/s).
+/// Simulation state: time, the free coordinates with their speeds (state order of
+/// [`Model::free_coordinate`]; rad, m, rad/s, m/s) and the muscle states (order of
+/// [`Model::muscles`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct State {
     /// Time, s.
@@ -20,6 +21,22 @@ pub struct State {
     pub q: Vec<f64>,
     /// Coordinate speeds q̇.
     pub qd: Vec<f64>,
+    /// Muscle activations a (dimensionless, in [a_min, 1]).
+    pub activation: Vec<f64>,
+    /// Muscle fibre lengths l_M, m (unused for a rigid tendon).
+    pub fiber_length: Vec<f64>,
+}
+
+impl State {
+    /// The state as the equations of motion read it.
+    pub fn view(&self) -> StateView<'_> {
+        StateView {
+            q: &self.q,
+            qd: &self.qd,
+            activation: &self.activation,
+            fiber_length: &self.fiber_length,
+        }
+    }
 }
 
 /// Why a step was refused or stopped. The state is left as it was before the step.
@@ -78,18 +95,20 @@ pub enum StepError {
 }
 
 /// A simulator: one model, one integrator, and the workspace they need (no allocation per step).
+///
+/// Internally the state is one vector y = [q | q̇ | a | l_M] (coordinates, speeds, muscle
+/// activations, fibre lengths) with dy/dt = [q̇ | q̈ | da/dt | dl_M/dt].
 #[derive(Debug, Clone)]
 pub struct Simulator {
     model: Arc<Model>,
     parameters: IntegrationParameters,
     forces: ForceSelection,
     dynamics: Dynamics,
-    start_q: Vec<f64>,
-    start_qd: Vec<f64>,
-    stage_q: Vec<f64>,
-    stage_qd: Vec<f64>,
-    sum_qd: Vec<f64>,
-    sum_qdd: Vec<f64>,
+    start: Vec<f64>,
+    y: Vec<f64>,
+    stage: Vec<f64>,
+    slope: Vec<f64>,
+    sum: Vec<f64>,
     rosenbrock: Rosenbrock,
 }
 
@@ -98,24 +117,82 @@ pub struct Simulator {
 struct Rosenbrock {
     mass: DMatrix<f64>,
     iteration: DMatrix<f64>,
-    k1_q: DVector<f64>,
-    k1_v: DVector<f64>,
-    k2_q: DVector<f64>,
-    k2_v: DVector<f64>,
+    k1: Vec<f64>,
+    k2: Vec<f64>,
+    velocity: DVector<f64>,
     rhs: DVector<f64>,
+    /// Diagonal Jacobian of the muscle states: ∂(da/dt)/∂a, then ∂(dl_M/dt)/∂l_M.
+    muscle_slopes: Vec<f64>,
+    /// Per muscle, ∂(dl_M/dt)/∂L · dL/dt: how fast the fibre velocity changes as the path
+    /// moves at its current speed (m/s²), the coupling of the fibre to the skeleton's motion.
+    path_coupling: Vec<f64>,
 }
 
-impl Rosenbrock {
-    fn new(n: usize) -> Self {
+/// Sizes of the parts of y.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct Layout {
+    dof: usize,
+    muscles: usize,
+}
+
+impl Layout {
+    fn of(model: &Model) -> Self {
         Self {
-            mass: DMatrix::zeros(n, n),
-            iteration: DMatrix::zeros(n, n),
-            k1_q: DVector::zeros(n),
-            k1_v: DVector::zeros(n),
-            k2_q: DVector::zeros(n),
-            k2_v: DVector::zeros(n),
-            rhs: DVector::zeros(n),
+            dof: model.dof(),
+            muscles: model.muscles.len(),
         }
+    }
+
+    fn len(&self) -> usize {
+        2 * self.dof + 2 * self.muscles
+    }
+
+    /// (q, q̇, a, l_M) slices of a state vector.
+    fn split<'a>(&self, y: &'a [f64]) -> (&'a [f64], &'a [f64], &'a [f64], &'a [f64]) {
+        let (q, rest) = y.split_at(self.dof);
+        let (qd, rest) = rest.split_at(self.dof);
+        let (a, l) = rest.split_at(self.muscles);
+        (q, qd, a, l)
+    }
+}
+
+/// dy/dt at `y` into `out`.
+fn derivative(
+    model: &Model,
+    dynamics: &mut Dynamics,
+    forces: ForceSelection,
+    y: &[f64],
+    controls: &[f64],
+    out: &mut [f64],
+) -> Result<(), SingularMassMatrix> {
+    let layout = Layout::of(model);
+    let (q, qd, activation, fiber_length) = layout.split(y);
+    let view = StateView {
+        q,
+        qd,
+        activation,
+        fiber_length,
+    };
+    let qdd = dynamics.accelerations(model, &view, controls, forces)?;
+    let (n, m) = (layout.dof, layout.muscles);
+    out[..n].copy_from_slice(qd);
+    out[n..2 * n].copy_from_slice(qdd);
+    write_muscle_rates(model, dynamics, forces, &mut out[2 * n..2 * n + 2 * m]);
+    Ok(())
+}
+
+/// da/dt and dl_M/dt of every muscle from the last evaluation (zero when muscles are off or
+/// the tendon is rigid).
+fn write_muscle_rates(model: &Model, dynamics: &Dynamics, forces: ForceSelection, out: &mut [f64]) {
+    let m = model.muscles.len();
+    for (i, (muscle, sample)) in model.muscles.iter().zip(&dynamics.muscles).enumerate() {
+        let active = forces.muscles;
+        out[i] = if active { sample.activation_rate } else { 0.0 };
+        out[m + i] = if active && muscle.contraction.has_fiber_length_state() {
+            sample.contraction.fiber_velocity_m_per_s
+        } else {
+            0.0
+        };
     }
 }
 
@@ -127,19 +204,28 @@ impl Simulator {
 
     /// A simulator with the given integration parameters.
     pub fn with_parameters(model: Arc<Model>, parameters: IntegrationParameters) -> Self {
-        let n = model.dof();
+        let layout = Layout::of(&model);
+        let (n, size) = (layout.dof, layout.len());
         Self {
             dynamics: Dynamics::new(&model),
-            model,
             parameters,
             forces: ForceSelection::default(),
-            start_q: vec![0.0; n],
-            start_qd: vec![0.0; n],
-            stage_q: vec![0.0; n],
-            stage_qd: vec![0.0; n],
-            sum_qd: vec![0.0; n],
-            sum_qdd: vec![0.0; n],
-            rosenbrock: Rosenbrock::new(n),
+            start: vec![0.0; size],
+            y: vec![0.0; size],
+            stage: vec![0.0; size],
+            slope: vec![0.0; size],
+            sum: vec![0.0; size],
+            rosenbrock: Rosenbrock {
+                mass: DMatrix::zeros(n, n),
+                iteration: DMatrix::zeros(n, n),
+                k1: vec![0.0; size],
+                k2: vec![0.0; size],
+                velocity: DVector::zeros(n),
+                rhs: DVector::zeros(n),
+                muscle_slopes: vec![0.0; 2 * layout.muscles],
+                path_coupling: vec![0.0; layout.muscles],
+            },
+            model,
         }
     }
 
@@ -158,9 +244,25 @@ impl Simulator {
         self.forces = forces;
     }
 
-    /// Advances `state` by `dt_s` seconds with `controls` held constant (one per actuator: the
-    /// PD target, rad or m). Never panics: invalid input and divergence come back as errors,
-    /// and then `state` is unchanged.
+    /// The equations-of-motion workspace after the last evaluation (per-muscle samples, contact
+    /// samples, kinematics).
+    pub fn dynamics(&self) -> &Dynamics {
+        &self.dynamics
+    }
+
+    /// Sets the fibre lengths of `state` to equilibrium with their tendons (OpenSim's
+    /// `equilibrateMuscles`).
+    pub fn equilibrate_muscles(
+        &mut self,
+        state: &mut State,
+    ) -> Result<(), crate::muscle::MuscleError> {
+        let model = Arc::clone(&self.model);
+        self.dynamics.equilibrate_muscles(&model, state)
+    }
+
+    /// Advances `state` by `dt_s` seconds with `controls` held constant (the PD targets, rad or
+    /// m, then the muscle excitations, in the order of [`Model::control_names`]). Never panics:
+    /// invalid input and divergence come back as errors, and then `state` is unchanged.
     pub fn step(
         &mut self,
         state: &mut State,
@@ -171,47 +273,57 @@ impl Simulator {
             return Err(StepError::InvalidStep(dt_s));
         }
         self.check_inputs(state, controls)?;
-        self.start_q.copy_from_slice(&state.q);
-        self.start_qd.copy_from_slice(&state.qd);
+        let layout = Layout::of(&self.model);
+        let n = layout.dof;
+        let m = layout.muscles;
+        let load = |y: &mut Vec<f64>| {
+            y[..n].copy_from_slice(&state.q);
+            y[n..2 * n].copy_from_slice(&state.qd);
+            y[2 * n..2 * n + m].copy_from_slice(&state.activation);
+            y[2 * n + m..].copy_from_slice(&state.fiber_length);
+        };
+        load(&mut self.y);
+        self.start.copy_from_slice(&self.y);
         let start_time = state.time_s;
         let substeps = self.parameters.substeps(dt_s);
         let h = dt_s / substeps as f64;
         for i in 0..substeps {
             let t = start_time + i as f64 * h;
-            let result = match self.parameters.integrator {
-                Integrator::Rk4 => self.rk4_step(state, controls, h),
-                Integrator::SemiImplicitEuler => self.euler_step(state, controls, h),
-                Integrator::Ros2 => self.ros2_step(state, controls, h),
+            match self.parameters.integrator {
+                Integrator::Rk4 => self.rk4_step(controls, h),
+                Integrator::SemiImplicitEuler => self.euler_step(controls, h),
+                Integrator::Ros2 => self.ros2_step(controls, h),
+                Integrator::ImplicitEuler => self.implicit_euler_step(controls, h),
             }
             .map_err(|_| StepError::SingularMassMatrix { time_s: t })
-            .and_then(|()| self.check_finite(state, t));
-            if let Err(error) = result {
-                state.q.copy_from_slice(&self.start_q);
-                state.qd.copy_from_slice(&self.start_qd);
-                state.time_s = start_time;
-                return Err(error);
-            }
+            .and_then(|()| self.check_finite(t))?;
         }
+        let (q, qd, a, l) = layout.split(&self.y);
+        state.q.copy_from_slice(q);
+        state.qd.copy_from_slice(qd);
+        state.activation.copy_from_slice(a);
+        state.fiber_length.copy_from_slice(l);
         state.time_s = start_time + dt_s;
         Ok(())
     }
 
     fn check_inputs(&self, state: &State, controls: &[f64]) -> Result<(), StepError> {
         let model = &self.model;
-        if controls.len() != model.actuators.len() {
+        let expected = model.actuators.len() + model.muscles.len();
+        if controls.len() != expected {
             return Err(StepError::ControlCount {
-                expected: model.actuators.len(),
+                expected,
                 got: controls.len(),
             });
         }
-        if let Some((actuator, &value)) = model
-            .actuators
-            .iter()
+        if let Some((name, &value)) = model
+            .control_names()
+            .into_iter()
             .zip(controls)
             .find(|(_, c)| !c.is_finite())
         {
             return Err(StepError::InvalidControl {
-                actuator: actuator.name.clone(),
+                actuator: name.to_string(),
                 value,
             });
         }
@@ -221,6 +333,16 @@ impl Simulator {
                 model.dof(),
                 state.q.len(),
                 state.qd.len()
+            )));
+        }
+        if state.activation.len() != model.muscles.len()
+            || state.fiber_length.len() != model.muscles.len()
+        {
+            return Err(StepError::InvalidState(format!(
+                "model has {} muscles, state has {} activations and {} fibre lengths",
+                model.muscles.len(),
+                state.activation.len(),
+                state.fiber_length.len()
             )));
         }
         if !state.time_s.is_finite() {
@@ -236,143 +358,252 @@ impl Simulator {
                 )));
             }
         }
+        for (i, muscle) in model.muscles.iter().enumerate() {
+            if !(state.activation[i].is_finite() && state.fiber_length[i].is_finite()) {
+                return Err(StepError::InvalidState(format!(
+                    "muscle '{}' has activation {} and fibre length {}",
+                    muscle.name, state.activation[i], state.fiber_length[i]
+                )));
+            }
+        }
         Ok(())
     }
 
-    fn check_finite(&self, state: &State, time_s: f64) -> Result<(), StepError> {
+    /// Checks y after an integration step; restores the step's start on failure.
+    fn check_finite(&mut self, time_s: f64) -> Result<(), StepError> {
+        let layout = Layout::of(&self.model);
+        let n = layout.dof;
         let limit = self.parameters.divergence_speed;
-        for i in 0..state.q.len() {
-            if !(state.q[i].is_finite() && state.qd[i].is_finite()) {
-                return Err(StepError::NonFinite {
-                    time_s,
-                    coordinate: self.model.free_coordinate(i).name.clone(),
-                });
+        let name = |i: usize| -> String {
+            if i < 2 * n {
+                self.model.free_coordinate(i % n).name.clone()
+            } else {
+                let m = (i - 2 * n) % layout.muscles.max(1);
+                format!("{} (muscle state)", self.model.muscles[m].name)
             }
-            if state.qd[i].abs() > limit {
-                return Err(StepError::Diverged {
+        };
+        let error = if let Some(i) = self.y.iter().position(|v| !v.is_finite()) {
+            Some(StepError::NonFinite {
+                time_s,
+                coordinate: name(i),
+            })
+        } else {
+            (n..2 * n)
+                .find(|&i| self.y[i].abs() > limit)
+                .map(|i| StepError::Diverged {
                     time_s,
-                    coordinate: self.model.free_coordinate(i).name.clone(),
-                    speed: state.qd[i],
+                    coordinate: name(i),
+                    speed: self.y[i],
                     limit,
-                });
+                })
+        };
+        match error {
+            Some(error) => {
+                self.y.copy_from_slice(&self.start);
+                Err(error)
             }
+            None => Ok(()),
+        }
+    }
+
+    /// Semi-implicit Euler: speeds and muscle states first, then coordinates with the new speeds.
+    fn euler_step(&mut self, controls: &[f64], h: f64) -> Result<(), SingularMassMatrix> {
+        derivative(
+            &self.model,
+            &mut self.dynamics,
+            self.forces,
+            &self.y,
+            controls,
+            &mut self.slope,
+        )?;
+        let n = self.model.dof();
+        for i in n..self.y.len() {
+            self.y[i] += h * self.slope[i];
+        }
+        for i in 0..n {
+            self.y[i] += h * self.y[n + i];
         }
         Ok(())
     }
 
-    fn euler_step(
-        &mut self,
-        state: &mut State,
-        controls: &[f64],
-        h: f64,
-    ) -> Result<(), crate::dynamics::SingularMassMatrix> {
-        let qdd =
-            self.dynamics
-                .accelerations(&self.model, &state.q, &state.qd, controls, self.forces)?;
-        for i in 0..state.q.len() {
-            state.qd[i] += h * qdd[i];
-            state.q[i] += h * state.qd[i];
-        }
-        Ok(())
-    }
-
-    fn rk4_step(
-        &mut self,
-        state: &mut State,
-        controls: &[f64],
-        h: f64,
-    ) -> Result<(), crate::dynamics::SingularMassMatrix> {
+    fn rk4_step(&mut self, controls: &[f64], h: f64) -> Result<(), SingularMassMatrix> {
         // Stage i is evaluated at yₙ + cᵢ·h·kᵢ₋₁ and weighted by wᵢ/6.
         const NEXT_STAGE: [f64; 3] = [0.5, 0.5, 1.0];
         const WEIGHT: [f64; 4] = [1.0, 2.0, 2.0, 1.0];
-        let n = state.q.len();
-        self.stage_q.copy_from_slice(&state.q);
-        self.stage_qd.copy_from_slice(&state.qd);
-        self.sum_qd.fill(0.0);
-        self.sum_qdd.fill(0.0);
+        self.stage.copy_from_slice(&self.y);
+        self.sum.fill(0.0);
         for (stage, weight) in WEIGHT.into_iter().enumerate() {
-            let a = self.dynamics.accelerations(
+            derivative(
                 &self.model,
-                &self.stage_q,
-                &self.stage_qd,
-                controls,
+                &mut self.dynamics,
                 self.forces,
+                &self.stage,
+                controls,
+                &mut self.slope,
             )?;
-            for i in 0..n {
-                self.sum_qd[i] += weight * self.stage_qd[i];
-                self.sum_qdd[i] += weight * a[i];
+            for i in 0..self.y.len() {
+                self.sum[i] += weight * self.slope[i];
                 if let Some(c) = NEXT_STAGE.get(stage) {
-                    self.stage_q[i] = state.q[i] + c * h * self.stage_qd[i];
-                    self.stage_qd[i] = state.qd[i] + c * h * a[i];
+                    self.stage[i] = self.y[i] + c * h * self.slope[i];
                 }
             }
         }
-        for i in 0..n {
-            state.q[i] += h / 6.0 * self.sum_qd[i];
-            state.qd[i] += h / 6.0 * self.sum_qdd[i];
+        for i in 0..self.y.len() {
+            self.y[i] += h / 6.0 * self.sum[i];
         }
         Ok(())
     }
 
-    /// One ROS2 step for y = (q, q̇), f = (q̇, M⁻¹h), with the approximate Jacobian
-    /// J = [[0, I], [0, M⁻¹D]] (D = ∂h/∂q̇ of the stiff terms):
-    /// W k₁ = f(yₙ), W k₂ = f(yₙ + h·k₁) − 2k₁, yₙ₊₁ = yₙ + h·(3/2·k₁ + 1/2·k₂), W = I − γhJ,
-    /// γ = 1 + 1/√2. With this J, W k = r is solved as k_v = (M − γhD)⁻¹ M r_v,
-    /// k_q = r_q + γh·k_v; M − γhD is symmetric positive definite (D ≼ 0) and factored once.
-    fn ros2_step(
+    /// Linearizes at y, fills the diagonal muscle-state slopes and factors M − c·D.
+    fn linearize_and_factor(
         &mut self,
-        state: &mut State,
         controls: &[f64],
-        h: f64,
-    ) -> Result<(), crate::dynamics::SingularMassMatrix> {
-        const GAMMA: f64 = 1.0 + std::f64::consts::FRAC_1_SQRT_2;
-        let n = state.q.len();
+        c: f64,
+    ) -> Result<nalgebra::Cholesky<f64, nalgebra::Dyn>, SingularMassMatrix> {
         let model = &self.model;
+        let layout = Layout::of(model);
+        let (n, m) = (layout.dof, layout.muscles);
         let ws = &mut self.rosenbrock;
-        self.dynamics
-            .linearize(model, &state.q, &state.qd, controls, self.forces);
-        ws.mass.copy_from(self.dynamics.mass());
-        ws.iteration
-            .zip_zip_apply(&ws.mass, self.dynamics.damping(), |w, m, d| {
-                *w = m - GAMMA * h * d
-            });
-        let matrix = std::mem::replace(&mut ws.iteration, DMatrix::zeros(0, 0));
-        let Some(factor) = nalgebra::Cholesky::new(matrix) else {
-            ws.iteration = DMatrix::zeros(n, n);
-            return Err(crate::dynamics::SingularMassMatrix);
-        };
-        ws.k1_v.copy_from(self.dynamics.generalized_forces());
-        factor.solve_mut(&mut ws.k1_v);
-        for i in 0..n {
-            ws.k1_q[i] = state.qd[i] + GAMMA * h * ws.k1_v[i];
-            self.stage_q[i] = state.q[i] + h * ws.k1_q[i];
-            self.stage_qd[i] = state.qd[i] + h * ws.k1_v[i];
+        {
+            let (q, qd, activation, fiber_length) = layout.split(&self.y);
+            let view = StateView {
+                q,
+                qd,
+                activation,
+                fiber_length,
+            };
+            self.dynamics.linearize(model, &view, controls, self.forces);
         }
-        let stage = self.dynamics.accelerations(
-            model,
-            &self.stage_q,
-            &self.stage_qd,
-            controls,
-            self.forces,
+        write_muscle_rates(model, &self.dynamics, self.forces, &mut self.slope[2 * n..]);
+        for (i, (muscle, sample)) in model.muscles.iter().zip(&self.dynamics.muscles).enumerate() {
+            let active = self.forces.muscles;
+            let fiber = active && muscle.contraction.has_fiber_length_state();
+            let slopes = sample.fiber_velocity_slopes;
+            ws.muscle_slopes[i] = if active { sample.activation_slope } else { 0.0 };
+            ws.muscle_slopes[m + i] = if fiber {
+                slopes.per_fiber_length.min(0.0)
+            } else {
+                0.0
+            };
+            ws.path_coupling[i] = if fiber {
+                slopes.per_path_length * sample.path.lengthening_speed_m_per_s
+            } else {
+                0.0
+            };
+        }
+        let (mass, damping) = (
+            self.dynamics.mass().as_slice(),
+            self.dynamics.damping().as_slice(),
         );
-        let stage = match stage {
-            Ok(a) => a,
-            Err(e) => {
-                ws.iteration = factor.unpack_dirty();
-                return Err(e);
-            }
-        };
-        for i in 0..n {
-            ws.k2_v[i] = stage[i] - 2.0 * ws.k1_v[i];
+        for ((w, m), d) in ws
+            .iteration
+            .as_mut_slice()
+            .iter_mut()
+            .zip(mass)
+            .zip(damping)
+        {
+            *w = m - c * d;
         }
-        ws.mass.mul_to(&ws.k2_v, &mut ws.rhs);
-        ws.k2_v.copy_from(&ws.rhs);
-        factor.solve_mut(&mut ws.k2_v);
+        let matrix = std::mem::replace(&mut ws.iteration, DMatrix::zeros(0, 0));
+        nalgebra::Cholesky::new(matrix).ok_or_else(|| {
+            ws.iteration = DMatrix::zeros(n, n);
+            SingularMassMatrix
+        })
+    }
+
+    /// One linearly implicit Euler step (MuJoCo's "implicitfast" scheme extended to the muscle
+    /// states): (M − hD)·Δq̇ = h·h(q, q̇), q̇ ← q̇ + Δq̇, q ← q + h·q̇ (semi-implicit in position);
+    /// each muscle state x ← x + h·ẋ/(1 − h·∂ẋ/∂x). One evaluation per step.
+    fn implicit_euler_step(&mut self, controls: &[f64], h: f64) -> Result<(), SingularMassMatrix> {
+        let factor = self.linearize_and_factor(controls, h)?;
+        let n = self.model.dof();
+        let ws = &mut self.rosenbrock;
+        ws.velocity.copy_from(self.dynamics.generalized_forces());
+        factor.solve_mut(&mut ws.velocity);
         ws.iteration = factor.unpack_dirty();
         for i in 0..n {
-            ws.k2_q[i] = self.stage_qd[i] - 2.0 * ws.k1_q[i] + GAMMA * h * ws.k2_v[i];
-            state.q[i] += h * (1.5 * ws.k1_q[i] + 0.5 * ws.k2_q[i]);
-            state.qd[i] += h * (1.5 * ws.k1_v[i] + 0.5 * ws.k2_v[i]);
+            self.y[n + i] += h * ws.velocity[i];
+            self.y[i] += h * self.y[n + i];
+        }
+        let m = self.model.muscles.len();
+        for (j, slope) in ws.muscle_slopes.iter().enumerate() {
+            // Fibre lengths also follow the path as it moves over the step.
+            let coupling = if j >= m {
+                h * ws.path_coupling[j - m]
+            } else {
+                0.0
+            };
+            self.y[2 * n + j] += h * (self.slope[2 * n + j] + coupling) / (1.0 - h * slope);
+        }
+        Ok(())
+    }
+
+    /// One ROS2 step for y = (q, q̇, a, l_M) with the approximate Jacobian
+    /// J = diag([[0, I], [0, M⁻¹D]], J_a, J_l) (D = ∂h/∂q̇ of the stiff terms; J_a, J_l the
+    /// diagonal slopes of the muscle state rates):
+    /// W k₁ = f(yₙ), W k₂ = f(yₙ + h·k₁) − 2k₁, yₙ₊₁ = yₙ + h·(3/2·k₁ + 1/2·k₂), W = I − γhJ,
+    /// γ = 1 + 1/√2. For the mechanical part W k = r is solved as k_v = (M − γhD)⁻¹ M r_v,
+    /// k_q = r_q + γh·k_v (M − γhD is symmetric positive definite, D ≼ 0, factored once); each
+    /// muscle state divides by 1 − γh·J.
+    fn ros2_step(&mut self, controls: &[f64], h: f64) -> Result<(), SingularMassMatrix> {
+        const GAMMA: f64 = 1.0 + std::f64::consts::FRAC_1_SQRT_2;
+        let factor = self.linearize_and_factor(controls, GAMMA * h)?;
+        let model = &self.model;
+        let (n, m) = (model.dof(), model.muscles.len());
+        let ws = &mut self.rosenbrock;
+        // The second evaluation overwrites the dynamics' mass matrix; k₂ needs Mₙ.
+        ws.mass.copy_from(self.dynamics.mass());
+        ws.velocity.copy_from(self.dynamics.generalized_forces());
+        factor.solve_mut(&mut ws.velocity);
+        for i in 0..n {
+            ws.k1[n + i] = ws.velocity[i];
+            ws.k1[i] = self.y[n + i] + GAMMA * h * ws.velocity[i];
+        }
+        for j in 0..2 * m {
+            let coupling = if j >= m {
+                GAMMA * h * ws.path_coupling[j - m]
+            } else {
+                0.0
+            };
+            ws.k1[2 * n + j] =
+                (self.slope[2 * n + j] + coupling) / (1.0 - GAMMA * h * ws.muscle_slopes[j]);
+        }
+        for i in 0..self.y.len() {
+            self.stage[i] = self.y[i] + h * ws.k1[i];
+        }
+        if let Err(e) = derivative(
+            model,
+            &mut self.dynamics,
+            self.forces,
+            &self.stage,
+            controls,
+            &mut self.slope,
+        ) {
+            ws.iteration = factor.unpack_dirty();
+            return Err(e);
+        }
+        for i in 0..n {
+            ws.velocity[i] = self.slope[n + i] - 2.0 * ws.k1[n + i];
+        }
+        ws.mass.mul_to(&ws.velocity, &mut ws.rhs);
+        factor.solve_mut(&mut ws.rhs);
+        ws.iteration = factor.unpack_dirty();
+        for i in 0..n {
+            ws.k2[n + i] = ws.rhs[i];
+            ws.k2[i] = self.slope[i] - 2.0 * ws.k1[i] + GAMMA * h * ws.rhs[i];
+        }
+        for j in 0..2 * m {
+            // The mechanical part of k₂ is −q̇ₙ to first order, so the path moves at −dL/dt.
+            let coupling = if j >= m {
+                GAMMA * h * ws.path_coupling[j - m]
+            } else {
+                0.0
+            };
+            let r = self.slope[2 * n + j] - 2.0 * ws.k1[2 * n + j] - coupling;
+            ws.k2[2 * n + j] = r / (1.0 - GAMMA * h * ws.muscle_slopes[j]);
+        }
+        for i in 0..self.y.len() {
+            self.y[i] += h * (1.5 * ws.k1[i] + 0.5 * ws.k2[i]);
         }
         Ok(())
     }
@@ -384,7 +615,7 @@ impl Simulator {
         let model = Arc::clone(&self.model);
         let qdd = self
             .dynamics
-            .accelerations(&model, &state.q, &state.qd, controls, self.forces)
+            .accelerations(&model, &state.view(), controls, self.forces)
             .map_err(|_| StepError::SingularMassMatrix {
                 time_s: state.time_s,
             })?

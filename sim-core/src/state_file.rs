@@ -15,10 +15,26 @@ use crate::storage::Table;
 #[derive(Debug, Clone, PartialEq)]
 enum Column {
     Time,
-    Value { coordinate: String, degrees: bool },
-    Speed { coordinate: String, degrees: bool },
-    MuscleState { muscle: String },
+    Value {
+        coordinate: String,
+        degrees: bool,
+    },
+    Speed {
+        coordinate: String,
+        degrees: bool,
+    },
+    MuscleState {
+        muscle: String,
+        quantity: MuscleQuantity,
+    },
     Other,
+}
+
+/// Which muscle state a column holds.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum MuscleQuantity {
+    Activation,
+    FiberLength,
 }
 
 fn classify(label: &str) -> Column {
@@ -44,21 +60,28 @@ fn classify(label: &str) -> Column {
     }
     if let Some(path) = label.strip_prefix("/forceset/") {
         return match path.split_once('/') {
-            Some((muscle, "activation" | "fiber_length")) => Column::MuscleState {
+            Some((muscle, "activation")) => Column::MuscleState {
                 muscle: muscle.into(),
+                quantity: MuscleQuantity::Activation,
+            },
+            Some((muscle, "fiber_length")) => Column::MuscleState {
+                muscle: muscle.into(),
+                quantity: MuscleQuantity::FiberLength,
             },
             _ => Column::Other,
         };
     }
-    for suffix in [
-        ".activation",
-        ".fiber_length",
-        "_activation",
-        "_fiber_length",
+    for (suffix, quantity) in [
+        (".activation", MuscleQuantity::Activation),
+        (".fiber_length", MuscleQuantity::FiberLength),
+        ("_activation", MuscleQuantity::Activation),
+        ("_fiber_length_m", MuscleQuantity::FiberLength),
+        ("_fiber_length", MuscleQuantity::FiberLength),
     ] {
         if let Some(muscle) = label.strip_suffix(suffix) {
             return Column::MuscleState {
                 muscle: muscle.into(),
+                quantity,
             };
         }
     }
@@ -90,6 +113,48 @@ fn classify(label: &str) -> Column {
     }
 }
 
+/// A column holding a free coordinate's value.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CoordinateColumn {
+    /// Column index in the table.
+    pub column: usize,
+    /// State index of the coordinate.
+    pub state_index: usize,
+    /// Factor to SI units (π/180 for angles in degrees, else 1).
+    pub to_si: f64,
+}
+
+/// The columns of `table` that hold free coordinates of `model` (values, not speeds).
+pub fn coordinate_columns(model: &Model, table: &Table) -> Vec<CoordinateColumn> {
+    let mut columns = Vec::new();
+    for (c, label) in table.labels.iter().enumerate() {
+        let Column::Value {
+            coordinate,
+            degrees,
+        } = classify(label)
+        else {
+            continue;
+        };
+        let Some(coord) = model.coordinate(&coordinate) else {
+            continue;
+        };
+        let Some(state_index) = coord.state_index else {
+            continue;
+        };
+        let to_si = if coord.motion == Motion::Rotational && (degrees || table.in_degrees) {
+            std::f64::consts::PI / 180.0
+        } else {
+            1.0
+        };
+        columns.push(CoordinateColumn {
+            column: c,
+            state_index,
+            to_si,
+        });
+    }
+    columns
+}
+
 /// A state read from a table, with what was left out.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StateFromTable {
@@ -102,12 +167,14 @@ pub struct StateFromTable {
 }
 
 /// Reads the state at row `row` of `table`; coordinates or speeds not in the table keep the
-/// model's defaults.
+/// model's defaults, muscle activations too, and fibre lengths not in the table are set to
+/// their equilibrium with the tendon at the state read (as OpenSim's `equilibrateMuscles`).
 pub fn state_from_table(model: &Model, table: &Table, row: usize) -> StateFromTable {
     let mut state = model.default_state();
     state.time_s = table.rows[row][0];
     let mut ignored = Vec::new();
     let mut has_value = vec![false; model.dof()];
+    let mut fiber_lengths = Vec::new();
     for (c, label) in table.labels.iter().enumerate() {
         let value = table.rows[row][c];
         let mut assign = |coordinate: &str, degrees: bool, speed: bool| -> bool {
@@ -140,10 +207,31 @@ pub fn state_from_table(model: &Model, table: &Table, row: usize) -> StateFromTa
                 coordinate,
                 degrees,
             } => assign(&coordinate, degrees, true),
-            Column::MuscleState { .. } | Column::Other => false,
+            Column::MuscleState { muscle, quantity } => match model.muscle_index(&muscle) {
+                Some(m) => {
+                    match quantity {
+                        MuscleQuantity::Activation => state.activation[m] = value,
+                        MuscleQuantity::FiberLength => fiber_lengths.push((m, value)),
+                    }
+                    true
+                }
+                None => false,
+            },
+            Column::Other => false,
         };
         if !used {
             ignored.push(label.clone());
+        }
+    }
+    if !model.muscles().is_empty() {
+        let mut dynamics = crate::dynamics::Dynamics::new(model);
+        // A muscle that cannot be balanced keeps the default state's fibre length.
+        let mut balanced = state.clone();
+        if dynamics.equilibrate_muscles(model, &mut balanced).is_ok() {
+            state.fiber_length = balanced.fiber_length;
+        }
+        for (m, length) in fiber_lengths {
+            state.fiber_length[m] = length;
         }
     }
     let defaulted = (0..model.dof())
@@ -157,12 +245,13 @@ pub fn state_from_table(model: &Model, table: &Table, row: usize) -> StateFromTa
     }
 }
 
-/// Controls over time: per actuator, linear interpolation of a table column (held constant
-/// outside its time span), or a constant.
+/// Controls over time: per control (PD actuator target or muscle excitation, see
+/// [`Model::control_names`]), linear interpolation of a table column (held constant outside its
+/// time span), or a constant.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ControlSchedule {
     times: Vec<f64>,
-    /// Per actuator: column values at `times`, or a single constant.
+    /// Per control: column values at `times`, or a single constant.
     columns: Vec<Vec<f64>>,
 }
 
@@ -171,31 +260,46 @@ pub struct ControlSchedule {
 pub struct ScheduleFromTable {
     /// The schedule.
     pub schedule: ControlSchedule,
-    /// Columns that name no actuator.
+    /// Columns that name no control.
     pub ignored: Vec<String>,
-    /// Actuators without a column (held at `fallback`).
+    /// Controls without a column (held at `fallback`).
     pub defaulted: Vec<String>,
 }
 
+/// The column of `table` holding muscle `name`'s excitation: `name`, `name.excitation`,
+/// `name_excitation` or `/forceset/name`.
+fn excitation_column(table: &Table, name: &str) -> Option<usize> {
+    [
+        name.to_string(),
+        format!("{name}.excitation"),
+        format!("{name}_excitation"),
+        format!("/forceset/{name}"),
+    ]
+    .iter()
+    .find_map(|label| table.column(label))
+}
+
 impl ControlSchedule {
-    /// The same value for every actuator at all times.
-    pub fn constant(actuators: usize, value: f64) -> Self {
+    /// The same value for every one of `controls` controls at all times.
+    pub fn constant(controls: usize, value: f64) -> Self {
         Self {
             times: Vec::new(),
-            columns: vec![vec![value]; actuators],
+            columns: vec![vec![value]; controls],
         }
     }
 
-    /// Columns named after actuators; an actuator without a column gets `fallback[i]`.
+    /// Columns named after actuators (targets, converted from degrees when the table is) and
+    /// muscles (excitations); a control without a column gets `fallback[i]`.
     pub fn from_table(model: &Model, table: &Table, fallback: &[f64]) -> ScheduleFromTable {
         let times: Vec<f64> = table.times().collect();
         let mut defaulted = Vec::new();
-        let columns = model
-            .actuators()
-            .iter()
-            .enumerate()
-            .map(|(i, actuator)| match table.column(&actuator.name) {
+        let mut used = vec![false; table.labels.len()];
+        let mut columns = Vec::new();
+        for actuator in model.actuators() {
+            let i = columns.len();
+            columns.push(match table.column(&actuator.name) {
                 Some(c) => {
+                    used[c] = true;
                     let degrees = table.in_degrees
                         && model.free_coordinate(actuator.coordinate).motion == Motion::Rotational;
                     let to_si = if degrees {
@@ -209,14 +313,28 @@ impl ControlSchedule {
                     defaulted.push(actuator.name.clone());
                     vec![fallback[i]]
                 }
-            })
-            .collect();
+            });
+        }
+        for muscle in model.muscles() {
+            let i = columns.len();
+            columns.push(match excitation_column(table, &muscle.name) {
+                Some(c) => {
+                    used[c] = true;
+                    table.rows.iter().map(|r| r[c]).collect()
+                }
+                None => {
+                    defaulted.push(muscle.name.clone());
+                    vec![fallback[i]]
+                }
+            });
+        }
         let ignored = table
             .labels
             .iter()
+            .zip(&used)
             .skip(1)
-            .filter(|l| !model.actuators().iter().any(|a| &a.name == *l))
-            .cloned()
+            .filter(|(_, used)| !**used)
+            .map(|(label, _)| label.clone())
             .collect();
         ScheduleFromTable {
             schedule: Self { times, columns },
@@ -225,7 +343,7 @@ impl ControlSchedule {
         }
     }
 
-    /// Controls at time `t_s`, written into `out` (one per actuator).
+    /// Controls at time `t_s`, written into `out` (one per control).
     pub fn at(&self, t_s: f64, out: &mut [f64]) {
         let k = self.times.partition_point(|&t| t <= t_s);
         for (value, column) in out.iter_mut().zip(&self.columns) {
@@ -279,7 +397,15 @@ mod tests {
         assert_eq!(
             classify("vasti_r.activation"),
             Column::MuscleState {
-                muscle: "vasti_r".into()
+                muscle: "vasti_r".into(),
+                quantity: MuscleQuantity::Activation,
+            }
+        );
+        assert_eq!(
+            classify("/forceset/soleus_l/fiber_length"),
+            Column::MuscleState {
+                muscle: "soleus_l".into(),
+                quantity: MuscleQuantity::FiberLength,
             }
         );
         assert_eq!(

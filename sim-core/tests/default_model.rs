@@ -13,11 +13,10 @@ use sim_core::{Actuation, IntegrationParameters, Integrator, Model, Simulator, S
 const PRINTED_POSITION_M: f64 = 6e-6;
 
 fn zero_pose(model: &Model) -> State {
-    State {
-        time_s: 0.0,
-        q: vec![0.0; model.dof()],
-        qd: vec![0.0; model.dof()],
-    }
+    let mut state = model.default_state();
+    state.q.fill(0.0);
+    state.qd.fill(0.0);
+    state
 }
 
 #[test]
@@ -73,7 +72,10 @@ fn zero_pose_geometry_matches_opensim() {
 #[test]
 fn standing_contact_height_matches_the_spec() {
     // With all angles 0 the toe spheres touch y = 0 at pelvis_ty = 0.95587 m (spec §4.4).
-    let model = Model::load_default().unwrap();
+    let model = Model::load_default()
+        .unwrap()
+        .with_actuation(Actuation::Passive)
+        .unwrap();
     let mut state = zero_pose(&model);
     let ty = model.state_index("pelvis_ty").unwrap();
     let mut sim = Simulator::new(Arc::new(model));
@@ -130,11 +132,7 @@ fn free_flight_conserves_energy() {
         ..IntegrationParameters::default()
     };
     let mut sim = Simulator::with_parameters(model.clone(), rk4);
-    sim.set_force_selection(ForceSelection {
-        contact: false,
-        passive: false,
-        actuators: false,
-    });
+    sim.set_force_selection(ForceSelection::unactuated(false, false));
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
     let mut state = random_state(&model, &mut rng);
     let energy = |sim: &mut Simulator, state: &State| {
@@ -162,7 +160,12 @@ fn free_flight_conserves_energy() {
 /// kinetic energy ½ q̇ᵀMq̇ equals Σ ½ m v_com² + ½ I ω² computed from body outputs.
 #[test]
 fn mass_matrix_gives_the_kinetic_energy_of_the_bodies() {
-    let model = Arc::new(Model::load_default().unwrap());
+    let model = Arc::new(
+        Model::load_default()
+            .unwrap()
+            .with_actuation(Actuation::Passive)
+            .unwrap(),
+    );
     let mut sim = Simulator::new(model.clone());
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
     for _ in 0..50 {
@@ -190,7 +193,12 @@ fn mass_matrix_gives_the_kinetic_energy_of_the_bodies() {
 #[test]
 fn bias_forces_match_a_finite_difference_of_the_lagrangian() {
     // c(q, q̇) = Ṁq̇ − ∂T/∂q; with no forces M q̈ = −c + g, so compare the dynamics' h = g − c.
-    let model = Arc::new(Model::load_default().unwrap());
+    let model = Arc::new(
+        Model::load_default()
+            .unwrap()
+            .with_actuation(Actuation::Passive)
+            .unwrap(),
+    );
     let mut dynamics = Dynamics::new(&model);
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
     let n = model.dof();
@@ -295,11 +303,7 @@ fn integrators_converge_at_their_order() {
                 ..IntegrationParameters::default()
             },
         );
-        sim.set_force_selection(ForceSelection {
-            contact: false,
-            passive: false,
-            actuators: false,
-        });
+        sim.set_force_selection(ForceSelection::unactuated(false, false));
         let mut state = start.clone();
         for _ in 0..30 {
             sim.step(&mut state, &[], 0.01).unwrap();
@@ -317,9 +321,67 @@ fn integrators_converge_at_their_order() {
         (Integrator::Rk4, 4.0),
         (Integrator::Ros2, 2.0),
         (Integrator::SemiImplicitEuler, 1.0),
+        (Integrator::ImplicitEuler, 1.0),
     ] {
         let coarse = error(run(integrator, 1e-2));
         let fine = error(run(integrator, 5e-3));
+        let observed = (coarse / fine).log2();
+        assert!(
+            (observed - order).abs() < 0.5,
+            "{integrator:?}: observed order {observed:.2} ({coarse:.2e} → {fine:.2e})"
+        );
+    }
+}
+
+/// With the 14 muscles driving the model (fibre lengths and activations as states, the fibres
+/// coupled to the skeleton's motion through their paths), the linearly implicit methods keep
+/// their order.
+#[test]
+fn muscle_driven_integration_converges_at_its_order() {
+    let model = Arc::new(Model::load_default().unwrap());
+    let mut start = model.default_state();
+    // Airborne (no contact) and moving, so that the orders are not masked by contact events.
+    let ty = model.state_index("pelvis_ty").unwrap();
+    start.q[ty] += 0.3;
+    for (i, v) in start.qd.iter_mut().enumerate() {
+        *v = 0.5 * ((i as f64) * 1.7).sin();
+    }
+    let excitations: Vec<f64> = (0..model.muscles().len())
+        .map(|m| 0.1 + 0.05 * (m % 5) as f64)
+        .collect();
+    let run = |integrator: Integrator, max_step_s: f64| {
+        let mut sim = Simulator::with_parameters(
+            model.clone(),
+            IntegrationParameters {
+                integrator,
+                max_step_s,
+                ..IntegrationParameters::default()
+            },
+        );
+        let mut state = start.clone();
+        for _ in 0..10 {
+            sim.step(&mut state, &excitations, 0.01).unwrap();
+        }
+        state
+    };
+    let exact = run(Integrator::Rk4, 2.5e-5);
+    let error = |state: State| {
+        let joints = state.q.iter().zip(&exact.q).map(|(a, b)| (a - b).abs());
+        let fibres = state
+            .fiber_length
+            .iter()
+            .zip(&exact.fiber_length)
+            .map(|(a, b)| (a - b).abs());
+        joints.chain(fibres).fold(0.0, f64::max)
+    };
+    // ROS2 reaches its asymptotic range below 2 ms here (its approximate Jacobian leaves out
+    // the tendons' stiffness on the joints); implicit Euler is in it from 4 ms.
+    for (integrator, order, coarse_step) in [
+        (Integrator::Ros2, 2.0, 1e-3),
+        (Integrator::ImplicitEuler, 1.0, 2e-3),
+    ] {
+        let coarse = error(run(integrator, coarse_step));
+        let fine = error(run(integrator, coarse_step / 2.0));
         let observed = (coarse / fine).log2();
         assert!(
             (observed - order).abs() < 0.5,

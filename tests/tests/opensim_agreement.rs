@@ -30,10 +30,11 @@ const PASSIVE_RMS_RAD: f64 = 1.0 * std::f64::consts::PI / 180.0;
 /// RMS over the 0.3 s passive simulation, pelvis translations (issue 2), m.
 const PASSIVE_RMS_M: f64 = 0.002;
 
-/// Integration step of the passive check per model. The default (ROS2, 1 ms) passes on
-/// Human0914 and the prosthesis model. gait9dof18musc's fall from InitStateGait10 (a state of
-/// another model, its feet and contact spheres differ) has a 400 N toe impact with fast sliding
-/// at 0.12 s that needs 0.1 ms: at 1 ms ROS2 is 2.6° RMS off, at 0.2 ms 0.9°.
+/// Integration step of the passive check per model. The default (implicit Euler, 1 ms)
+/// passes on Human0914 and the prosthesis model. gait9dof18musc's fall from InitStateGait10 (a
+/// state of another model, its feet and contact spheres differ) has a 400 N toe impact with fast
+/// sliding at 0.12 s that needs 0.1 ms: at 1 ms implicit Euler is 1.19° RMS off, at 0.5 ms
+/// 0.99°, at 0.1 ms 0.25°.
 fn passive_step_s(label: &str) -> f64 {
     match label {
         "gait9dof18musc" => 1e-4,

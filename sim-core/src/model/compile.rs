@@ -9,11 +9,19 @@ use std::collections::HashMap;
 
 use nalgebra::{Isometry2, Vector2, Vector3};
 
-use super::description::{Actuation, AxisFunction, ContactShape, ModelDescription};
+use super::description::{
+    Actuation, AxisFunction, ContactShape, ModelDescription, MuscleDescription, MuscleModel,
+};
 use super::{Body, Coordinate, JointAxis, JointTerm, Model, ModelError, Segment};
 use crate::actuation::PdActuator;
 use crate::contact::{ContactPair, PairMaterial, SurfaceMaterial};
 use crate::math::{CoordinateFunction, SimmSpline};
+use crate::muscle::metabolics::{DEFAULT_SLOW_TWITCH_RATIO, muscle_mass_kg};
+use crate::muscle::path::{Condition, MovingComponent, PathPoint};
+use crate::muscle::{
+    ActivationDynamics, ContractionModel, MillardMuscle, Muscle, MuscleParameters, MusclePath,
+    ThelenMuscle, Wang2012,
+};
 use crate::passive_forces::{CoordinateLimit, GeneralizedSpring};
 
 const GROUND: &str = "ground";
@@ -48,6 +56,7 @@ pub(super) fn compile(description: ModelDescription, origin: &str) -> Result<Mod
     let contact_pairs = compiler.contact_pairs(&structure)?;
     let (limits, springs) = compiler.passive_forces()?;
     let actuators = compiler.actuators()?;
+    let muscles = compiler.muscles(&structure)?;
     let root_body = description
         .joints
         .iter()
@@ -73,6 +82,7 @@ pub(super) fn compile(description: ModelDescription, origin: &str) -> Result<Mod
         limits,
         springs,
         actuators,
+        muscles,
         root_body,
         description,
     };
@@ -724,6 +734,218 @@ impl<'a> Compiler<'a> {
             });
         }
         Ok(actuators)
+    }
+}
+
+impl Compiler<'_> {
+    /// Muscles, present only in the muscle-driven actuation.
+    fn muscles(&self, structure: &Structure) -> Result<Vec<Muscle>, ModelError> {
+        let mut muscles = Vec::new();
+        if self.description.default_actuation != Actuation::Muscles {
+            return Ok(muscles);
+        }
+        for description in &self.description.muscles {
+            let context = format!("muscle '{}'", description.name);
+            if muscles.iter().any(|m: &Muscle| m.name == description.name) {
+                return Err(self.invalid(context, "defined twice"));
+            }
+            let parameters = MuscleParameters {
+                max_isometric_force_n: description.max_isometric_force_n,
+                optimal_fiber_length_m: description.optimal_fiber_length_m,
+                tendon_slack_length_m: description.tendon_slack_length_m,
+                pennation_angle_at_optimal_rad: description.pennation_angle_at_optimal_rad,
+                max_contraction_velocity_lopt_per_s: description
+                    .max_contraction_velocity_lopt_per_s,
+            };
+            let positive = [
+                parameters.max_isometric_force_n,
+                parameters.optimal_fiber_length_m,
+                parameters.tendon_slack_length_m,
+                parameters.max_contraction_velocity_lopt_per_s,
+            ];
+            if !positive.iter().all(|v| v.is_finite() && *v > 0.0) {
+                return Err(self.invalid(context, "max_isometric_force_n, optimal_fiber_length_m, tendon_slack_length_m and max_contraction_velocity_lopt_per_s must be > 0"));
+            }
+            if !(0.0..std::f64::consts::FRAC_PI_2)
+                .contains(&parameters.pennation_angle_at_optimal_rad)
+            {
+                return Err(self.invalid(
+                    context,
+                    "pennation_angle_at_optimal_rad must be in [0, π/2)",
+                ));
+            }
+            let property = |name: &str, default: f64| {
+                description.properties.get(name).copied().unwrap_or(default)
+            };
+            let contraction = match description.model {
+                MuscleModel::Millard2012Equilibrium => ContractionModel::Millard(
+                    MillardMuscle::new(parameters, &description.properties)
+                        .map_err(|e| self.invalid(context.clone(), e.to_string()))?,
+                ),
+                MuscleModel::Thelen2003 => ContractionModel::Thelen(
+                    ThelenMuscle::new(parameters, &description.properties)
+                        .map_err(|e| self.invalid(context.clone(), e.to_string()))?,
+                ),
+            };
+            let activation = ActivationDynamics {
+                activation_time_constant_s: description.activation_time_constant_s,
+                deactivation_time_constant_s: description.deactivation_time_constant_s,
+                minimum_activation: property("minimum_activation", 0.01),
+            };
+            if !(activation.activation_time_constant_s > 0.0
+                && activation.deactivation_time_constant_s > 0.0)
+            {
+                return Err(self.invalid(
+                    context,
+                    "activation and deactivation time constants must be > 0",
+                ));
+            }
+            let slow_twitch_ratio = property("slow_twitch_ratio", DEFAULT_SLOW_TWITCH_RATIO);
+            if !(0.0..=1.0).contains(&slow_twitch_ratio) {
+                return Err(self.invalid(
+                    context,
+                    format!("slow_twitch_ratio must be in [0, 1], got {slow_twitch_ratio}"),
+                ));
+            }
+            let path = self.muscle_path(&context, description, structure)?;
+            muscles.push(Muscle {
+                name: description.name.clone(),
+                activation,
+                contraction,
+                path,
+                metabolics: Wang2012 {
+                    mass_kg: muscle_mass_kg(
+                        parameters.max_isometric_force_n,
+                        parameters.optimal_fiber_length_m,
+                    ),
+                    slow_twitch_ratio,
+                },
+                default_activation: activation.clamp(property("default_activation", 0.05)),
+            });
+        }
+        Ok(muscles)
+    }
+
+    fn muscle_path(
+        &self,
+        context: &str,
+        description: &MuscleDescription,
+        structure: &Structure,
+    ) -> Result<MusclePath, ModelError> {
+        let mut points = Vec::new();
+        for point in &description.path {
+            let context = format!("{context} path point '{}'", point.name);
+            let body = structure
+                .bodies
+                .iter()
+                .position(|b| b.name == point.body)
+                .ok_or_else(|| {
+                    self.invalid(
+                        context.clone(),
+                        format!("body '{}' is not defined", point.body),
+                    )
+                })?;
+            if !point.location_m.iter().all(|v| v.is_finite()) {
+                return Err(self.invalid(context, "location_m must be finite"));
+            }
+            let mut location = Vector3::from(point.location_m);
+            let condition = match (&point.coordinate, point.active_range) {
+                (None, None) => Condition::Always,
+                (Some(name), Some(range)) => {
+                    let id = *self.coordinate_ids.get(name.as_str()).ok_or_else(|| {
+                        self.invalid(
+                            context.clone(),
+                            format!("coordinate '{name}' is not defined"),
+                        )
+                    })?;
+                    match self.coordinates[id].state_index {
+                        Some(coordinate) => Condition::InRange { coordinate, range },
+                        None if (range[0]..=range[1])
+                            .contains(&self.coordinates[id].default_value) =>
+                        {
+                            Condition::Always
+                        }
+                        None => continue,
+                    }
+                }
+                _ => {
+                    return Err(self.invalid(
+                        context,
+                        "a conditional point needs both 'coordinate' and 'active_range'",
+                    ));
+                }
+            };
+            let mut moving = Vec::new();
+            for (axis, function) in [&point.moving_x, &point.moving_y, &point.moving_z]
+                .into_iter()
+                .enumerate()
+            {
+                let Some(function) = function else { continue };
+                if function.coordinate.is_none() {
+                    location[axis] = function.constant.ok_or_else(|| {
+                        self.invalid(
+                            context.clone(),
+                            "a moving component needs a coordinate or a constant",
+                        )
+                    })?;
+                    continue;
+                }
+                let (coordinate, value) = self.point_function(&context, function)?;
+                match coordinate {
+                    Some((coordinate, function)) => moving.push(MovingComponent {
+                        axis,
+                        coordinate,
+                        function,
+                    }),
+                    None => location[axis] = value,
+                }
+            }
+            points.push(PathPoint::new(
+                point.name.clone(),
+                body,
+                &structure.bodies,
+                location,
+                moving,
+                condition,
+            ));
+        }
+        if points.len() < 2 {
+            return Err(self.invalid(context, "a path needs at least 2 points"));
+        }
+        Ok(MusclePath { points })
+    }
+
+    /// A moving point's component: (state index, function) of a free coordinate, or the value at
+    /// a locked one.
+    fn point_function(
+        &self,
+        context: &str,
+        axis: &AxisFunction,
+    ) -> Result<(Option<(usize, CoordinateFunction)>, f64), ModelError> {
+        let name = axis.coordinate.as_deref().unwrap_or("");
+        let id = *self
+            .coordinate_ids
+            .get(name)
+            .ok_or_else(|| self.invalid(context, format!("coordinate '{name}' is not defined")))?;
+        let function = match (&axis.spline, axis.linear) {
+            (Some(spline), None) => {
+                CoordinateFunction::Spline(self.splines.get(spline.as_str()).cloned().ok_or_else(
+                    || self.invalid(context, format!("spline '{spline}' is not defined")),
+                )?)
+            }
+            (None, linear) => {
+                let [slope, intercept] = linear.unwrap_or([1.0, 0.0]);
+                CoordinateFunction::Linear { slope, intercept }
+            }
+            (Some(_), Some(_)) => {
+                return Err(self.invalid(context, "give either 'linear' or 'spline', not both"));
+            }
+        };
+        let coordinate = &self.coordinates[id];
+        Ok(match coordinate.state_index {
+            Some(index) => (Some((index, function)), 0.0),
+            None => (None, function.eval(coordinate.default_value).value),
+        })
     }
 }
 

@@ -130,6 +130,7 @@ pub struct Model {
     pub(crate) limits: Vec<CoordinateLimit>,
     pub(crate) springs: Vec<GeneralizedSpring>,
     pub(crate) actuators: Vec<PdActuator>,
+    pub(crate) muscles: Vec<crate::muscle::Muscle>,
     pub(crate) root_body: usize,
 }
 
@@ -268,31 +269,66 @@ impl Model {
         &self.actuators
     }
 
-    /// Muscles read from the model file (their dynamics arrive with sim-core part 2).
-    pub fn muscles(&self) -> &[description::MuscleDescription] {
-        &self.description.muscles
+    /// Muscles of the active actuation (empty unless it is `muscles`); the controls of a step
+    /// after the PD targets are their excitations, in this order.
+    pub fn muscles(&self) -> &[crate::muscle::Muscle] {
+        &self.muscles
+    }
+
+    /// Index of the muscle called `name`.
+    pub fn muscle_index(&self, name: &str) -> Option<usize> {
+        self.muscles.iter().position(|m| m.name == name)
+    }
+
+    /// Names of the controls of a step: PD actuators (targets), then muscles (excitations).
+    pub fn control_names(&self) -> Vec<&str> {
+        self.actuators
+            .iter()
+            .map(|a| a.name.as_str())
+            .chain(self.muscles.iter().map(|m| m.name.as_str()))
+            .collect()
     }
 
     /// The default state: every free coordinate at its default value and speed, time 0.
     pub fn default_state(&self) -> crate::State {
-        let q = self
+        let q: Vec<f64> = self
             .free_coordinates
             .iter()
             .map(|&c| self.coordinates[c].default_value)
             .collect();
-        let qd = self
+        let qd: Vec<f64> = self
             .free_coordinates
             .iter()
             .map(|&c| self.coordinates[c].default_speed)
             .collect();
-        crate::State { time_s: 0.0, q, qd }
+        let activation: Vec<f64> = self.muscles.iter().map(|m| m.default_activation).collect();
+        let mut state = crate::State {
+            time_s: 0.0,
+            q,
+            qd,
+            activation,
+            fiber_length: vec![0.0; self.muscles.len()],
+        };
+        // A default state with an unbalanced fibre would start with a force transient; fibres in
+        // equilibrium with their tendons are what OpenSim's equilibrateMuscles gives. A muscle
+        // that cannot be balanced keeps its optimal fibre length.
+        let mut dynamics = crate::dynamics::Dynamics::new(self);
+        if dynamics.equilibrate_muscles(self, &mut state).is_err() {
+            for (length, muscle) in state.fiber_length.iter_mut().zip(&self.muscles) {
+                *length = muscle.contraction.parameters().optimal_fiber_length_m;
+            }
+        }
+        state
     }
 
-    /// Controls that hold the default pose: each PD actuator targets its coordinate's default.
+    /// Default controls (see [`Self::control_names`]): each PD actuator targets its
+    /// coordinate's default value; each muscle is excited at its default activation, so that
+    /// its activation stays where [`Self::default_state`] puts it.
     pub fn default_controls(&self) -> Vec<f64> {
         self.actuators
             .iter()
             .map(|a| self.coordinates[a.coordinate_id].default_value)
+            .chain(self.muscles.iter().map(|m| m.default_activation))
             .collect()
     }
 

@@ -64,26 +64,28 @@ pub fn run_python(args: &[&str]) -> String {
     String::from_utf8_lossy(&output.stdout).into_owned()
 }
 
-/// The `gait` binary built for these tests.
+/// The `gait` binary, built (once per test binary, cargo skips it when up to date) from the
+/// current sources with the profile of the tests, so a test never runs a stale binary.
 pub fn gait() -> PathBuf {
-    let target = std::env::var_os("CARGO_TARGET_DIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| repo_root().join("target"));
-    let profile = if cfg!(debug_assertions) {
-        "debug"
-    } else {
-        "release"
-    };
-    let path = target.join(profile).join("gait");
-    if !path.exists() {
-        let status = Command::new(env!("CARGO"))
-            .args(["build", "-p", "gait-cli"])
-            .current_dir(repo_root())
-            .status()
-            .expect("cargo runs");
-        assert!(status.success(), "building gait failed");
-    }
-    path
+    static BUILT: OnceLock<PathBuf> = OnceLock::new();
+    BUILT
+        .get_or_init(|| {
+            let target = std::env::var_os("CARGO_TARGET_DIR")
+                .map(PathBuf::from)
+                .unwrap_or_else(|| repo_root().join("target"));
+            let release = !cfg!(debug_assertions);
+            let mut build = Command::new(env!("CARGO"));
+            build.args(["build", "--quiet", "-p", "gait-cli"]);
+            if release {
+                build.arg("--release");
+            }
+            let status = build.current_dir(repo_root()).status().expect("cargo runs");
+            assert!(status.success(), "building gait failed");
+            target
+                .join(if release { "release" } else { "debug" })
+                .join("gait")
+        })
+        .clone()
 }
 
 /// OpenSim reference values (`scripts/opensim_reference.py`).
@@ -160,7 +162,16 @@ pub fn reference() -> &'static Reference {
         ]);
         let text =
             std::fs::read_to_string(dir.join("reference.json")).expect("reference.json written");
-        serde_json::from_str(&text).expect("reference.json parses")
+        let mut reference: Reference = serde_json::from_str(&text).expect("reference.json parses");
+        // Paths of files the script wrote are relative to its output folder.
+        for entry in reference.models.values_mut() {
+            for path in [&mut entry.path, &mut entry.path_v4] {
+                if std::path::Path::new(path.as_str()).is_relative() {
+                    *path = dir.join(path.as_str()).display().to_string();
+                }
+            }
+        }
+        reference
     })
 }
 
@@ -168,4 +179,117 @@ pub fn reference() -> &'static Reference {
 pub fn osim_rl_models() -> PathBuf {
     reference();
     cache_dir().join("opensim-reference/osim-rl/osim-rl-3.0.11/osim/models")
+}
+
+/// OpenSim muscle reference values (`scripts/opensim_muscle_reference.py`).
+#[derive(Debug, Deserialize)]
+pub struct MuscleReference {
+    pub excitation: f64,
+    pub models: BTreeMap<String, MuscleModelReference>,
+}
+
+#[derive(Debug, Deserialize)]
+pub struct MuscleModelReference {
+    pub path: String,
+    pub geometry: Vec<GeometryPose>,
+    #[serde(default)]
+    pub millard: Option<ContractionReference>,
+    pub forward: ForwardReference,
+}
+
+#[derive(Debug, Deserialize)]
+pub struct GeometryPose {
+    pub q: BTreeMap<String, f64>,
+    pub u: BTreeMap<String, f64>,
+    pub muscles: BTreeMap<String, MuscleGeometry>,
+}
+
+#[derive(Debug, Deserialize)]
+pub struct MuscleGeometry {
+    pub length: f64,
+    pub lengthening_speed: f64,
+    pub moment_arms: BTreeMap<String, f64>,
+}
+
+#[derive(Debug, Deserialize)]
+pub struct ContractionReference {
+    pub properties: BTreeMap<String, BTreeMap<String, f64>>,
+    pub states: Vec<ContractionState>,
+    pub equilibrium: Vec<EquilibriumState>,
+}
+
+#[derive(Debug, Deserialize)]
+pub struct ContractionState {
+    pub muscles: BTreeMap<String, MuscleSampleReference>,
+}
+
+#[derive(Debug, Deserialize)]
+pub struct MuscleSampleReference {
+    pub activation: f64,
+    pub fiber_length_state: f64,
+    pub path_length: f64,
+    pub lengthening_speed: f64,
+    pub fiber_length: f64,
+    pub fiber_velocity: f64,
+    pub tendon_force: f64,
+    pub fiber_force: f64,
+    pub active_fiber_force: f64,
+    pub passive_fiber_force: f64,
+    pub pennation_angle: f64,
+}
+
+#[derive(Debug, Deserialize)]
+pub struct EquilibriumState {
+    pub activation: BTreeMap<String, f64>,
+    pub fiber_length: BTreeMap<String, f64>,
+    /// Per muscle: path length (m) and lengthening speed (m/s).
+    pub path: BTreeMap<String, [f64; 2]>,
+}
+
+#[derive(Debug, Deserialize)]
+pub struct ForwardReference {
+    pub times: Vec<f64>,
+    pub q: BTreeMap<String, Vec<f64>>,
+    pub activation: BTreeMap<String, Vec<f64>>,
+    pub fiber_length: BTreeMap<String, Vec<f64>>,
+    pub init: ForwardInit,
+    pub convergence: ForwardConvergence,
+}
+
+#[derive(Debug, Deserialize)]
+pub struct ForwardInit {
+    pub q: BTreeMap<String, f64>,
+    pub u: BTreeMap<String, f64>,
+    pub activation: BTreeMap<String, f64>,
+    pub fiber_length: BTreeMap<String, f64>,
+}
+
+#[derive(Debug, Deserialize)]
+pub struct ForwardConvergence {
+    pub q: f64,
+    pub activation: f64,
+}
+
+/// The muscle reference, computed on first use and cached.
+pub fn muscle_reference() -> &'static MuscleReference {
+    static REFERENCE: OnceLock<MuscleReference> = OnceLock::new();
+    REFERENCE.get_or_init(|| {
+        let dir = cache_dir().join("opensim-reference");
+        let dir_arg = dir.display().to_string();
+        run_python(&[
+            "scripts/opensim_muscle_reference.py",
+            "--out",
+            &dir_arg,
+            "--if-stale",
+        ]);
+        let text = std::fs::read_to_string(dir.join("muscles.json")).expect("muscles.json written");
+        let mut reference: MuscleReference =
+            serde_json::from_str(&text).expect("muscles.json parses");
+        for entry in reference.models.values_mut() {
+            if std::path::Path::new(entry.path.as_str()).is_relative() {
+                entry.path = dir.join(entry.path.as_str()).display().to_string();
+            }
+        }
+        reference
+    })
 }
