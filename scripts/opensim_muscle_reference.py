@@ -9,7 +9,9 @@ gait9dof18musc_pros_20180507.osim (Thelen2003Muscle), this writes OUT/muscles.js
 * millard (Human0914 only): at seeded random poses, speeds, activations and fibre lengths (the
   equilibrium fibre length times a random factor in [0.9, 1.1]), each muscle's fibre velocity,
   tendon, fibre, active and passive fibre force, pennation and multipliers, and for some states
-  the equilibrium fibre length OpenSim's equilibrateMuscles computes;
+  the equilibrium fibre length OpenSim's equilibrateMuscles computes; the same samples with
+  every muscle's tendon rigid (millard_rigid_tendon) and without fibre damping
+  (millard_undamped, OpenSim's other formulation);
 * forward: a 0.3 s simulation from SCONE's InitStateGait10.sto with every excitation held at
   0.05 (activations from the file where it names the muscle, fibre lengths from
   equilibrateMuscles at the start), RungeKuttaMerson at accuracy 1e-5, sampled at 100 Hz:
@@ -86,6 +88,25 @@ def muscle_properties(m):
     return props
 
 
+def muscle_sample(m, state):
+    """What OpenSim reports of muscle `m` at a state realized to dynamics."""
+    return {
+        "activation": m.getActivation(state),
+        "path_length": m.getLength(state),
+        "lengthening_speed": m.getLengtheningSpeed(state),
+        "fiber_length": m.getFiberLength(state),
+        "fiber_velocity": m.getFiberVelocity(state),
+        "tendon_force": m.getTendonForce(state),
+        "fiber_force": m.getFiberForce(state),
+        "active_fiber_force": m.getActiveFiberForce(state),
+        "passive_fiber_force": m.getPassiveFiberForce(state),
+        "pennation_angle": m.getPennationAngle(state),
+        "tendon_length": m.getTendonLength(state),
+        "active_force_length_multiplier": m.getActiveForceLengthMultiplier(state),
+        "force_velocity_multiplier": m.getForceVelocityMultiplier(state),
+    }
+
+
 def contraction(path, rng):
     model, state = base.load(path)
     out = {"properties": {m.getName(): muscle_properties(m) for m in muscles(model)}, "states": [], "equilibrium": []}
@@ -112,22 +133,45 @@ def contraction(path, rng):
         model.realizeDynamics(state)
         record = {"q": q, "u": u, "muscles": {}}
         for m in muscles(model):
-            record["muscles"][m.getName()] = {
-                "activation": m.getActivation(state),
-                "fiber_length_state": m.getStateVariableValue(state, "fiber_length"),
-                "path_length": m.getLength(state),
-                "lengthening_speed": m.getLengtheningSpeed(state),
-                "fiber_length": m.getFiberLength(state),
-                "fiber_velocity": m.getFiberVelocity(state),
-                "tendon_force": m.getTendonForce(state),
-                "fiber_force": m.getFiberForce(state),
-                "active_fiber_force": m.getActiveFiberForce(state),
-                "passive_fiber_force": m.getPassiveFiberForce(state),
-                "pennation_angle": m.getPennationAngle(state),
-                "tendon_length": m.getTendonLength(state),
-                "active_force_length_multiplier": m.getActiveForceLengthMultiplier(state),
-                "force_velocity_multiplier": m.getForceVelocityMultiplier(state),
-            }
+            record["muscles"][m.getName()] = dict(
+                muscle_sample(m, state), fiber_length_state=m.getStateVariableValue(state, "fiber_length"))
+        out["states"].append(record)
+    return out
+
+
+def variant_states(path, rng, configure, fiber_state):
+    """CONTRACTION_STATES states of Human0914 with every Millard muscle changed by
+    `configure(muscle)` before initSystem (rigid tendon, or no fibre damping): random poses,
+    speeds and activations; with `fiber_state`, the fibre length state at 0.9–1.1 times its
+    equilibrium. Returns the muscles' properties and samples like `contraction`."""
+    model = osim.Model(str(path))
+    for m in muscles(model):
+        configure(osim.Millard2012EquilibriumMuscle.safeDownCast(m))
+    state = model.initSystem()
+    out = {"properties": {m.getName(): muscle_properties(m) for m in muscles(model)}, "states": [],
+           "skipped_without_equilibrium": 0}
+    while len(out["states"]) < CONTRACTION_STATES:
+        q, u = base.random_pose(rng, model, state, gait_like=True)
+        q["pelvis_ty"] = 1.5
+        base.set_state(model, state, q, u)
+        for m in muscles(model):
+            m.setActivation(state, float(rng.uniform(0.02, 1.0)))
+        if fiber_state:
+            try:
+                model.equilibrateMuscles(state)
+            except RuntimeError:
+                # The undamped formulation has no equilibrium for some random states; OpenSim
+                # gives up on those, and so does this sample.
+                out["skipped_without_equilibrium"] += 1
+                continue
+            for m in muscles(model):
+                millard = osim.Millard2012EquilibriumMuscle.safeDownCast(m)
+                millard.setFiberLength(state, m.getFiberLength(state) * float(rng.uniform(0.9, 1.1)))
+        model.realizeDynamics(state)
+        record = {"muscles": {}}
+        for m in muscles(model):
+            record["muscles"][m.getName()] = dict(
+                muscle_sample(m, state), fiber_length_state=m.getFiberLength(state))
         out["states"].append(record)
     return out
 
@@ -229,6 +273,10 @@ def main():
         entry["geometry"] = geometry(path, rng)
         if label == "Human0914":
             entry["millard"] = contraction(path, rng)
+            entry["millard_rigid_tendon"] = variant_states(
+                path, rng, lambda m: m.set_ignore_tendon_compliance(True), fiber_state=False)
+            entry["millard_undamped"] = variant_states(
+                path, rng, lambda m: m.setFiberDamping(0.0), fiber_state=True)
         entry["forward"] = forward_with_convergence(path)
         result["models"][label] = entry
     tmp = target.with_suffix(".tmp")

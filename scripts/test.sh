@@ -10,5 +10,8 @@ cargo clippy --workspace --all-targets -- -D warnings
 RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --quiet
 cargo test --workspace --all-targets
 cargo test --workspace --doc
-# Again, printing the worst cases of the OpenSim agreement (compiled and cached: seconds).
-cargo test -p gait-integration-tests --test opensim_agreement -- --show-output --test-threads 1
+# Again, printing the worst cases of the OpenSim agreement and the analyses (compiled and cached:
+# seconds).
+for check in opensim_agreement opensim_muscles opensim_thelen opensim_muscle_curves default_muscles analysis; do
+  cargo test -p gait-integration-tests --test "$check" -- --show-output --test-threads 1
+done

@@ -1,8 +1,12 @@
 //! `gait`: the user-facing command of gait-rl.
 //!
-//! Today it inspects models, runs forward simulations for people and for outside checks, and
-//! benchmarks the simulator; training and evaluation join it with the distributed service.
+//! Today it inspects models, runs forward simulations (torque- or muscle-driven) for people and
+//! for outside checks, analyses motions (inverse dynamics, static optimisation) and benchmarks
+//! the simulator; training and evaluation join it with the distributed service.
 
+mod analyze;
+mod columns;
+mod energy;
 mod inspect;
 mod simulate;
 
@@ -27,11 +31,92 @@ enum Command {
     /// Inspect models.
     #[command(subcommand)]
     Model(ModelCommand),
-    /// Run a forward simulation and write the motion as an OpenSim .sto (or .csv).
+    /// Run a forward simulation and write the motion as an OpenSim .sto (or .csv); with muscles,
+    /// also print each muscle's mean metabolic rate in its four parts.
     Sim(SimArgs),
     /// Benchmarks.
     #[command(subcommand)]
     Bench(BenchCommand),
+    /// Analyse a recorded or simulated motion: inverse dynamics, static optimisation.
+    #[command(subcommand)]
+    Analyze(AnalyzeCommand),
+}
+
+#[derive(Subcommand)]
+enum AnalyzeCommand {
+    /// Joint moments of a motion (.mot/.sto/.csv) with the model's foot contact; writes an
+    /// OpenSim-style .sto of `<coordinate>_moment` (N·m), `<coordinate>_force` (N) and the ground
+    /// forces.
+    InverseDynamics(InverseDynamicsArgs),
+    /// Muscle activations reproducing the inverse-dynamics moments (min Σ aᵖ, 0 ≤ a ≤ 1, with
+    /// reserve actuators); writes `<muscle>` activation columns as OpenSim's
+    /// `_StaticOptimization_activation.sto`.
+    StaticOptimization(StaticOptimizationArgs),
+}
+
+/// The motion to analyse and how its kinematics are prepared.
+#[derive(Args)]
+struct AnalysisArgs {
+    /// Model: an OpenSim .osim file, a gait-rl .toml file, or a built-in name.
+    #[arg(long, default_value = "default")]
+    model: String,
+    /// Motion: OpenSim .mot/.sto (degrees when `inDegrees=yes`) or CSV, one column per free
+    /// coordinate of the model.
+    #[arg(long)]
+    motion: PathBuf,
+    /// Zero-lag 4th-order Butterworth cutoff applied to the coordinates before differentiating,
+    /// Hz.
+    #[arg(long, default_value_t = 6.0)]
+    filter_hz: f64,
+    /// Do not filter the coordinates.
+    #[arg(long, conflicts_with = "filter_hz")]
+    no_filter: bool,
+    /// Treadmill belt speed, m/s: adds v·t to pelvis_tx so the stance feet stand still.
+    #[arg(long)]
+    treadmill_speed: Option<f64>,
+    /// Where the foot–ground forces come from.
+    #[arg(long, value_enum, default_value_t = ContactArg::WholeBody)]
+    contact: ContactArg,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum ContactArg {
+    /// Whole-body ground force (zero pelvis translation residuals), shared among the feet and
+    /// spheres the contact model says support the body.
+    WholeBody,
+    /// The contact model's Hunt–Crossley forces at the recorded kinematics, as a forward
+    /// simulation would apply them.
+    ContactLaw,
+}
+
+#[derive(Args)]
+struct InverseDynamicsArgs {
+    #[command(flatten)]
+    analysis: AnalysisArgs,
+    /// Output .sto (or .csv).
+    #[arg(long)]
+    out: PathBuf,
+}
+
+#[derive(Args)]
+struct StaticOptimizationArgs {
+    #[command(flatten)]
+    analysis: AnalysisArgs,
+    /// Output of the activations, .sto (or .csv).
+    #[arg(long)]
+    out: PathBuf,
+    /// Also write muscle forces (N) and reserve actuators (`<coordinate>_reserve`, N·m) here.
+    #[arg(long)]
+    forces: Option<PathBuf>,
+    /// Exponent p of the effort Σ aᵖ (> 1).
+    #[arg(long, default_value_t = 2.0)]
+    exponent: f64,
+    /// Optimal force of the reserve actuators, N·m (their cost is (r/r_opt)²).
+    #[arg(long, default_value_t = 1.0)]
+    reserve_optimal_force: f64,
+    /// Bound activations below by each muscle's minimum activation instead of 0.
+    #[arg(long)]
+    minimum_activation: bool,
 }
 
 #[derive(Subcommand)]
@@ -128,12 +213,16 @@ struct SimArgs {
     /// Simulated duration, s.
     #[arg(long)]
     duration: f64,
-    /// Output file (.sto, or .csv).
+    /// Output file (.sto, or .csv): time, coordinates, speeds, and each muscle's activation and
+    /// fibre length.
     #[arg(long)]
     out: PathBuf,
     /// Also write every per-step output (accelerations, body and COM positions and velocities,
     /// absolute and relative to the pelvis, contact wrenches, limit forces, actuator torques and
-    /// powers) to this .csv or .sto file.
+    /// powers; per muscle excitation, activation, path length and speed, fibre length and
+    /// velocity, pennation, tendon length and force, active and passive fibre force, moment
+    /// arms and the four Wang 2012 metabolic rates; muscle moments per coordinate and the
+    /// whole-body metabolic rate) to this .csv or .sto file.
     #[arg(long)]
     outputs: Option<PathBuf>,
     #[command(flatten)]
@@ -150,6 +239,12 @@ fn main() -> ExitCode {
         }
         Command::Sim(args) => simulate::run(&args),
         Command::Bench(BenchCommand::Sim(args)) => simulate::bench(&args),
+        Command::Analyze(AnalyzeCommand::InverseDynamics(args)) => {
+            analyze::inverse_dynamics_command(&args)
+        }
+        Command::Analyze(AnalyzeCommand::StaticOptimization(args)) => {
+            analyze::static_optimization_command(&args)
+        }
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -8,6 +8,8 @@ use anyhow::{Context, bail};
 use sim_core::state_file::{ControlSchedule, state_from_table};
 use sim_core::{Actuation, IntegrationParameters, Integrator, Model, Simulator, State, Table};
 
+use crate::columns;
+use crate::energy::EnergyLedger;
 use crate::{BenchSimArgs, IntegrationArgs, IntegratorArg, ModelArgs, SimArgs};
 
 fn load_model(args: &ModelArgs) -> anyhow::Result<Model> {
@@ -123,122 +125,6 @@ fn control_schedule(model: &Model, controls: Option<&str>) -> anyhow::Result<Con
     Ok(read.schedule)
 }
 
-/// Output columns: time, every coordinate value, every coordinate speed.
-fn output_labels(model: &Model) -> Vec<String> {
-    let mut labels = vec!["time".to_string()];
-    labels.extend(model.coordinates().iter().map(|c| c.name.clone()));
-    labels.extend(
-        model
-            .coordinates()
-            .iter()
-            .map(|c| format!("{}_speed", c.name)),
-    );
-    labels
-}
-
-fn output_row(model: &Model, state: &State) -> Vec<f64> {
-    let mut row = vec![state.time_s];
-    row.extend(
-        model
-            .coordinates()
-            .iter()
-            .map(|c| c.state_index.map_or(c.default_value, |i| state.q[i])),
-    );
-    row.extend(
-        model
-            .coordinates()
-            .iter()
-            .map(|c| c.state_index.map_or(0.0, |i| state.qd[i])),
-    );
-    row
-}
-
-/// Column labels of `--outputs`, SI units in the names.
-fn outputs_labels(model: &Model) -> Vec<String> {
-    let mut labels = vec!["time".to_string()];
-    labels.extend(
-        (0..model.dof()).map(|i| format!("{}_acceleration", model.free_coordinate(i).name)),
-    );
-    let root = &model.root_body().name;
-    let mut point = |name: &str| {
-        for (frame, suffix) in [("", ""), ("_rel", root.as_str())] {
-            let tag = if frame.is_empty() {
-                String::new()
-            } else {
-                format!("_rel_{suffix}")
-            };
-            for axis in ["x", "y", "z"] {
-                labels.push(format!("{name}{tag}_pos_{axis}_m"));
-            }
-            for axis in ["x", "y"] {
-                labels.push(format!("{name}{tag}_vel_{axis}_m_per_s"));
-            }
-        }
-    };
-    for body in model.bodies() {
-        point(&body.name);
-        point(&format!("{}_com", body.name));
-    }
-    point("com");
-    for pair in model.contact_pairs() {
-        let s = &pair.sphere_name;
-        labels.extend([
-            format!("{s}_depth_m"),
-            format!("{s}_force_x_n"),
-            format!("{s}_force_y_n"),
-            format!("{s}_torque_z_n_m"),
-        ]);
-    }
-    labels.extend(
-        model
-            .coordinate_limits()
-            .iter()
-            .map(|l| format!("{}_n_m", l.name)),
-    );
-    for a in model.actuators() {
-        labels.extend([
-            format!("{}_torque_n_m", a.name),
-            format!("{}_power_w", a.name),
-        ]);
-    }
-    labels
-}
-
-fn outputs_row(out: &sim_core::Outputs) -> Vec<f64> {
-    let mut row = vec![out.time_s];
-    row.extend(&out.qdd);
-    let mut point = |p: &sim_core::kinematics::PointKinematics| {
-        let relative = out.relative_to_root(p);
-        for q in [p, &relative] {
-            row.extend([
-                q.position.x,
-                q.position.y,
-                q.position.z,
-                q.velocity.x,
-                q.velocity.y,
-            ]);
-        }
-    };
-    for body in &out.bodies {
-        point(&body.origin);
-        point(&body.mass_center);
-    }
-    point(&out.center_of_mass);
-    for c in &out.contacts {
-        row.extend([
-            c.depth_m,
-            c.force_n.x,
-            c.force_n.y,
-            c.torque_about_body_origin_n_m,
-        ]);
-    }
-    row.extend(&out.coordinate_limit_forces);
-    for (tau, power) in out.actuator_torques_n_m.iter().zip(&out.actuator_powers_w) {
-        row.extend([*tau, *power]);
-    }
-    row
-}
-
 pub fn run(args: &SimArgs) -> anyhow::Result<()> {
     if !(args.duration.is_finite() && args.duration > 0.0) {
         bail!(
@@ -253,11 +139,11 @@ pub fn run(args: &SimArgs) -> anyhow::Result<()> {
     let mut simulator = Simulator::with_parameters(model.clone(), parameters);
     let mut table = Table::new(
         &format!("gait sim: {}", model.name()),
-        output_labels(&model),
+        columns::state_labels(&model),
     );
     let mut outputs = Table::new(
         &format!("gait sim outputs: {}", model.name()),
-        outputs_labels(&model),
+        columns::outputs_labels(&model),
     );
     let mut controls = vec![0.0; model.control_names().len()];
     let control_dt = args.integration.control_dt;
@@ -273,11 +159,19 @@ pub fn run(args: &SimArgs) -> anyhow::Result<()> {
         }
         Ok(())
     };
-    table.push_row(output_row(&model, &state));
+    let mut energy = EnergyLedger::new(&model);
+    let muscles = !model.muscles().is_empty();
+    table.push_row(columns::state_row(&model, &state));
     for k in 0..=steps {
         schedule.at(state.time_s, &mut controls);
-        if args.outputs.is_some() {
-            outputs.push_row(outputs_row(&simulator.outputs(&state, &controls)?));
+        if args.outputs.is_some() || muscles {
+            let out = simulator.outputs(&state, &controls)?;
+            if args.outputs.is_some() {
+                outputs.push_row(columns::outputs_row(&out));
+            }
+            if k < steps {
+                energy.add(&out, control_dt);
+            }
         }
         if k == steps {
             break;
@@ -294,7 +188,7 @@ pub fn run(args: &SimArgs) -> anyhow::Result<()> {
             });
         }
         state.time_s = (k + 1) as f64 * control_dt;
-        table.push_row(output_row(&model, &state));
+        table.push_row(columns::state_row(&model, &state));
     }
     write_all(&table, &outputs)?;
     if let Some(path) = &args.outputs {
@@ -311,6 +205,7 @@ pub fn run(args: &SimArgs) -> anyhow::Result<()> {
         args.duration,
         (1.0 / control_dt).round()
     );
+    print!("{}", energy.report(control_dt));
     Ok(())
 }
 

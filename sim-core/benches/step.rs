@@ -1,6 +1,8 @@
 //! Criterion benches of the simulator step, grouped by regime: flight (no contact) vs stance
 //! (feet loaded); passive, PD torque-driven and muscle-driven (14 Millard muscles); one 10 ms
-//! control step (ten 1 ms ROS2 steps) and one evaluation of the equations of motion.
+//! control step (ten 1 ms steps of the default linearly implicit Euler) and one evaluation of
+//! the equations of motion; and the muscle parts: the 14 muscles' paths, contraction and forces
+//! alone, one Millard contraction and one curve evaluation.
 
 use std::sync::Arc;
 
@@ -9,7 +11,7 @@ use sim_core::dynamics::{Dynamics, ForceSelection};
 use sim_core::{Actuation, Model, State};
 
 fn stance_state(model: &Model) -> State {
-    // The SCONE gait initial state: heel of the right foot and toes of the left loaded.
+    // The default pose stands on both feet.
     model.default_state()
 }
 
@@ -60,6 +62,53 @@ fn benches(c: &mut Criterion) {
             })
         });
     }
+    group.finish();
+
+    let model = &variants[2].1;
+    let mut group = c.benchmark_group("muscles");
+    let controls = model.default_controls();
+    let mut dynamics = Dynamics::new(model);
+    let state = stance_state(model);
+    let only_muscles = ForceSelection {
+        contact: false,
+        passive: false,
+        actuators: false,
+        muscles: true,
+    };
+    group.bench_function("kinematics_and_14_muscles", |b| {
+        b.iter(|| {
+            dynamics.assemble(model, &state.view(), &controls, only_muscles);
+            dynamics.generalized_forces()[0]
+        })
+    });
+    dynamics.assemble(model, &state.view(), &controls, only_muscles);
+    let m = model.muscle_index("soleus_r").unwrap();
+    let (sample, muscle) = (dynamics.muscles[m], &model.muscles()[m]);
+    group.bench_function("millard_contraction_soleus", |b| {
+        b.iter(|| {
+            muscle
+                .contraction
+                .contraction_from_guess(
+                    sample.activation,
+                    state.fiber_length[m],
+                    sample.path,
+                    sample.contraction.normalized_fiber_velocity,
+                )
+                .0
+                .tendon_force_n
+        })
+    });
+    let curves = sim_core::muscle::curves::MillardCurves::new(
+        &sim_core::muscle::curves::MillardCurveParameters::default(),
+    )
+    .unwrap();
+    group.bench_function("tendon_force_length_curve", |b| {
+        let mut x = 1.0;
+        b.iter(|| {
+            x = if x > 1.04 { 1.0 } else { x + 1e-4 };
+            curves.tendon_force_length.value_and_slope(x).0
+        })
+    });
     group.finish();
 }
 

@@ -6,7 +6,9 @@
 //! then `M q̈ = h` is solved by Cholesky factorisation. Each segment only touches the
 //! coordinates on its path to ground, so the cost is O(Σ path²) with no allocation.
 
-use nalgebra::{Cholesky, DMatrix, DVector, Dyn, Vector2};
+use nalgebra::{DMatrix, DVector, Vector2};
+
+use crate::math::CholeskyFactor;
 
 use crate::kinematics::{Kinematics, perp};
 use crate::model::Model;
@@ -108,6 +110,7 @@ pub struct Dynamics {
     mass: DMatrix<f64>,
     forces: DVector<f64>,
     accelerations: DVector<f64>,
+    factor: CholeskyFactor,
     composites: Vec<Composite>,
     damping: DMatrix<f64>,
     with_damping: bool,
@@ -133,6 +136,7 @@ impl Dynamics {
             mass: DMatrix::zeros(n, n),
             forces: DVector::zeros(n),
             accelerations: DVector::zeros(n),
+            factor: CholeskyFactor::new(n),
             composites: vec![Composite::default(); model.segments.len()],
             damping: DMatrix::zeros(n, n),
             with_damping: false,
@@ -494,15 +498,12 @@ impl Dynamics {
     }
 
     fn solve(&mut self) -> Result<&[f64], SingularMassMatrix> {
-        let n = self.mass.nrows();
-        let matrix = std::mem::replace(&mut self.mass, DMatrix::zeros(0, 0));
-        let Some(cholesky) = Cholesky::<f64, Dyn>::new(matrix) else {
-            self.mass = DMatrix::zeros(n, n);
+        if !self.factor.factor(&self.mass) {
             return Err(SingularMassMatrix);
-        };
+        }
         self.accelerations.copy_from(&self.forces);
-        cholesky.solve_mut(&mut self.accelerations);
-        self.mass = cholesky.unpack_dirty();
+        self.factor
+            .solve_in_place(self.accelerations.as_mut_slice());
         Ok(self.accelerations.as_slice())
     }
 }

@@ -33,5 +33,5 @@ pub mod storage;
 
 pub use integrator::{IntegrationParameters, Integrator};
 pub use model::{Actuation, Model, ModelDescription, ModelError, Variant};
-pub use simulator::{Outputs, Simulator, State, StepError};
+pub use simulator::{MuscleOutput, Outputs, Simulator, State, StepError};
 pub use storage::{Table, TableError};

@@ -8,7 +8,10 @@ use thiserror::Error;
 use crate::dynamics::{Dynamics, ForceSelection, SingularMassMatrix, StateView};
 use crate::integrator::{IntegrationParameters, Integrator};
 use crate::kinematics::PointKinematics;
+use crate::math::CholeskyFactor;
 use crate::model::Model;
+use crate::muscle::metabolics::BASAL_W_PER_KG;
+use crate::muscle::{Contraction, MetabolicRate, PathMotion};
 
 /// Simulation state: time, the free coordinates with their speeds (state order of
 /// [`Model::free_coordinate`]; rad, m, rad/s, m/s) and the muscle states (order of
@@ -116,7 +119,8 @@ pub struct Simulator {
 #[derive(Debug, Clone)]
 struct Rosenbrock {
     mass: DMatrix<f64>,
-    iteration: DMatrix<f64>,
+    /// Cholesky factor of M − c·D.
+    factor: CholeskyFactor,
     k1: Vec<f64>,
     k2: Vec<f64>,
     velocity: DVector<f64>,
@@ -217,7 +221,7 @@ impl Simulator {
             sum: vec![0.0; size],
             rosenbrock: Rosenbrock {
                 mass: DMatrix::zeros(n, n),
-                iteration: DMatrix::zeros(n, n),
+                factor: CholeskyFactor::new(n),
                 k1: vec![0.0; size],
                 k2: vec![0.0; size],
                 velocity: DVector::zeros(n),
@@ -316,15 +320,10 @@ impl Simulator {
                 got: controls.len(),
             });
         }
-        if let Some((name, &value)) = model
-            .control_names()
-            .into_iter()
-            .zip(controls)
-            .find(|(_, c)| !c.is_finite())
-        {
+        if let Some(i) = controls.iter().position(|c| !c.is_finite()) {
             return Err(StepError::InvalidControl {
-                actuator: name.to_string(),
-                value,
+                actuator: model.control_names()[i].to_string(),
+                value: controls[i],
             });
         }
         if state.q.len() != model.dof() || state.qd.len() != model.dof() {
@@ -455,11 +454,7 @@ impl Simulator {
     }
 
     /// Linearizes at y, fills the diagonal muscle-state slopes and factors M − c·D.
-    fn linearize_and_factor(
-        &mut self,
-        controls: &[f64],
-        c: f64,
-    ) -> Result<nalgebra::Cholesky<f64, nalgebra::Dyn>, SingularMassMatrix> {
+    fn linearize_and_factor(&mut self, controls: &[f64], c: f64) -> Result<(), SingularMassMatrix> {
         let model = &self.model;
         let layout = Layout::of(model);
         let (n, m) = (layout.dof, layout.muscles);
@@ -495,32 +490,26 @@ impl Simulator {
             self.dynamics.mass().as_slice(),
             self.dynamics.damping().as_slice(),
         );
-        for ((w, m), d) in ws
-            .iteration
-            .as_mut_slice()
-            .iter_mut()
-            .zip(mass)
-            .zip(damping)
+        let size = layout.dof;
+        if ws
+            .factor
+            .factor_with(|i, j| mass[i + j * size] - c * damping[i + j * size])
         {
-            *w = m - c * d;
+            Ok(())
+        } else {
+            Err(SingularMassMatrix)
         }
-        let matrix = std::mem::replace(&mut ws.iteration, DMatrix::zeros(0, 0));
-        nalgebra::Cholesky::new(matrix).ok_or_else(|| {
-            ws.iteration = DMatrix::zeros(n, n);
-            SingularMassMatrix
-        })
     }
 
     /// One linearly implicit Euler step (MuJoCo's "implicitfast" scheme extended to the muscle
     /// states): (M − hD)·Δq̇ = h·h(q, q̇), q̇ ← q̇ + Δq̇, q ← q + h·q̇ (semi-implicit in position);
     /// each muscle state x ← x + h·ẋ/(1 − h·∂ẋ/∂x). One evaluation per step.
     fn implicit_euler_step(&mut self, controls: &[f64], h: f64) -> Result<(), SingularMassMatrix> {
-        let factor = self.linearize_and_factor(controls, h)?;
+        self.linearize_and_factor(controls, h)?;
         let n = self.model.dof();
         let ws = &mut self.rosenbrock;
         ws.velocity.copy_from(self.dynamics.generalized_forces());
-        factor.solve_mut(&mut ws.velocity);
-        ws.iteration = factor.unpack_dirty();
+        ws.factor.solve_in_place(ws.velocity.as_mut_slice());
         for i in 0..n {
             self.y[n + i] += h * ws.velocity[i];
             self.y[i] += h * self.y[n + i];
@@ -547,14 +536,14 @@ impl Simulator {
     /// muscle state divides by 1 − γh·J.
     fn ros2_step(&mut self, controls: &[f64], h: f64) -> Result<(), SingularMassMatrix> {
         const GAMMA: f64 = 1.0 + std::f64::consts::FRAC_1_SQRT_2;
-        let factor = self.linearize_and_factor(controls, GAMMA * h)?;
+        self.linearize_and_factor(controls, GAMMA * h)?;
         let model = &self.model;
         let (n, m) = (model.dof(), model.muscles.len());
         let ws = &mut self.rosenbrock;
         // The second evaluation overwrites the dynamics' mass matrix; k₂ needs Mₙ.
         ws.mass.copy_from(self.dynamics.mass());
         ws.velocity.copy_from(self.dynamics.generalized_forces());
-        factor.solve_mut(&mut ws.velocity);
+        ws.factor.solve_in_place(ws.velocity.as_mut_slice());
         for i in 0..n {
             ws.k1[n + i] = ws.velocity[i];
             ws.k1[i] = self.y[n + i] + GAMMA * h * ws.velocity[i];
@@ -571,23 +560,19 @@ impl Simulator {
         for i in 0..self.y.len() {
             self.stage[i] = self.y[i] + h * ws.k1[i];
         }
-        if let Err(e) = derivative(
+        derivative(
             model,
             &mut self.dynamics,
             self.forces,
             &self.stage,
             controls,
             &mut self.slope,
-        ) {
-            ws.iteration = factor.unpack_dirty();
-            return Err(e);
-        }
+        )?;
         for i in 0..n {
             ws.velocity[i] = self.slope[n + i] - 2.0 * ws.k1[n + i];
         }
         ws.mass.mul_to(&ws.velocity, &mut ws.rhs);
-        factor.solve_mut(&mut ws.rhs);
-        ws.iteration = factor.unpack_dirty();
+        ws.factor.solve_in_place(ws.rhs.as_mut_slice());
         for i in 0..n {
             ws.k2[n + i] = ws.rhs[i];
             ws.k2[i] = self.slope[i] - 2.0 * ws.k1[i] + GAMMA * h * ws.rhs[i];
@@ -654,6 +639,33 @@ impl Simulator {
             .zip(&self.dynamics.actuator_torques)
             .map(|(a, tau)| tau * state.qd[a.coordinate])
             .collect();
+        let mut muscle_moments_n_m = vec![0.0; model.dof()];
+        let muscles = if self.forces.muscles {
+            (0..model.muscles.len())
+                .map(|m| {
+                    let sample = &self.dynamics.muscles[m];
+                    let mut moment_arms_m = vec![0.0; model.dof()];
+                    self.dynamics.moment_arms(&model, m, &mut moment_arms_m);
+                    for (moment, arm) in muscle_moments_n_m.iter_mut().zip(&moment_arms_m) {
+                        *moment += arm * sample.contraction.tendon_force_n;
+                    }
+                    MuscleOutput {
+                        excitation: sample.excitation,
+                        activation: sample.activation,
+                        path: sample.path,
+                        contraction: sample.contraction,
+                        moment_arms_m,
+                        metabolic_rate: model.muscles[m].metabolics.rate(
+                            sample.excitation,
+                            sample.activation,
+                            &sample.contraction,
+                        ),
+                    }
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
         Ok(Outputs {
             time_s: state.time_s,
             q: state.q.clone(),
@@ -666,6 +678,9 @@ impl Simulator {
             coordinate_limit_forces: self.dynamics.limit_forces.clone(),
             actuator_torques_n_m: self.dynamics.actuator_torques.clone(),
             actuator_powers_w,
+            muscles,
+            muscle_moments_n_m,
+            basal_metabolic_rate_w: BASAL_W_PER_KG * model.total_mass_kg(),
         })
     }
 }
@@ -725,9 +740,43 @@ pub struct Outputs {
     pub actuator_torques_n_m: Vec<f64>,
     /// Per PD actuator, τ·q̇, W.
     pub actuator_powers_w: Vec<f64>,
+    /// Per muscle ([`Model::muscles`]; empty when muscle forces are off).
+    pub muscles: Vec<MuscleOutput>,
+    /// Per free coordinate, the generalized force of all muscle tensions Σ r·F_T, N·m or N.
+    pub muscle_moments_n_m: Vec<f64>,
+    /// The whole body's basal metabolic rate, 1.51 W/kg × body mass (Wang et al. 2012), W.
+    pub basal_metabolic_rate_w: f64,
+}
+
+/// What is reported about one muscle (see [`Outputs::muscles`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct MuscleOutput {
+    /// Excitation used, clamped to [a_min, 1].
+    pub excitation: f64,
+    /// Activation used, clamped to [a_min, 1].
+    pub activation: f64,
+    /// Path length and lengthening speed.
+    pub path: PathMotion,
+    /// Fibre and tendon: lengths, fibre velocity, tendon (= muscle–tendon) force, active and
+    /// passive fibre forces, pennation, curve multipliers.
+    pub contraction: Contraction,
+    /// Moment arm about each free coordinate, r = −∂L/∂q, m (dimensionless for translations).
+    pub moment_arms_m: Vec<f64>,
+    /// Wang et al. 2012 metabolic rate in its four parts, W.
+    pub metabolic_rate: MetabolicRate,
 }
 
 impl Outputs {
+    /// Whole-body metabolic rate: basal rate plus every muscle's four parts, W.
+    pub fn metabolic_rate_w(&self) -> f64 {
+        self.basal_metabolic_rate_w
+            + self
+                .muscles
+                .iter()
+                .map(|m| m.metabolic_rate.total_w())
+                .sum::<f64>()
+    }
+
     /// `point` relative to the root body's origin (position and velocity differences, ground
     /// axes), as the study's observations use them.
     pub fn relative_to_root(&self, point: &PointKinematics) -> PointKinematics {

@@ -280,12 +280,16 @@ impl Table {
         out
     }
 
-    /// Writes the table, as CSV when `path` ends in `.csv`, else as OpenSim storage.
+    /// Writes the table, as CSV when `path` ends in `.csv`, else as OpenSim storage, creating
+    /// missing parent directories.
     pub fn write(&self, path: &Path) -> std::io::Result<()> {
         let is_csv = path
             .extension()
             .and_then(|e| e.to_str())
             .is_some_and(|e| e.eq_ignore_ascii_case("csv"));
+        if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
+            std::fs::create_dir_all(parent)?;
+        }
         std::fs::write(
             path,
             if is_csv {

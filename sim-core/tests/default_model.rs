@@ -483,6 +483,42 @@ fn mass_and_height_scaling_are_variants() {
 }
 
 #[test]
+fn muscle_errors_name_the_file_muscle_and_field() {
+    let dir = std::env::temp_dir().join(format!("gait-muscle-errors-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let base = include_str!("../models/gait9dof.toml");
+    for (name, from, to, expected) in [
+        (
+            "force.toml",
+            "max_isometric_force_n = 2700.0",
+            "max_isometric_force_n = -1.0",
+            "muscle 'hamstrings_r'",
+        ),
+        (
+            "body.toml",
+            "{ name = \"soleus_r-P1\", body = \"tibia_r\"",
+            "{ name = \"soleus_r-P1\", body = \"shin_r\"",
+            "body 'shin_r' is not defined",
+        ),
+        (
+            "kind.toml",
+            "model = \"millard2012_equilibrium\"",
+            "model = \"hill1938\"",
+            "hill1938",
+        ),
+    ] {
+        assert!(base.contains(from), "{from}");
+        let path = dir.join(name);
+        std::fs::write(&path, base.replacen(from, to, 1)).unwrap();
+        let message = Model::load(path.to_str().unwrap()).unwrap_err().to_string();
+        assert!(
+            message.contains(name) && message.contains(expected),
+            "{name}: {message}"
+        );
+    }
+}
+
+#[test]
 fn model_file_errors_name_the_file_and_field() {
     let dir = std::env::temp_dir().join(format!("gait-model-errors-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();

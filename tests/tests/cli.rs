@@ -1,33 +1,12 @@
-//! The `gait` command as a user meets it: model inspection, forward simulation, the round trip
-//! of its output through OpenSim, and clear errors on bad input (issue 2, checks 2 and 4).
+//! The `gait` command as a user meets it: model inspection, forward simulation (torque- and
+//! muscle-driven, with the metabolic summary), the round trip of its output through OpenSim,
+//! benchmarks, and clear errors on bad input (issues 2 and 3).
 
 mod common;
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::path::Path;
 
-fn gait(args: &[&str]) -> Output {
-    Command::new(common::gait())
-        .args(args)
-        .output()
-        .expect("gait runs")
-}
-
-fn stderr(output: &Output) -> String {
-    String::from_utf8_lossy(&output.stderr).into_owned()
-}
-
-fn stdout(output: &Output) -> String {
-    String::from_utf8_lossy(&output.stdout).into_owned()
-}
-
-/// A fresh directory for one test's files.
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("gait-cli-test-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
+use common::{run_gait as gait, scratch, stderr, stdout};
 
 fn write(dir: &Path, name: &str, text: &str) -> String {
     let path = dir.join(name);
@@ -344,4 +323,180 @@ fn bench_reports_the_realtime_factor() {
         .and_then(|v| v.parse().ok())
         .unwrap_or_else(|| panic!("{text}"));
     assert!(factor > 0.0);
+}
+
+/// Wang et al. 2012 activation heat of a muscle of mass `m` (kg) at constant excitation `u`
+/// with slow-twitch fraction 0.5, W (model-spec §10).
+fn activation_heat_w(m: f64, u: f64) -> f64 {
+    let half_pi_u = std::f64::consts::FRAC_PI_2 * u;
+    m * (40.0 * 0.5 * half_pi_u.sin() + 133.0 * 0.5 * (1.0 - half_pi_u.cos()))
+}
+
+#[test]
+fn muscle_driven_sim_writes_muscle_states_and_prints_metabolics() {
+    let dir = scratch("muscles");
+    let out = dir.join("sim.sto");
+    let outputs = dir.join("outputs.csv");
+    let init = common::shared_dir().join("data/models/InitStateGait10.sto");
+    let output = gait(&[
+        "sim",
+        "--init",
+        init.to_str().unwrap(),
+        "--controls",
+        "0.05",
+        "--duration",
+        "0.3",
+        "--out",
+        out.to_str().unwrap(),
+        "--outputs",
+        outputs.to_str().unwrap(),
+    ]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let table = sim_core::Table::read(&out).unwrap();
+    let model = sim_core::Model::load("default").unwrap();
+    assert_eq!(model.muscles().len(), 14);
+    for muscle in model.muscles() {
+        for quantity in ["activation", "fiber_length"] {
+            assert!(
+                table
+                    .column(&format!("{}_{quantity}", muscle.name))
+                    .is_some(),
+                "{}_{quantity} missing from {:?}",
+                muscle.name,
+                table.labels
+            );
+        }
+    }
+    // The file's activations are read: iliopsoas_l starts at InitStateGait10's 0.399...
+    let a0 = table.rows[0][table.column("iliopsoas_l_activation").unwrap()];
+    assert!((a0 - 0.399).abs() < 1e-3, "initial activation {a0}");
+    // ... and decays towards the excitation with the deactivation time constant (40 ms).
+    let a_end = table.rows.last().unwrap()[table.column("iliopsoas_l_activation").unwrap()];
+    assert!((a_end - 0.05).abs() < 0.01, "final activation {a_end}");
+
+    let per_step = sim_core::Table::read(&outputs).unwrap();
+    for label in [
+        "soleus_r_tendon_force_n",
+        "soleus_r_active_fiber_force_n",
+        "soleus_r_fiber_velocity_m_per_s",
+        "soleus_r_moment_arm_ankle_angle_r_m",
+        "soleus_r_metabolic_work_w",
+        "ankle_angle_r_muscle_moment_n_m",
+        "metabolic_rate_w",
+    ] {
+        assert!(per_step.column(label).is_some(), "{label} missing");
+    }
+    // Soleus plantarflexes: a negative moment arm about ankle_angle_r (dorsiflexion positive).
+    let arm = per_step.rows[0][per_step
+        .column("soleus_r_moment_arm_ankle_angle_r_m")
+        .unwrap()];
+    assert!(arm < -0.02, "soleus moment arm {arm}");
+
+    // The summary: one row per muscle with its four parts; at a constant excitation the
+    // activation heat is exactly Wang's formula for the muscle's mass (model-spec §10).
+    let text = stdout(&output);
+    let hamstrings: Vec<f64> = text
+        .lines()
+        .find(|l| l.starts_with("hamstrings_r "))
+        .unwrap_or_else(|| panic!("no hamstrings_r row in:\n{text}"))
+        .split_whitespace()
+        .skip(1)
+        .map(|v| v.parse().unwrap())
+        .collect();
+    assert_eq!(hamstrings.len(), 5, "{text}");
+    let mass = sim_core::muscle::metabolics::muscle_mass_kg(2700.0, 0.109);
+    let expected = activation_heat_w(mass, 0.05);
+    assert!(
+        (hamstrings[0] - expected).abs() < 2e-3,
+        "activation heat {} W vs {expected} W",
+        hamstrings[0]
+    );
+    assert!(hamstrings.iter().all(|&w| w >= 0.0));
+    let sum: f64 = hamstrings[..4].iter().sum();
+    assert!((sum - hamstrings[4]).abs() < 3e-3, "{hamstrings:?}");
+    assert!(
+        text.contains("whole body") && text.contains("W/kg"),
+        "{text}"
+    );
+}
+
+#[test]
+fn excitations_are_read_by_muscle_name() {
+    let dir = scratch("excitations");
+    let out = dir.join("sim.sto");
+    let controls = write(
+        &dir,
+        "excitations.sto",
+        "excitations\nversion=1\nendheader\ntime\tsoleus_r\tgastroc_r.excitation\t/forceset/tib_ant_r\tbogus\n0\t1\t0.5\t0\t3\n1\t1\t0.5\t0\t3\n",
+    );
+    let output = gait(&[
+        "sim",
+        "--controls",
+        &controls,
+        "--duration",
+        "0.2",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let message = stderr(&output);
+    assert!(
+        message.contains("columns ignored") && message.contains("bogus"),
+        "{message}"
+    );
+    assert!(
+        message.contains("held at their defaults") && message.contains("vasti_r"),
+        "{message}"
+    );
+    let table = sim_core::Table::read(&out).unwrap();
+    let last = table.rows.last().unwrap();
+    let activation = |m: &str| last[table.column(&format!("{m}_activation")).unwrap()];
+    // 0.2 s is twenty activation time constants: the activations have reached their excitations.
+    assert!(activation("soleus_r") > 0.99, "{}", activation("soleus_r"));
+    assert!((activation("gastroc_r") - 0.5).abs() < 0.01);
+    assert!(activation("tib_ant_r") < 0.02);
+}
+
+#[test]
+fn excitations_outside_zero_one_are_refused() {
+    let dir = scratch("excitation-range");
+    let output = gait(&[
+        "sim",
+        "--controls",
+        "1.5",
+        "--duration",
+        "0.1",
+        "--out",
+        dir.join("x.sto").to_str().unwrap(),
+    ]);
+    assert!(!output.status.success());
+    assert!(
+        stderr(&output).contains("excitation must lie in [0, 1]"),
+        "{}",
+        stderr(&output)
+    );
+}
+
+#[test]
+fn bench_repeats_episodes_from_a_state_file() {
+    let init = common::shared_dir().join("data/models/InitStateGait10.sto");
+    let output = gait(&[
+        "bench",
+        "sim",
+        "--init",
+        init.to_str().unwrap(),
+        "--controls",
+        "0.05",
+        "--duration",
+        "0.1",
+        "--episodes",
+        "3",
+    ]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let text = stdout(&output);
+    assert!(
+        text.contains("muscles=14") && text.contains("episodes=3"),
+        "{text}"
+    );
+    assert!(text.contains("simulated=0.300 s"), "{text}");
 }

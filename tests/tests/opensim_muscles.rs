@@ -1,5 +1,6 @@
 //! Agreement of sim-core's muscles with OpenSim 4.6 (issue 3, check 1): path lengths and moment
-//! arms, Millard2012 fibre and tendon states, equilibrium fibre lengths, and a 0.3 s simulation
+//! arms, Millard2012 fibre and tendon states (compliant, rigid and undamped tendon
+//! formulations), equilibrium fibre lengths, and a 0.3 s simulation
 //! with every excitation at 0.05. Reference values: `scripts/opensim_muscle_reference.py`. Every
 //! test prints its worst case.
 
@@ -8,10 +9,11 @@ mod common;
 use std::collections::BTreeMap;
 use std::sync::Arc;
 
-use common::muscle_reference;
+use common::{ContractionState, muscle_reference};
 use sim_core::dynamics::{Dynamics, ForceSelection};
-use sim_core::muscle::PathMotion;
-use sim_core::{Model, Simulator, State};
+use sim_core::muscle::millard::MillardMuscle;
+use sim_core::muscle::{ContractionModel, PathMotion};
+use sim_core::{IntegrationParameters, Model, Simulator, State};
 
 /// Path lengths and moment arms (issue 3), m.
 const GEOMETRY_M: f64 = 1e-4;
@@ -26,6 +28,8 @@ const FORWARD_RMS_RAD: f64 = std::f64::consts::PI / 180.0;
 const FORWARD_RMS_M: f64 = 0.002;
 /// Largest activation difference over the simulation (issue 3).
 const FORWARD_ACTIVATION: f64 = 0.01;
+/// The integration step `scripts/speed_vs_opensim.py` times Human0914 at, s.
+const SPEED_CHECK_STEP_S: f64 = 0.002;
 
 fn state_with(model: &Model, q: &BTreeMap<String, f64>, u: &BTreeMap<String, f64>) -> State {
     let mut state = model.default_state();
@@ -94,16 +98,17 @@ fn path_lengths_speeds_and_moment_arms_agree() {
     }
 }
 
-#[test]
-fn millard_fibre_and_tendon_states_agree() {
-    let reference = muscle_reference();
-    let entry = &reference.models["Human0914"];
-    let millard = entry
-        .millard
-        .as_ref()
-        .expect("Human0914 has Millard samples");
-    let model = Model::load(&entry.path).unwrap();
-    let mut worst: BTreeMap<&str, (f64, String)> = BTreeMap::new();
+/// Worst relative error per quantity over the samples, with where it occurred.
+type Worst = BTreeMap<&'static str, (f64, String)>;
+
+/// Compares `contraction(a, l_M state, path)` of each sampled muscle with OpenSim's; forces
+/// below 0.1 % of F_max and velocities below 0.1 % of v_max are compared absolutely at that
+/// scale.
+fn compare_contractions(
+    states: &[ContractionState],
+    muscle: impl Fn(&str) -> ContractionModel,
+) -> Worst {
+    let mut worst = Worst::new();
     let mut note = |quantity: &'static str, ours: f64, theirs: f64, floor: f64, context: &str| {
         let error = (ours - theirs).abs() / theirs.abs().max(floor);
         let slot = worst.entry(quantity).or_insert((0.0, String::new()));
@@ -111,15 +116,15 @@ fn millard_fibre_and_tendon_states_agree() {
             *slot = (error, format!("{context}: {ours} vs {theirs}"));
         }
     };
-    for (k, state) in millard.states.iter().enumerate() {
+    for (k, state) in states.iter().enumerate() {
         for (name, sample) in &state.muscles {
-            let muscle = &model.muscles()[model.muscle_index(name).unwrap()];
-            let p = muscle.contraction.parameters();
+            let contraction = muscle(name);
+            let p = contraction.parameters();
             let path = PathMotion {
                 length_m: sample.path_length,
                 lengthening_speed_m_per_s: sample.lengthening_speed,
             };
-            let (c, _) = muscle.contraction.contraction_and_slope(
+            let (c, _) = contraction.contraction_and_slope(
                 sample.activation,
                 sample.fiber_length_state,
                 path,
@@ -129,67 +134,88 @@ fn millard_fibre_and_tendon_states_agree() {
             let velocity_floor =
                 1e-3 * p.optimal_fiber_length_m * p.max_contraction_velocity_lopt_per_s
                     / CONTRACTION_RELATIVE;
-            note(
-                "fiber velocity",
-                c.fiber_velocity_m_per_s,
-                sample.fiber_velocity,
-                velocity_floor,
-                &context,
-            );
-            note(
-                "tendon force",
-                c.tendon_force_n,
-                sample.tendon_force,
-                force_floor,
-                &context,
-            );
-            note(
-                "fiber force",
-                c.fiber_force_n,
-                sample.fiber_force,
-                force_floor,
-                &context,
-            );
-            note(
-                "active fiber force",
-                c.active_fiber_force_n,
-                sample.active_fiber_force,
-                force_floor,
-                &context,
-            );
-            note(
-                "passive fiber force",
-                c.passive_fiber_force_n,
-                sample.passive_fiber_force,
-                force_floor,
-                &context,
-            );
-            note(
-                "fiber length",
-                c.fiber_length_m,
-                sample.fiber_length,
-                1e-3 * p.optimal_fiber_length_m / CONTRACTION_RELATIVE,
-                &context,
-            );
-            note(
-                "pennation angle",
-                c.pennation_angle_rad,
-                sample.pennation_angle,
-                1e-3 / CONTRACTION_RELATIVE,
-                &context,
-            );
+            for (quantity, ours, theirs, floor) in [
+                (
+                    "fiber velocity",
+                    c.fiber_velocity_m_per_s,
+                    sample.fiber_velocity,
+                    velocity_floor,
+                ),
+                (
+                    "tendon force",
+                    c.tendon_force_n,
+                    sample.tendon_force,
+                    force_floor,
+                ),
+                (
+                    "fiber force",
+                    c.fiber_force_n,
+                    sample.fiber_force,
+                    force_floor,
+                ),
+                (
+                    "active fiber force",
+                    c.active_fiber_force_n,
+                    sample.active_fiber_force,
+                    force_floor,
+                ),
+                (
+                    "passive fiber force",
+                    c.passive_fiber_force_n,
+                    sample.passive_fiber_force,
+                    force_floor,
+                ),
+                (
+                    "fiber length",
+                    c.fiber_length_m,
+                    sample.fiber_length,
+                    1e-3 * p.optimal_fiber_length_m / CONTRACTION_RELATIVE,
+                ),
+                (
+                    "pennation angle",
+                    c.pennation_angle_rad,
+                    sample.pennation_angle,
+                    1e-3 / CONTRACTION_RELATIVE,
+                ),
+            ] {
+                note(quantity, ours, theirs, floor, &context);
+            }
         }
     }
+    worst
+}
+
+fn print_worst(label: &str, states: usize, worst: &Worst) {
+    for (quantity, (error, context)) in worst {
+        println!(
+            "{label}, {states} states × 14 muscles: worst relative {quantity} error {error:.2e} ({context}) (bound 1 %)"
+        );
+    }
+}
+
+#[test]
+fn millard_fibre_and_tendon_states_agree() {
+    let reference = muscle_reference();
+    let entry = &reference.models["Human0914"];
+    let millard = entry
+        .millard
+        .as_ref()
+        .expect("Human0914 has Millard samples");
+    let model = Model::load(&entry.path).unwrap();
+    let muscle = |name: &str| {
+        model.muscles()[model.muscle_index(name).unwrap()]
+            .contraction
+            .clone()
+    };
+    let worst = compare_contractions(&millard.states, muscle);
     let mut worst_equilibrium = (0.0f64, String::new());
     for (k, state) in millard.equilibrium.iter().enumerate() {
         for (name, &[length, speed]) in &state.path {
-            let muscle = &model.muscles()[model.muscle_index(name).unwrap()];
             let path = PathMotion {
                 length_m: length,
                 lengthening_speed_m_per_s: speed,
             };
-            let ours = muscle
-                .contraction
+            let ours = muscle(name)
                 .equilibrium_fiber_length(state.activation[name], path)
                 .unwrap();
             let error = (ours - state.fiber_length[name]).abs();
@@ -201,12 +227,7 @@ fn millard_fibre_and_tendon_states_agree() {
             }
         }
     }
-    for (quantity, (error, context)) in &worst {
-        println!(
-            "Human0914 Millard2012, {} states × 14 muscles: worst relative {quantity} error {error:.2e} ({context}) (bound 1 %)",
-            millard.states.len()
-        );
-    }
+    print_worst("Human0914 Millard2012", millard.states.len(), &worst);
     println!(
         "Human0914 Millard2012 equilibrium fibre length, {} states × 14 muscles: worst error {:.2e} m ({}) (bound 1e-6 m)",
         millard.equilibrium.len(),
@@ -220,10 +241,75 @@ fn millard_fibre_and_tendon_states_agree() {
     assert!(worst_equilibrium.0 <= EQUILIBRIUM_M, "equilibrium");
 }
 
+/// Human0914's muscles with one property changed, as the reference script changed them in
+/// OpenSim before `initSystem`.
+fn with_property(model: &Model, name: &str, property: &str, value: f64) -> ContractionModel {
+    let description = model
+        .description()
+        .muscles
+        .iter()
+        .find(|m| m.name == name)
+        .unwrap_or_else(|| panic!("no muscle {name}"));
+    let mut properties = description.properties.clone();
+    properties.insert(property.to_string(), value);
+    let parameters = *model.muscles()[model.muscle_index(name).unwrap()]
+        .contraction
+        .parameters();
+    ContractionModel::Millard(MillardMuscle::new(parameters, &properties).unwrap())
+}
+
+#[test]
+fn rigid_tendon_and_undamped_millard_agree() {
+    let reference = muscle_reference();
+    let entry = &reference.models["Human0914"];
+    let model = Model::load(&entry.path).unwrap();
+    for (label, samples, property, value) in [
+        (
+            "Human0914 Millard2012, rigid tendon",
+            &entry.millard_rigid_tendon,
+            "ignore_tendon_compliance",
+            1.0,
+        ),
+        (
+            "Human0914 Millard2012, no fibre damping",
+            &entry.millard_undamped,
+            "fiber_damping",
+            0.0,
+        ),
+    ] {
+        let samples = samples.as_ref().expect("Human0914 has the variant samples");
+        let worst = compare_contractions(&samples.states, |name| {
+            with_property(&model, name, property, value)
+        });
+        print_worst(label, samples.states.len(), &worst);
+        assert!(
+            worst.values().all(|(e, _)| *e <= CONTRACTION_RELATIVE),
+            "{label}"
+        );
+    }
+}
+
 #[test]
 fn forward_simulation_with_constant_excitation_agrees() {
     let reference = muscle_reference();
-    for (label, entry) in &reference.models {
+    let default = IntegrationParameters::default();
+    let study = "Human0914".to_string();
+    // Every model at the default step, and Human0914 also at the 2 ms step that
+    // scripts/speed_vs_opensim.py times (the largest passing step on the study's model).
+    let runs = reference
+        .models
+        .iter()
+        .map(|(label, entry)| (label, entry, default))
+        .chain(std::iter::once((
+            &study,
+            &reference.models["Human0914"],
+            IntegrationParameters {
+                max_step_s: SPEED_CHECK_STEP_S,
+                ..default
+            },
+        )))
+        .collect::<Vec<_>>();
+    for (label, entry, parameters) in runs {
         let model = Arc::new(Model::load(&entry.path).unwrap());
         let forward = &entry.forward;
         let mut state = state_with(&model, &forward.init.q, &forward.init.u);
@@ -232,7 +318,7 @@ fn forward_simulation_with_constant_excitation_agrees() {
             state.fiber_length[m] = forward.init.fiber_length[&muscle.name];
         }
         let controls: Vec<f64> = vec![reference.excitation; model.muscles().len()];
-        let mut simulator = Simulator::new(model.clone());
+        let mut simulator = Simulator::with_parameters(model.clone(), parameters);
         let mut squared: BTreeMap<&str, f64> = BTreeMap::new();
         let mut worst_activation = (0.0f64, String::new());
         for (k, &t) in forward.times.iter().enumerate() {

@@ -1,64 +1,323 @@
-//! Inverse dynamics: the generalized forces a kinematic trajectory requires, with the foot
-//! contact forces the simulator's own contact model produces at those kinematics.
+//! Inverse dynamics: the generalized forces a kinematic trajectory requires, with foot–ground
+//! forces from the simulator's own contact model.
 //!
-//! At each frame `τ = M(q)·q̈ − h(q, q̇)`, where h holds gravity, Coriolis terms, Hunt–Crossley
-//! contact, coordinate limit forces and springs (no actuator, no muscle). τ on hips, knees and
-//! ankles are the net joint moments; τ on the root coordinates (pelvis) are residuals, small
-//! when the recorded motion and the computed contact forces are consistent.
+//! At each frame `τ = M(q)·q̈ − h(q, q̇) − Σᵢ Jᵢᵀ(q)·fᵢ`, where h holds gravity, Coriolis terms,
+//! coordinate limit forces and springs (no actuator, no muscle) and fᵢ is the ground force on
+//! contact sphere i, applied at its contact point pᵢ (Jᵢ = ∂pᵢ/∂q). τ on hips, knees and ankles
+//! are the net joint moments; τ on the root coordinates (pelvis) are residuals, zero when the
+//! motion and the contact forces are consistent. Each joint moment depends only on the segments
+//! distal to the joint and the contact forces on them (the root is the pelvis), so a poor
+//! residual on the pelvis does not by itself spoil the joint moments.
+//!
+//! Where fᵢ come from ([`ContactEstimate`]):
+//! * [`ContactEstimate::ContactLaw`]: the Hunt–Crossley forces of [`crate::contact`] at the
+//!   recorded kinematics, as a forward simulation would apply them. This is only as good as the
+//!   recorded feet fit the model's: a recording made with another model's segment lengths puts
+//!   the swing toe a few millimetres into the ground at swing speed, and a foot rolling over its
+//!   toe sphere slides, so friction saturates at ±μ·N and the horizontal forces are hundreds of
+//!   newtons off (measured on `subject01_walk_IK.mot`: hip moments above 4 N·m/kg).
+//! * [`ContactEstimate::WholeBody`] (the default): the contact law decides *which* spheres
+//!   support the body and, within a foot, *how the load is shared* between them (their normal
+//!   forces Nᵢ, hence the foot's centre of pressure); Newton's law of the whole body decides
+//!   *how much*: the total ground force F is the one that makes the pelvis translation
+//!   residuals zero, `F = (M q̈ − h₀)` on `pelvis_tx`, `pelvis_ty`. With one foot down it carries
+//!   F; in double support each foot's force points from its centre of pressure at the
+//!   whole-body centre of mass, `F = a_lead·d_lead + a_trail·d_trail`, which makes the leading
+//!   foot brake and the trailing one push (ground forces in walking point at a "virtual pivot
+//!   point" a little above the centre of mass: Maus, Lipfert, Gross, Rummel & Seyfarth (2010), "Upright human gait did not
+//!   provide a major mechanical challenge for our ancestors", Nat. Commun. 1:70). A sphere whose
+//!   contact point slides faster than `max_support_slip_m_per_s` is a swing foot brushing the
+//!   ground and supports nothing. This follows the kinematics-only estimates of Ren, Jones &
+//!   Howard (2008), "Whole body inverse dynamics over a complete gait cycle based only on
+//!   measured kinematics", J. Biomech. 41(12):2750–2759, with the support and the centres of
+//!   pressure from the model's contact law instead of gait events and a foot-rolling model. The
+//!   pelvis-tilt residual (the whole body's moment balance) is not enforced and is reported.
 //!
 //! Recorded kinematics rarely put the feet at exactly the model's ground height, so
 //! [`ground_offset`] first shifts `pelvis_ty` until the contact forces carry body weight on
 //! average over the trajectory (Σ F_y = m·g·T), a one-number calibration (bisection) of what
 //! force plates would otherwise provide.
 
+use nalgebra::{DMatrix, DVector, Vector2};
+
 use super::AnalysisError;
 use super::trajectory::KinematicTrajectory;
 use crate::dynamics::{Dynamics, ForceSelection, StateView};
-use crate::model::Model;
+use crate::kinematics::perp;
+use crate::model::{Model, Motion};
 
-/// Generalized forces per frame.
+/// Where inverse dynamics takes the foot–ground forces from (see the [module](self) docs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ContactEstimate {
+    /// The contact law's forces at the recorded kinematics.
+    ContactLaw,
+    /// The whole-body ground force, carried by the feet and spheres the contact law says support
+    /// the body.
+    WholeBody {
+        /// A sphere whose contact point slides along the ground faster than this (m/s) supports
+        /// nothing. 2 m/s by default: stance feet slide by centimetres per second (by the belt
+        /// speed, ~1 m/s, on a treadmill recording left in treadmill coordinates), a swing foot
+        /// moves at 3–4 m/s in walking.
+        max_support_slip_m_per_s: f64,
+    },
+}
+
+impl Default for ContactEstimate {
+    fn default() -> Self {
+        Self::WholeBody {
+            max_support_slip_m_per_s: 2.0,
+        }
+    }
+}
+
+/// Options of [`inverse_dynamics`].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct InverseDynamicsOptions {
+    /// Foot–ground forces (default: [`ContactEstimate::WholeBody`]).
+    pub contact: ContactEstimate,
+}
+
+/// The ground force on one contact sphere at one frame.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ContactForce {
+    /// Point of application in ground, m (under the sphere centre; meaningless without force).
+    pub point_m: Vector2<f64>,
+    /// Force on the sphere's body in ground axes, N.
+    pub force_n: Vector2<f64>,
+}
+
+/// Generalized forces and contact forces per frame.
 #[derive(Debug, Clone, PartialEq)]
 pub struct InverseDynamicsResult {
     /// Frame times, s.
     pub times_s: Vec<f64>,
-    /// Required generalized force per frame and free coordinate, N·m or N.
+    /// Required generalized force per frame and free coordinate (state order), N·m or N.
     pub generalized_forces: Vec<Vec<f64>>,
     /// Total vertical contact force per frame, N.
     pub vertical_contact_force_n: Vec<f64>,
+    /// Per frame, the force on each contact pair ([`Model::contact_pairs`] order).
+    pub contact_forces: Vec<Vec<ContactForce>>,
 }
 
-/// Inverse dynamics of `trajectory` (contact forces from the model's contact law).
-pub fn inverse_dynamics(model: &Model, trajectory: &KinematicTrajectory) -> InverseDynamicsResult {
-    let mut dynamics = Dynamics::new(model);
-    let selection = ForceSelection::unactuated(true, true);
-    let mut generalized_forces = Vec::with_capacity(trajectory.len());
-    let mut vertical = Vec::with_capacity(trajectory.len());
-    for k in 0..trajectory.len() {
-        let (q, qd, qdd) = (&trajectory.q[k], &trajectory.qd[k], &trajectory.qdd[k]);
-        dynamics.assemble(
-            model,
-            &StateView {
-                q,
-                qd,
-                activation: &[],
-                fiber_length: &[],
-            },
-            &[],
-            selection,
-        );
-        let mass = dynamics.mass();
-        let forces = dynamics.generalized_forces();
-        generalized_forces.push(
-            (0..model.dof())
-                .map(|i| (0..model.dof()).map(|j| mass[(i, j)] * qdd[j]).sum::<f64>() - forces[i])
-                .collect(),
-        );
-        vertical.push(dynamics.contacts.iter().map(|c| c.force.y).sum());
+/// Inverse dynamics of `trajectory` with the contact forces chosen by `options`.
+pub fn inverse_dynamics(
+    model: &Model,
+    trajectory: &KinematicTrajectory,
+    options: &InverseDynamicsOptions,
+) -> Result<InverseDynamicsResult, AnalysisError> {
+    let n = model.dof();
+    let frames = trajectory.len();
+    let root_translations = root_translations(model);
+    if matches!(options.contact, ContactEstimate::WholeBody { .. }) && root_translations.len() != 2
+    {
+        return Err(AnalysisError::NoRootTranslations);
     }
-    InverseDynamicsResult {
+    let mut dynamics = Dynamics::new(model);
+    // Pass 1, per frame: the contact law, the supporting spheres and τ₀ = M q̈ − h₀ (every
+    // force but contact).
+    let mut law = Vec::with_capacity(frames);
+    let mut supports = Vec::with_capacity(frames);
+    let mut tau = Vec::with_capacity(frames);
+    for k in 0..frames {
+        let state = StateView {
+            q: &trajectory.q[k],
+            qd: &trajectory.qd[k],
+            activation: &[],
+            fiber_length: &[],
+        };
+        dynamics.assemble(model, &state, &[], ForceSelection::unactuated(true, false));
+        law.push(
+            dynamics
+                .contacts
+                .iter()
+                .map(|c| ContactForce {
+                    point_m: c.point,
+                    force_n: c.force,
+                })
+                .collect::<Vec<_>>(),
+        );
+        if let ContactEstimate::WholeBody {
+            max_support_slip_m_per_s,
+        } = options.contact
+        {
+            supports.push(
+                model
+                    .contact_pairs
+                    .iter()
+                    .zip(&dynamics.contacts)
+                    .map(|(pair, c)| {
+                        let velocity =
+                            dynamics.kinematics.segments[pair.segment].point_velocity(c.point);
+                        let slip = velocity.dot(&perp(pair.plane_normal)).abs();
+                        if c.normal_force_n > 0.0 && slip <= max_support_slip_m_per_s {
+                            c.normal_force_n
+                        } else {
+                            0.0
+                        }
+                    })
+                    .collect::<Vec<f64>>(),
+            );
+        }
+        dynamics.assemble(model, &state, &[], ForceSelection::unactuated(false, true));
+        let (mass, h) = (dynamics.mass(), dynamics.generalized_forces());
+        let qdd = &trajectory.qdd[k];
+        tau.push(
+            (0..n)
+                .map(|i| (0..n).map(|j| mass[(i, j)] * qdd[j]).sum::<f64>() - h[i])
+                .collect::<Vec<f64>>(),
+        );
+    }
+    // Pass 2: the contact forces and their generalized forces.
+    let mut vertical = Vec::with_capacity(frames);
+    for k in 0..frames {
+        dynamics
+            .kinematics
+            .update(model, &trajectory.q[k], &trajectory.qd[k]);
+        let forces = &mut law[k];
+        if let Some(supports) = supports.get(k) {
+            whole_body_forces(
+                model,
+                &dynamics,
+                &root_translations,
+                &tau[k],
+                supports,
+                forces,
+            );
+        }
+        for (pair, contact) in model.contact_pairs.iter().zip(forces.iter()) {
+            for &c in &model.segments[pair.segment].path {
+                tau[k][c] -= dynamics.kinematics.twists[c]
+                    .point_jacobian(contact.point_m)
+                    .dot(&contact.force_n);
+            }
+        }
+        vertical.push(forces.iter().map(|f| f.force_n.y).sum());
+    }
+    Ok(InverseDynamicsResult {
         times_s: trajectory.times_s.clone(),
-        generalized_forces,
+        generalized_forces: tau,
         vertical_contact_force_n: vertical,
+        contact_forces: law,
+    })
+}
+
+/// Free translational coordinates of the root segment (the pelvis's `pelvis_tx`, `pelvis_ty`).
+fn root_translations(model: &Model) -> Vec<usize> {
+    model
+        .segments
+        .iter()
+        .find(|s| s.parent.is_none())
+        .map(|root| {
+            root.own_coordinates
+                .iter()
+                .copied()
+                .filter(|&c| model.free_coordinate(c).motion == Motion::Translational)
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+/// Index of the foot (Hunt–Crossley force, e.g. `foot_r`) of each contact pair, and the number
+/// of feet.
+fn feet(model: &Model) -> (Vec<usize>, usize) {
+    let mut names: Vec<&str> = Vec::new();
+    let foot_of = model
+        .contact_pairs
+        .iter()
+        .map(|pair| {
+            names
+                .iter()
+                .position(|f| *f == pair.force_name)
+                .unwrap_or_else(|| {
+                    names.push(&pair.force_name);
+                    names.len() - 1
+                })
+        })
+        .collect();
+    (foot_of, names.len())
+}
+
+/// Replaces `forces` by the whole-body ground force F carried by the supporting spheres
+/// (weights `supports`, their contact-law normal forces; all zero: no support).
+///
+/// F solves the root translation rows, `J_r·F = τ₀[r]` (for ground-aligned `pelvis_tx`,
+/// `pelvis_ty` simply F = (τ₀[tx], τ₀[ty])); a frame whose required vertical force is not
+/// upwards (the body would have to be pulled down) gets none. Each foot's force acts at its
+/// centre of pressure c (its spheres' contact points weighted by normal force) and is shared
+/// among its spheres by normal force. With two feet down their forces point from c at the
+/// whole-body centre of mass, `F = a₁·d₁ + a₂·d₂` (so the leading foot brakes and the trailing
+/// one pushes); when F lies outside the two directions (a negative aₖ) the other foot carries
+/// it all, and with parallel directions or more than two feet the feet share by normal force.
+fn whole_body_forces(
+    model: &Model,
+    dynamics: &Dynamics,
+    root_translations: &[usize],
+    tau: &[f64],
+    supports: &[f64],
+    forces: &mut [ContactForce],
+) {
+    for f in forces.iter_mut() {
+        f.force_n = Vector2::zeros();
+    }
+    let com = dynamics.kinematics.center_of_mass(model).position.xy();
+    let mut matrix = DMatrix::zeros(root_translations.len(), 2);
+    for (row, &r) in root_translations.iter().enumerate() {
+        let jacobian = dynamics.kinematics.twists[r].point_jacobian(com);
+        matrix[(row, 0)] = jacobian.x;
+        matrix[(row, 1)] = jacobian.y;
+    }
+    let rhs = DVector::from_iterator(
+        root_translations.len(),
+        root_translations.iter().map(|&r| tau[r]),
+    );
+    let Some(total) = matrix
+        .lu()
+        .solve(&rhs)
+        .map(|x| Vector2::new(x[0], x[1]))
+        .filter(|f| f.y > 0.0 && f.x.is_finite())
+    else {
+        return;
+    };
+    let (foot_of, foot_count) = feet(model);
+    let mut load = vec![0.0; foot_count];
+    let mut pressure = vec![Vector2::zeros(); foot_count];
+    for (i, &f) in foot_of.iter().enumerate() {
+        load[f] += supports[i];
+        pressure[f] += forces[i].point_m * supports[i];
+    }
+    let down: Vec<usize> = (0..foot_count).filter(|&f| load[f] > 0.0).collect();
+    let mut foot_force = vec![Vector2::zeros(); foot_count];
+    match down.as_slice() {
+        [] => return,
+        [f] => foot_force[*f] = total,
+        &[f, g] => {
+            let direction = |f: usize| (com - pressure[f] / load[f]).normalize();
+            let (d_f, d_g) = (direction(f), direction(g));
+            let along = nalgebra::Matrix2::from_columns(&[d_f, d_g]);
+            match along.try_inverse().map(|inverse| inverse * total) {
+                Some(a) if a.x >= 0.0 && a.y >= 0.0 => {
+                    foot_force[f] = d_f * a.x;
+                    foot_force[g] = d_g * a.y;
+                }
+                // F lies outside the two directions: the foot with the positive part takes it.
+                Some(a) => foot_force[if a.x > a.y { f } else { g }] = total,
+                None => {
+                    foot_force[f] = total * (load[f] / (load[f] + load[g]));
+                    foot_force[g] = total * (load[g] / (load[f] + load[g]));
+                }
+            }
+        }
+        _ => {
+            let sum: f64 = load.iter().sum();
+            for &f in &down {
+                foot_force[f] = total * (load[f] / sum);
+            }
+        }
+    }
+    for (i, &f) in foot_of.iter().enumerate() {
+        if supports[i] > 0.0 {
+            forces[i].force_n = foot_force[f] * (supports[i] / load[f]);
+        }
     }
 }
 

@@ -1,12 +1,24 @@
 //! Analyses of recorded or simulated motions: inverse dynamics and static optimisation.
+//!
+//! A motion file becomes a [`KinematicTrajectory`] (filtered q, q̇, q̈); [`ground_offset`]
+//! places its feet on the model's ground; [`inverse_dynamics()`] gives the joint moments and
+//! [`static_optimization()`] the muscle activations that produce them.
 
 pub mod filter;
 pub mod inverse_dynamics;
+mod qp;
+pub mod static_optimization;
 pub mod trajectory;
 
 use thiserror::Error;
 
-pub use inverse_dynamics::{InverseDynamicsResult, ground_offset, inverse_dynamics};
+pub use inverse_dynamics::{
+    ContactEstimate, ContactForce, InverseDynamicsOptions, InverseDynamicsResult, ground_offset,
+    inverse_dynamics,
+};
+pub use static_optimization::{
+    StaticOptimizationOptions, StaticOptimizationResult, actuated_coordinates, static_optimization,
+};
 pub use trajectory::{KinematicTrajectory, TrajectoryOptions};
 
 /// Why an analysis could not run.
@@ -33,7 +45,41 @@ pub enum AnalysisError {
     /// The model has no `pelvis_ty` to calibrate the ground height with.
     #[error("the model has no free pelvis_ty coordinate to place the feet on the ground")]
     NoVerticalCoordinate,
+    /// Whole-body contact estimation needs the root (pelvis) to translate freely in the plane.
+    #[error(
+        "the model's root segment has no two free translations (pelvis_tx, pelvis_ty) to balance the whole body with"
+    )]
+    NoRootTranslations,
     /// No vertical offset within ±0.3 m makes the contact forces carry body weight.
     #[error("the feet never carry body weight within ±0.3 m of the recorded height")]
     NoGroundContact,
+    /// An option is out of range.
+    #[error("{name} = {value}: expected {expected}")]
+    InvalidOption {
+        /// Which option.
+        name: &'static str,
+        /// The value given.
+        value: f64,
+        /// What is allowed.
+        expected: &'static str,
+    },
+    /// Static optimisation needs muscles.
+    #[error("the model has no muscles to optimise (a torque-driven variant?)")]
+    NoMuscles,
+    /// The moments do not belong to the trajectory.
+    #[error("the inverse-dynamics result has {moments} frames, the trajectory {trajectory}")]
+    FrameMismatch {
+        /// Frames of the trajectory.
+        trajectory: usize,
+        /// Frames of the moments.
+        moments: usize,
+    },
+    /// The optimiser found no solution at a frame.
+    #[error("static optimisation failed at t = {time_s} s: the solver ended with {status}")]
+    OptimizationFailed {
+        /// Frame time, s.
+        time_s: f64,
+        /// The solver's final status.
+        status: String,
+    },
 }

@@ -5,7 +5,7 @@ const BUILTIN: &[(&str, &str, &str)] = &[
     (
         "default",
         include_str!("../../models/gait9dof.toml"),
-        "Human0914: 9 DoF sagittal model of the study",
+        "Human0914: the study's 9 DoF sagittal model with 14 Millard muscles",
     ),
     (
         "torque",
@@ -16,6 +16,11 @@ const BUILTIN: &[(&str, &str, &str)] = &[
         "locked_knee",
         include_str!("../../models/gait9dof_locked_knee.toml"),
         "torque-driven, right knee locked straight (the study's prosthesis)",
+    ),
+    (
+        "transtibial",
+        include_str!("../../models/gait9dof_transtibial.toml"),
+        "default, right transtibial prosthesis: 11 muscles, passive spring ankle (osim-rl pros)",
     ),
 ];
 

@@ -3,7 +3,8 @@
 //!
 //! A model is loaded from a gait-rl TOML file, from an OpenSim `.osim` file (through
 //! [`crate::osim`]) or from a built-in name (`default`), optionally changed by a
-//! [`Variant`] (actuation, locked coordinates, mass and height scaling), and then compiled: welded
+//! [`Variant`] (actuation, locked coordinates, mass and height scaling, removed muscles or
+//! actuators, body mass overrides, added passive forces), and then compiled: welded
 //! and locked bodies are merged into rigid *segments*, every joint axis becomes a function of one
 //! free coordinate, and contact pairs get their combined Hunt–Crossley material.
 

@@ -1,4 +1,5 @@
-//! Model variants as data: actuation, locked coordinates, mass and height scaling.
+//! Model variants as data: removed muscles and actuators, body mass overrides, added passive
+//! forces, actuation, locked coordinates, mass and height scaling.
 //!
 //! A variant file is a TOML file with `extends = "<built-in name or path>"` and a `[variant]`
 //! table, e.g. the study's locked-knee prosthesis:
@@ -9,6 +10,23 @@
 //! name = "gait9dof, torque-driven, right knee locked straight"
 //! locked_coordinates = { knee_angle_r = 0.0 }
 //! ```
+//!
+//! or a transtibial amputation with a passive prosthetic ankle (the built-in `transtibial`,
+//! `models/gait9dof_transtibial.toml`):
+//!
+//! ```toml
+//! extends = "default"
+//! [variant]
+//! remove_muscles = ["gastroc_r", "soleus_r", "tib_ant_r"]
+//! remove_pd_actuators = ["ankle_angle_r"]
+//! body_overrides.tibia_r = { mass_kg = 1.85375, inertia_zz_kg_m2 = 0.02555 }
+//! [[variant.add_spring_generalized_forces]]
+//! name = "ankleSpring"
+//! coordinate = "ankle_angle_r"
+//! stiffness = 225.0
+//! rest_length = 0.0
+//! viscosity = 1.0
+//! ```
 
 use std::collections::{BTreeMap, BTreeSet};
 
@@ -16,20 +34,43 @@ use serde::{Deserialize, Serialize};
 
 use super::ModelError;
 use super::description::{
-    Actuation, AxisFunction, ModelDescription, Motion, PdActuatorDescription,
+    Actuation, AxisFunction, CoordinateLimitDescription, ModelDescription, Motion,
+    PdActuatorDescription, SpringDescription,
 };
 use crate::actuation::{
     STUDY_ANKLE_KD_N_M_S_PER_RAD, STUDY_ANKLE_KP_N_M_PER_RAD, STUDY_KD_N_M_S_PER_RAD,
     STUDY_KP_N_M_PER_RAD, STUDY_MAX_TORQUE_N_M,
 };
 
-/// Changes applied to a base model, in this order: scaling, locking, actuation.
+/// Changes applied to a base model, in this order: the model edits (removed muscles and PD
+/// actuators, body overrides, added passive forces), then scaling, locking, actuation. The edits
+/// come first, so that a variant that scales or locks a model behaves the same whether the edits
+/// are in its own table or in the model it extends.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Variant {
     /// New model name.
     #[serde(default)]
     pub name: Option<String>,
+    /// Muscles to remove, by name (e.g. a transtibial amputation's `gastroc_r`, `soleus_r`,
+    /// `tib_ant_r`); each must be a muscle of the base model.
+    #[serde(default)]
+    pub remove_muscles: Vec<String>,
+    /// PD actuators to remove, by name (e.g. `ankle_angle_r` of a passive prosthetic ankle, so
+    /// that the torque actuation leaves it passive too); each must be in the base model.
+    #[serde(default)]
+    pub remove_pd_actuators: Vec<String>,
+    /// New mass properties of bodies, by body name (e.g. a prosthetic shank and foot); fields left
+    /// out keep the base model's values.
+    #[serde(default)]
+    pub body_overrides: BTreeMap<String, BodyOverride>,
+    /// OpenSim `SpringGeneralizedForce`s to add (e.g. a prosthetic ankle's spring), SI units.
+    #[serde(default)]
+    pub add_spring_generalized_forces: Vec<SpringDescription>,
+    /// OpenSim `CoordinateLimitForce`s to add (e.g. a prosthetic ankle's stops), SI units (rad,
+    /// N·m/rad, N·m·s/rad; not OpenSim's degrees).
+    #[serde(default)]
+    pub add_coordinate_limit_forces: Vec<CoordinateLimitDescription>,
     /// Actuation: `torque` (PD actuators; the study's set is generated when the base lists
     /// none), `muscles`, or `passive` (no actuator, no muscle force).
     #[serde(default)]
@@ -37,16 +78,36 @@ pub struct Variant {
     /// Coordinates to lock, with the value to lock them at (rad or m).
     #[serde(default)]
     pub locked_coordinates: BTreeMap<String, f64>,
-    /// Factor on every mass and inertia (inertia also scales with height²).
+    /// Factor on every body mass and inertia (inertia also scales with height²). Muscle
+    /// strengths (`max_isometric_force_n`), limit and spring stiffnesses, PD gains and contact
+    /// stiffness are not scaled: like OpenSim's ScaleTool, which leaves F_max unchanged.
     #[serde(default)]
     pub mass_scale: Option<f64>,
-    /// Factor on every length: body and joint geometry, contact spheres, muscle paths and
-    /// fibre/tendon lengths, translational coordinates.
+    /// Factor on every length: body and joint geometry, contact spheres, muscle path points,
+    /// optimal fibre and tendon slack lengths, translational coordinates. Every muscle path
+    /// length then scales by the factor too, and l_opt and l_s with it, as OpenSim's ScaleTool
+    /// scales them for a uniform scale. Angles, and so rotational limits and springs, are
+    /// unchanged.
     #[serde(default)]
     pub height_scale: Option<f64>,
     /// Keep residual actuators (the study's pelvis-tilt actuator); default true.
     #[serde(default)]
     pub residual_actuators: Option<bool>,
+}
+
+/// New mass properties of one body; a field left out keeps the base model's value.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BodyOverride {
+    /// Mass, kg (≥ 0; 0 leaves a massless frame, e.g. for contact spheres).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mass_kg: Option<f64>,
+    /// Centre of mass in the body frame, m.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mass_center_m: Option<[f64; 3]>,
+    /// Moment of inertia about the z axis through the centre of mass, kg·m² (≥ 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub inertia_zz_kg_m2: Option<f64>,
 }
 
 impl Variant {
@@ -64,6 +125,25 @@ impl Variant {
         if let Some(name) = &self.name {
             description.name = name.clone();
         }
+        remove_named(
+            &mut description.muscles,
+            &self.remove_muscles,
+            "muscle",
+            |m| &m.name,
+        )
+        .map_err(|reason| invalid("remove_muscles", reason))?;
+        remove_named(
+            &mut description.pd_actuators,
+            &self.remove_pd_actuators,
+            "PD actuator",
+            |a| &a.name,
+        )
+        .map_err(|reason| invalid("remove_pd_actuators", reason))?;
+        for (name, values) in &self.body_overrides {
+            override_body(&mut description, name, values)
+                .map_err(|reason| invalid(&format!("body_overrides.{name}"), reason))?;
+        }
+        self.add_passive_forces(&mut description, &invalid)?;
         let mass_scale = self.mass_scale.unwrap_or(1.0);
         let height_scale = self.height_scale.unwrap_or(1.0);
         for (key, factor) in [("mass_scale", mass_scale), ("height_scale", height_scale)] {
@@ -121,6 +201,164 @@ impl Variant {
             .retain(|a| !locked.contains(a.coordinate.as_str()));
         Ok(description)
     }
+
+    /// Appends the added springs and limit forces after checking that each names an existing
+    /// coordinate, no force of the model has its name, and its values are usable.
+    fn add_passive_forces(
+        &self,
+        description: &mut ModelDescription,
+        invalid: &impl Fn(&str, String) -> ModelError,
+    ) -> Result<(), ModelError> {
+        let coordinates: Vec<String> = description
+            .joints
+            .iter()
+            .flat_map(|j| &j.coordinates)
+            .map(|c| c.name.clone())
+            .collect();
+        let mut force_names: BTreeSet<String> = description
+            .coordinate_limit_forces
+            .iter()
+            .map(|f| f.name.clone())
+            .chain(
+                description
+                    .spring_generalized_forces
+                    .iter()
+                    .map(|f| f.name.clone()),
+            )
+            .collect();
+        let mut check_target = |key: &str, name: &str, coordinate: &str| {
+            let context = format!("{key} '{name}'");
+            if !force_names.insert(name.to_string()) {
+                return Err(invalid(
+                    &context,
+                    format!("a passive force named '{name}' is already in the model"),
+                ));
+            }
+            if !coordinates.iter().any(|c| c == coordinate) {
+                return Err(invalid(
+                    &context,
+                    format!(
+                        "coordinate '{coordinate}' is not in the model (expected one of: {})",
+                        coordinates.join(", ")
+                    ),
+                ));
+            }
+            Ok(context)
+        };
+        for spring in &self.add_spring_generalized_forces {
+            let context = check_target(
+                "add_spring_generalized_forces",
+                &spring.name,
+                &spring.coordinate,
+            )?;
+            if ![spring.stiffness, spring.rest_length, spring.viscosity]
+                .iter()
+                .all(|v| v.is_finite())
+            {
+                return Err(invalid(
+                    &context,
+                    "stiffness, rest_length and viscosity must be finite".into(),
+                ));
+            }
+            description.spring_generalized_forces.push(spring.clone());
+        }
+        for limit in &self.add_coordinate_limit_forces {
+            let context = check_target(
+                "add_coordinate_limit_forces",
+                &limit.name,
+                &limit.coordinate,
+            )?;
+            let non_negative = [
+                limit.upper_stiffness,
+                limit.lower_stiffness,
+                limit.damping,
+                limit.transition,
+            ];
+            if !(non_negative.iter().all(|v| v.is_finite() && *v >= 0.0)
+                && limit.lower_limit.is_finite()
+                && limit.upper_limit.is_finite()
+                && limit.lower_limit <= limit.upper_limit)
+            {
+                return Err(invalid(
+                    &context,
+                    format!(
+                        "expected finite lower_limit ≤ upper_limit (got {} and {}) and stiffnesses, damping and transition ≥ 0 (SI units: rad, N·m/rad, N·m·s/rad)",
+                        limit.lower_limit, limit.upper_limit
+                    ),
+                ));
+            }
+            description.coordinate_limit_forces.push(limit.clone());
+        }
+        Ok(())
+    }
+}
+
+/// Removes from `items` those named in `names` (`name_of` gives an item's name); every name must
+/// be listed once and be in `items`. `kind` names the items in messages.
+fn remove_named<T>(
+    items: &mut Vec<T>,
+    names: &[String],
+    kind: &str,
+    name_of: impl Fn(&T) -> &str,
+) -> Result<(), String> {
+    let mut removed = BTreeSet::new();
+    for name in names {
+        if !removed.insert(name.as_str()) {
+            return Err(format!("{kind} '{name}' is listed twice"));
+        }
+        if !items.iter().any(|item| name_of(item) == name) {
+            let valid: Vec<&str> = items.iter().map(&name_of).collect();
+            return Err(if valid.is_empty() {
+                format!("{kind} '{name}' is not in the model, which has none")
+            } else {
+                format!(
+                    "{kind} '{name}' is not in the model (expected one of: {})",
+                    valid.join(", ")
+                )
+            });
+        }
+    }
+    items.retain(|item| !removed.contains(name_of(item)));
+    Ok(())
+}
+
+/// Sets the mass properties of body `name` that `values` gives.
+fn override_body(
+    description: &mut ModelDescription,
+    name: &str,
+    values: &BodyOverride,
+) -> Result<(), String> {
+    let Some(body) = description.bodies.iter().position(|b| b.name == name) else {
+        let valid: Vec<&str> = description.bodies.iter().map(|b| b.name.as_str()).collect();
+        return Err(format!(
+            "body '{name}' is not in the model (expected one of: {})",
+            valid.join(", ")
+        ));
+    };
+    let body = &mut description.bodies[body];
+    if values == &BodyOverride::default() {
+        return Err("sets nothing: give mass_kg, mass_center_m or inertia_zz_kg_m2".into());
+    }
+    let non_negative = |key: &str, value: f64| {
+        if value.is_finite() && value >= 0.0 {
+            Ok(value)
+        } else {
+            Err(format!("{key} must be a finite number ≥ 0, got {value}"))
+        }
+    };
+    if let Some(mass) = values.mass_kg {
+        body.mass_kg = non_negative("mass_kg", mass)?;
+    }
+    if let Some(inertia) = values.inertia_zz_kg_m2 {
+        body.inertia_zz_kg_m2 = non_negative("inertia_zz_kg_m2", inertia)?;
+    }
+    if let Some(center) = values.mass_center_m {
+        if !center.iter().all(|v| v.is_finite()) {
+            return Err(format!("mass_center_m must be finite, got {center:?}"));
+        }
+        body.mass_center_m = center;
+    }
+    Ok(())
 }
 
 /// The study's PD actuation for any planar gait model: every free rotational coordinate of a

@@ -403,11 +403,76 @@ impl Segment {
     }
 }
 
+/// Where one segment's cells lie in a [`CurveTable`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct TableSegment {
+    x_start: f64,
+    cells_per_x: f64,
+    first_cell: usize,
+    last_cell: usize,
+}
+
+/// The y(x) tables of all segments of a curve in one array, with a small index: one evaluation
+/// reads the index and one cell.
+#[derive(Debug, Clone, PartialEq, Default)]
+struct CurveTable {
+    segments: Vec<TableSegment>,
+    cells: Vec<[f64; 6]>,
+}
+
+impl CurveTable {
+    /// Moves the segments' tables into one array.
+    fn gather(segments: &mut [Segment]) -> Self {
+        let mut table = Self::default();
+        for segment in segments {
+            let cells = std::mem::take(&mut segment.table);
+            table.segments.push(TableSegment {
+                x_start: segment.x_start,
+                cells_per_x: segment.table_cells_per_x,
+                first_cell: table.cells.len(),
+                last_cell: table.cells.len() + cells.len() - 1,
+            });
+            table.cells.extend(cells);
+        }
+        table
+    }
+
+    /// Cells of each segment.
+    #[cfg(test)]
+    fn cells_per_segment(&self) -> Vec<usize> {
+        self.segments
+            .iter()
+            .map(|s| s.last_cell + 1 - s.first_cell)
+            .collect()
+    }
+
+    /// y and dy/dx for x in the domain; a joint belongs to the segment on its right.
+    #[inline]
+    fn value_and_slope(&self, x: f64) -> (f64, f64) {
+        let mut segment = &self.segments[0];
+        for next in &self.segments[1..] {
+            if x < next.x_start {
+                break;
+            }
+            segment = next;
+        }
+        let t = (x - segment.x_start) * segment.cells_per_x;
+        // `as` saturates: t < 0 (rounding) goes to the first cell, t past the end to the last.
+        let cell = (segment.first_cell + t as usize).min(segment.last_cell);
+        let t = t - (cell - segment.first_cell) as f64;
+        let c = &self.cells[cell];
+        let value = ((((c[5] * t + c[4]) * t + c[3]) * t + c[2]) * t + c[1]) * t + c[0];
+        let slope = (((5.0 * c[5] * t + 4.0 * c[4]) * t + 3.0 * c[3]) * t + 2.0 * c[2]) * t + c[1];
+        (value, slope * segment.cells_per_x)
+    }
+}
+
 /// A curve y(x) made of quintic Bézier segments, continued outside its domain by straight lines
 /// with its end slopes (OpenSim's `SmoothSegmentedFunction`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct SmoothSegmentedFunction {
     segments: Vec<Segment>,
+    table: CurveTable,
     x0: f64,
     x1: f64,
     y0: f64,
@@ -475,8 +540,12 @@ impl SmoothSegmentedFunction {
                 format!("end slopes must be finite, got {dydx0} and {dydx1}"),
             );
         }
+        let mut segments: Vec<Segment> =
+            segments.iter().map(|(x, y)| Segment::new(*x, *y)).collect();
+        let table = CurveTable::gather(&mut segments);
         Ok(Self {
-            segments: segments.iter().map(|(x, y)| Segment::new(*x, *y)).collect(),
+            segments,
+            table,
             x0: first.0[0],
             x1: last.0[5],
             y0: first.1[0],
@@ -532,7 +601,7 @@ impl SmoothSegmentedFunction {
     #[inline]
     pub fn value_and_slope(&self, x: f64) -> (f64, f64) {
         if x >= self.x0 && x <= self.x1 {
-            self.segment(x).table_value_and_slope(x)
+            self.table.value_and_slope(x)
         } else if x < self.x0 {
             (self.y0 + self.dydx0 * (x - self.x0), self.dydx0)
         } else if x > self.x1 {
@@ -1484,7 +1553,7 @@ mod tests {
         ] {
             for (name, curve) in all(&curves) {
                 let (lo, hi) = curve.domain();
-                let cells: Vec<usize> = curve.segments.iter().map(|s| s.table.len()).collect();
+                let cells = curve.table.cells_per_segment();
                 let (mut worst_value, mut worst_slope) = (0.0f64, 0.0f64);
                 // 100 003 points: coprime with every cell count, so they fall all over the cells.
                 let n = 100_003;

@@ -61,13 +61,8 @@ impl Element {
 pub fn parse(source: &str) -> Result<Element, (usize, String)> {
     let mut reader = Reader::from_str(source);
     reader.config_mut().trim_text(true);
-    let line_of = |offset: u64| {
-        source.as_bytes()[..(offset as usize).min(source.len())]
-            .iter()
-            .filter(|&&b| b == b'\n')
-            .count()
-            + 1
-    };
+    let mut lines = LineCounter::new(source);
+    let mut line_of = |offset: u64| lines.line_at(offset as usize);
     let mut stack: Vec<Element> = Vec::new();
     let mut root: Option<Element> = None;
     loop {
@@ -123,6 +118,37 @@ pub fn parse(source: &str) -> Result<Element, (usize, String)> {
         ));
     }
     root.ok_or((1, "no root element".into()))
+}
+
+/// 1-based line numbers of byte offsets, counted incrementally: the parser asks for
+/// increasing offsets, so the whole file is scanned once.
+struct LineCounter<'a> {
+    source: &'a [u8],
+    offset: usize,
+    line: usize,
+}
+
+impl<'a> LineCounter<'a> {
+    fn new(source: &'a str) -> Self {
+        Self {
+            source: source.as_bytes(),
+            offset: 0,
+            line: 1,
+        }
+    }
+
+    fn line_at(&mut self, offset: usize) -> usize {
+        let offset = offset.min(self.source.len());
+        if offset < self.offset {
+            (self.offset, self.line) = (0, 1);
+        }
+        self.line += self.source[self.offset..offset]
+            .iter()
+            .filter(|&&b| b == b'\n')
+            .count();
+        self.offset = offset;
+        self.line
+    }
 }
 
 fn open(tag: &quick_xml::events::BytesStart<'_>, line: usize) -> Result<Element, String> {

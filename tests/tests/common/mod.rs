@@ -5,7 +5,7 @@
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
-use std::process::Command;
+use std::process::{Command, Output};
 use std::sync::OnceLock;
 
 use serde::Deserialize;
@@ -86,6 +86,33 @@ pub fn gait() -> PathBuf {
                 .join("gait")
         })
         .clone()
+}
+
+/// Runs `gait` with `args`.
+pub fn run_gait(args: &[&str]) -> Output {
+    Command::new(gait()).args(args).output().expect("gait runs")
+}
+
+/// The standard error of a run, as text.
+pub fn stderr(output: &Output) -> String {
+    String::from_utf8_lossy(&output.stderr).into_owned()
+}
+
+/// The standard output of a run, as text.
+pub fn stdout(output: &Output) -> String {
+    String::from_utf8_lossy(&output.stdout).into_owned()
+}
+
+/// A fresh directory for one test's files, named after the test binary and `name`.
+pub fn scratch(name: &str) -> PathBuf {
+    let binary = std::env::current_exe()
+        .ok()
+        .and_then(|p| p.file_stem().map(|s| s.to_string_lossy().into_owned()))
+        .unwrap_or_default();
+    let dir = std::env::temp_dir().join(format!("gait-{binary}-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
 }
 
 /// OpenSim reference values (`scripts/opensim_reference.py`).
@@ -194,6 +221,8 @@ pub struct MuscleModelReference {
     pub geometry: Vec<GeometryPose>,
     #[serde(default)]
     pub millard: Option<ContractionReference>,
+    pub millard_rigid_tendon: Option<VariantContractionReference>,
+    pub millard_undamped: Option<VariantContractionReference>,
     pub forward: ForwardReference,
 }
 
@@ -216,6 +245,13 @@ pub struct ContractionReference {
     pub properties: BTreeMap<String, BTreeMap<String, f64>>,
     pub states: Vec<ContractionState>,
     pub equilibrium: Vec<EquilibriumState>,
+}
+
+/// Contraction samples of Human0914 with every muscle's formulation changed.
+#[derive(Debug, Deserialize)]
+pub struct VariantContractionReference {
+    pub properties: BTreeMap<String, BTreeMap<String, f64>>,
+    pub states: Vec<ContractionState>,
 }
 
 #[derive(Debug, Deserialize)]

@@ -1,0 +1,252 @@
+//! `gait analyze inverse-dynamics` and `gait analyze static-optimization`.
+
+use std::path::Path;
+
+use anyhow::{Context, bail};
+use sim_core::analysis::{
+    ContactEstimate, InverseDynamicsOptions, InverseDynamicsResult, KinematicTrajectory,
+    StaticOptimizationOptions, TrajectoryOptions, ground_offset, inverse_dynamics,
+    static_optimization,
+};
+use sim_core::model::Motion;
+use sim_core::{Model, Table};
+
+use crate::{AnalysisArgs, ContactArg, InverseDynamicsArgs, StaticOptimizationArgs};
+
+/// The model, the trajectory read from `--motion` (filtered, on the model's ground) and its
+/// inverse dynamics.
+struct Analysed {
+    model: Model,
+    trajectory: KinematicTrajectory,
+    moments: InverseDynamicsResult,
+}
+
+fn analyse(args: &AnalysisArgs) -> anyhow::Result<Analysed> {
+    let filter_hz = (!args.no_filter).then_some(args.filter_hz);
+    if let Some(hz) = filter_hz
+        && !(hz.is_finite() && hz > 0.0)
+    {
+        bail!("--filter-hz must be a positive number of Hz, got {hz}");
+    }
+    if let Some(v) = args.treadmill_speed
+        && !v.is_finite()
+    {
+        bail!("--treadmill-speed must be a number of m/s, got {v}");
+    }
+    let model = Model::load(&args.model)?;
+    let path = &args.motion;
+    if !path.exists() {
+        bail!(
+            "--motion {}: no such file (expected an OpenSim .mot/.sto or a CSV of coordinates)",
+            path.display()
+        );
+    }
+    let table = Table::read(path)?;
+    let mut trajectory = KinematicTrajectory::from_table(
+        &model,
+        &table,
+        TrajectoryOptions {
+            filter_hz,
+            treadmill_speed_m_per_s: args.treadmill_speed,
+        },
+    )?;
+    if !trajectory.defaulted.is_empty() {
+        bail!(
+            "{}: the model's coordinates {} have no column (expected columns named as the model's coordinates, e.g. `hip_flexion_r`, `hip_flexion_r_rad` or `/jointset/hip_r/hip_flexion_r/value`; found: {})",
+            path.display(),
+            trajectory.defaulted.join(", "),
+            table.labels[1..].join(", ")
+        );
+    }
+    let offset = ground_offset(&model, &trajectory)
+        .with_context(|| format!("{}: cannot place the feet on the ground", path.display()))?;
+    if let Some(ty) = model.state_index("pelvis_ty") {
+        trajectory.shift(ty, offset);
+    }
+    let contact = match args.contact {
+        ContactArg::WholeBody => ContactEstimate::default(),
+        ContactArg::ContactLaw => ContactEstimate::ContactLaw,
+    };
+    let moments = inverse_dynamics(&model, &trajectory, &InverseDynamicsOptions { contact })?;
+    let duration = trajectory.times_s[trajectory.len() - 1] - trajectory.times_s[0];
+    eprintln!(
+        "{}: {} frames, {:.3} s; pelvis_ty shifted by {:+.4} m to carry body weight on average",
+        path.display(),
+        trajectory.len(),
+        duration,
+        offset
+    );
+    Ok(Analysed {
+        model,
+        trajectory,
+        moments,
+    })
+}
+
+fn write(table: &Table, path: &Path) -> anyhow::Result<()> {
+    table
+        .write(path)
+        .with_context(|| format!("cannot write {}", path.display()))?;
+    eprintln!(
+        "wrote {} ({} rows, {} columns)",
+        path.display(),
+        table.rows.len(),
+        table.labels.len()
+    );
+    Ok(())
+}
+
+/// `<coordinate>_moment` (N·m) or `<coordinate>_force` (N), as OpenSim's inverse dynamics.
+fn generalized_force_label(model: &Model, i: usize) -> String {
+    let c = model.free_coordinate(i);
+    match c.motion {
+        Motion::Rotational => format!("{}_moment", c.name),
+        Motion::Translational => format!("{}_force", c.name),
+    }
+}
+
+/// The feet (Hunt–Crossley forces) and, per contact pair, its foot.
+fn feet(model: &Model) -> (Vec<String>, Vec<usize>) {
+    let mut names: Vec<String> = Vec::new();
+    let foot_of = model
+        .contact_pairs()
+        .iter()
+        .map(
+            |pair| match names.iter().position(|n| *n == pair.force_name) {
+                Some(f) => f,
+                None => {
+                    names.push(pair.force_name.clone());
+                    names.len() - 1
+                }
+            },
+        )
+        .collect();
+    (names, foot_of)
+}
+
+pub fn inverse_dynamics_command(args: &InverseDynamicsArgs) -> anyhow::Result<()> {
+    let Analysed { model, moments, .. } = analyse(&args.analysis)?;
+    let n = model.dof();
+    let (feet, foot_of) = feet(&model);
+    let mut labels = vec!["time".to_string()];
+    labels.extend((0..n).map(|i| generalized_force_label(&model, i)));
+    labels.extend(["contact_force_x".into(), "contact_force_y".into()]);
+    for foot in &feet {
+        labels.extend([
+            format!("{foot}_force_x"),
+            format!("{foot}_force_y"),
+            format!("{foot}_cop_x"),
+        ]);
+    }
+    let mut table = Table::new(&format!("gait inverse dynamics: {}", model.name()), labels);
+    for (k, t) in moments.times_s.iter().enumerate() {
+        let mut row = vec![*t];
+        row.extend(&moments.generalized_forces[k]);
+        let contacts = &moments.contact_forces[k];
+        row.push(contacts.iter().map(|c| c.force_n.x).sum());
+        row.push(contacts.iter().map(|c| c.force_n.y).sum());
+        for f in 0..feet.len() {
+            let on_foot = || contacts.iter().zip(&foot_of).filter(move |(_, g)| **g == f);
+            let fx: f64 = on_foot().map(|(c, _)| c.force_n.x).sum();
+            let fy: f64 = on_foot().map(|(c, _)| c.force_n.y).sum();
+            let cop = if fy > 0.0 {
+                on_foot()
+                    .map(|(c, _)| c.point_m.x * c.force_n.y)
+                    .sum::<f64>()
+                    / fy
+            } else {
+                0.0
+            };
+            row.extend([fx, fy, cop]);
+        }
+        table.push_row(row);
+    }
+    write(&table, &args.out)?;
+    let mass = model.total_mass_kg();
+    eprintln!("peak generalized forces (body mass {mass:.2} kg):");
+    for i in 0..n {
+        let values = moments.generalized_forces.iter().map(|f| f[i]);
+        let (low, high) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| {
+            (l.min(v), h.max(v))
+        });
+        let unit = match model.free_coordinate(i).motion {
+            Motion::Rotational => "N·m",
+            Motion::Translational => "N",
+        };
+        eprintln!(
+            "  {:<22} min {:>8.1} {unit:<3} ({:>6.2} /kg)  max {:>8.1} {unit:<3} ({:>6.2} /kg)",
+            generalized_force_label(&model, i),
+            low,
+            low / mass,
+            high,
+            high / mass
+        );
+    }
+    Ok(())
+}
+
+pub fn static_optimization_command(args: &StaticOptimizationArgs) -> anyhow::Result<()> {
+    let Analysed {
+        model,
+        trajectory,
+        moments,
+    } = analyse(&args.analysis)?;
+    let options = StaticOptimizationOptions {
+        activation_exponent: args.exponent,
+        reserve_optimal_force: args.reserve_optimal_force,
+        use_minimum_activation: args.minimum_activation,
+    };
+    let result = static_optimization(&model, &trajectory, &moments, &options)?;
+    let muscle_names: Vec<String> = model.muscles().iter().map(|m| m.name.clone()).collect();
+    let mut labels = vec!["time".to_string()];
+    labels.extend(muscle_names.iter().cloned());
+    let mut activations = Table::new(
+        &format!("gait static optimization activations: {}", model.name()),
+        labels.clone(),
+    );
+    let coordinate_names: Vec<&str> = result
+        .coordinates
+        .iter()
+        .map(|&c| model.free_coordinate(c).name.as_str())
+        .collect();
+    labels.extend(coordinate_names.iter().map(|c| format!("{c}_reserve")));
+    let mut forces = Table::new(
+        &format!("gait static optimization forces: {}", model.name()),
+        labels,
+    );
+    for (k, t) in result.times_s.iter().enumerate() {
+        let mut row = vec![*t];
+        row.extend(&result.activations[k]);
+        activations.push_row(row);
+        let mut row = vec![*t];
+        row.extend(&result.muscle_forces_n[k]);
+        row.extend(&result.reserves[k]);
+        forces.push_row(row);
+    }
+    write(&activations, &args.out)?;
+    if let Some(path) = &args.forces {
+        write(&forces, path)?;
+    }
+    eprintln!("moment reproduction (muscles vs inverse dynamics):");
+    for (j, name) in coordinate_names.iter().enumerate() {
+        let c = result.coordinates[j];
+        let peak = moments
+            .generalized_forces
+            .iter()
+            .fold(0.0f64, |m, f| m.max(f[c].abs()));
+        let reserve = result
+            .reserves
+            .iter()
+            .fold(0.0f64, |m, r| m.max(r[j].abs()));
+        eprintln!(
+            "  {name:<16} peak |τ| {peak:>7.1} N·m  RMS error {:>7.3} N·m  max |reserve| {reserve:>7.3} N·m",
+            result.rms_moment_error(j)
+        );
+    }
+    eprintln!("max activation:");
+    for (m, name) in muscle_names.iter().enumerate() {
+        eprintln!("  {name:<16} {:.3}", result.max_activation(m));
+    }
+    eprintln!("max |reserve| {:.3} N·m", result.max_abs_reserve());
+    Ok(())
+}
