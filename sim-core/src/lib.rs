@@ -30,6 +30,7 @@ pub mod passive_forces;
 pub mod simulator;
 pub mod state_file;
 pub mod storage;
+pub mod task;
 
 pub use integrator::{IntegrationParameters, Integrator};
 pub use model::{Actuation, Model, ModelDescription, ModelError, Variant};

@@ -1,0 +1,4 @@
+//! Reference motions: the gaits a policy imitates, from files or built in.
+
+pub mod builtin;
+pub mod shape;

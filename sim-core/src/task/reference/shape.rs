@@ -1,0 +1,1 @@
+//! Cycle-shape comparison of joint-angle curves (being written).
