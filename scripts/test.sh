@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The test command: installs what is missing, then checks formatting, lints and runs every test.
-# The OpenSim agreement tests print their worst cases (--show-output).
+# The OpenSim agreement tests and the task's checks print their numbers (--show-output).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 source scripts/env.sh
@@ -10,8 +10,11 @@ cargo clippy --workspace --all-targets -- -D warnings
 RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --quiet
 cargo test --workspace --all-targets
 cargo test --workspace --doc
-# Again, printing the worst cases of the OpenSim agreement and the analyses (compiled and cached:
-# seconds).
-for check in opensim_agreement opensim_muscles opensim_thelen opensim_muscle_curves default_muscles analysis; do
+# Again, printing the worst cases of the OpenSim agreement, the analyses, the Gymnasium pendulum
+# and the task's reference, replay and allocation checks (compiled and cached: seconds).
+for check in opensim_agreement opensim_muscles opensim_thelen opensim_muscle_curves default_muscles analysis pendulum; do
   cargo test -p gait-integration-tests --test "$check" -- --show-output --test-threads 1
+done
+for check in reference_builtin task no_allocation kick; do
+  cargo test -p sim-core --test "$check" -- --show-output --test-threads 1
 done

@@ -5,10 +5,14 @@
 //! the simulator; training and evaluation join it with the distributed service.
 
 mod analyze;
+mod bench_env;
 mod columns;
 mod energy;
 mod inspect;
+mod reference;
+mod scenario;
 mod simulate;
+mod view;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -40,6 +44,73 @@ enum Command {
     /// Analyse a recorded or simulated motion: inverse dynamics, static optimisation.
     #[command(subcommand)]
     Analyze(AnalyzeCommand),
+    /// Reference motions for imitation: list the built-in ones, export one, inspect a file.
+    #[command(subcommand)]
+    Reference(ReferenceCommand),
+    /// Task scenarios (the study's gaits, the kick, the pendulum check): list them, or show one's
+    /// configuration, observation layout, actions and reward terms.
+    #[command(subcommand)]
+    Scenario(ScenarioCommand),
+    /// Draw a motion (.mot/.sto/.csv) as a stick-figure filmstrip above its joint-angle curves,
+    /// as SVG or PNG: the motion in red, `--reference` in green, muscles coloured from blue
+    /// (activation 0) to red (1) when the file has activations.
+    View(ViewArgs),
+}
+
+#[derive(Subcommand)]
+enum ScenarioCommand {
+    /// Names and descriptions of the built-in scenarios.
+    List,
+    /// Configuration, observation indices, actions and reward terms of a scenario.
+    Show {
+        /// Built-in scenario name or scenario .toml file.
+        scenario: String,
+    },
+}
+
+#[derive(Subcommand)]
+enum ReferenceCommand {
+    /// Names, periods, speeds and sources of the built-in motions.
+    List,
+    /// Write a built-in motion as an OpenSim .mot (radians, `inDegrees=no`) or .csv.
+    Export(ReferenceExportArgs),
+    /// Duration, rate, detected cycle period and speed of a .mot/.sto/.csv motion.
+    Inspect(ReferenceInspectArgs),
+}
+
+/// `gait reference export`.
+#[derive(Args)]
+struct ReferenceExportArgs {
+    /// Built-in motion: walk, run, high_jump, repeated_jumps.
+    name: String,
+    /// Output file: .mot, .sto or .csv.
+    #[arg(long)]
+    out: PathBuf,
+    /// Cycles to write (a one-off motion is written once).
+    #[arg(long, default_value_t = 1)]
+    cycles: usize,
+    /// Sample rate, Hz.
+    #[arg(long, default_value_t = 100.0)]
+    rate_hz: f64,
+    /// Model whose kinematics place the feet on the ground.
+    #[arg(long, default_value = "default")]
+    model: String,
+    /// Put the lowest foot point on the ground at every sample (as the walking scenarios do).
+    #[arg(long)]
+    ground_every_sample: bool,
+}
+
+/// `gait reference inspect`.
+#[derive(Args)]
+struct ReferenceInspectArgs {
+    /// Motion file: OpenSim .mot/.sto or CSV.
+    file: PathBuf,
+    /// Model whose coordinates are looked for.
+    #[arg(long, default_value = "default")]
+    model: String,
+    /// Treadmill belt speed, m/s, added to pelvis_tx.
+    #[arg(long)]
+    treadmill_speed: Option<f64>,
 }
 
 #[derive(Subcommand)]
@@ -119,6 +190,39 @@ struct StaticOptimizationArgs {
     minimum_activation: bool,
 }
 
+/// What `gait view` draws and where.
+#[derive(Args)]
+struct ViewArgs {
+    /// Motion: OpenSim .mot/.sto (degrees when `inDegrees=yes`) or CSV with the model's
+    /// coordinates; `<muscle>_activation` or `<muscle>.activation` columns colour the muscles.
+    motion: PathBuf,
+    /// A motion drawn over it in green (e.g. the recording a controller imitates).
+    #[arg(long)]
+    reference: Option<PathBuf>,
+    /// Output: .svg or .png.
+    #[arg(long)]
+    out: PathBuf,
+    /// Model: an OpenSim .osim file, a gait-rl .toml file, or a built-in name.
+    #[arg(long, default_value = "default")]
+    model: String,
+    /// Stick figures in the filmstrip, evenly spaced in time from --start to --end.
+    #[arg(long, default_value_t = 12)]
+    frames: usize,
+    /// Treadmill belt speed, m/s: adds v·t to pelvis_tx, so the ground marks show the progress.
+    #[arg(long)]
+    treadmill_speed: Option<f64>,
+    /// Shift each motion's pelvis_ty so its lowest foot point touches the ground (recordings made
+    /// with another model's pelvis).
+    #[arg(long)]
+    on_ground: bool,
+    /// First time drawn, s (default: the motion's first).
+    #[arg(long)]
+    start: Option<f64>,
+    /// Last time drawn, s (default: the motion's last).
+    #[arg(long)]
+    end: Option<f64>,
+}
+
 #[derive(Subcommand)]
 enum ModelCommand {
     /// Print bodies, joints, coordinates with ranges, contacts, forces, actuators, muscles, mass.
@@ -134,6 +238,23 @@ enum ModelCommand {
 enum BenchCommand {
     /// Simulate on one core and report the speed; ends with `realtime_factor=X`.
     Sim(BenchSimArgs),
+    /// Step a batch of task environments (observation and reward included) on one core with
+    /// random actions; ends with `env_steps_per_s=X ratio_to_simulator=Y`.
+    Env(BenchEnvArgs),
+}
+
+/// `gait bench env`.
+#[derive(Args)]
+struct BenchEnvArgs {
+    /// Scenario: a built-in name (walk_torque, walk_muscle, ...) or a scenario .toml file.
+    #[arg(default_value = "walk_torque")]
+    scenario: String,
+    /// Environments in the batch.
+    #[arg(long, default_value_t = 8)]
+    envs: usize,
+    /// Batch steps.
+    #[arg(long, default_value_t = 500)]
+    steps: usize,
 }
 
 /// Which model, and how it is actuated.
@@ -239,12 +360,19 @@ fn main() -> ExitCode {
         }
         Command::Sim(args) => simulate::run(&args),
         Command::Bench(BenchCommand::Sim(args)) => simulate::bench(&args),
+        Command::Bench(BenchCommand::Env(args)) => bench_env::run(&args),
         Command::Analyze(AnalyzeCommand::InverseDynamics(args)) => {
             analyze::inverse_dynamics_command(&args)
         }
         Command::Analyze(AnalyzeCommand::StaticOptimization(args)) => {
             analyze::static_optimization_command(&args)
         }
+        Command::View(args) => view::run(&args),
+        Command::Scenario(ScenarioCommand::List) => scenario::list(),
+        Command::Scenario(ScenarioCommand::Show { scenario }) => scenario::show(&scenario),
+        Command::Reference(ReferenceCommand::List) => reference::list(),
+        Command::Reference(ReferenceCommand::Export(args)) => reference::export(&args),
+        Command::Reference(ReferenceCommand::Inspect(args)) => reference::inspect(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -2,9 +2,11 @@
 //!
 //! With the segment Jacobians of [`crate::kinematics`], the mass matrix is
 //! `M = Σ_s m_s J_vᵀJ_v + I_s J_ωᵀJ_ω` (J_v of the centre of mass), and the generalized forces are
-//! `h = Σ_s J_vᵀ m_s (g − a₀,s) − J_ωᵀ I_s α₀,s + Q_contact + Q_limits + Q_springs + Q_actuators`;
-//! then `M q̈ = h` is solved by Cholesky factorisation. Each segment only touches the
-//! coordinates on its path to ground, so the cost is O(Σ path²) with no allocation.
+//! `h = Σ_s J_vᵀ m_s (g − a₀,s) − J_ωᵀ I_s α₀,s + Q_contact + Q_external + Q_limits + Q_springs +
+//! Q_actuators`; then `M q̈ = h` is solved by Cholesky factorisation. Each segment only touches
+//! the coordinates on its path to ground, so the cost is O(Σ path²) with no allocation.
+//! `Q_external = Σ J(x)ᵀ·F` of the [`ExternalLoad`]s set by the caller (e.g. a ball's reaction
+//! on the foot, a foot held to the ground), applied at every evaluation until they are changed.
 
 use nalgebra::{DMatrix, DVector, Vector2};
 
@@ -59,6 +61,68 @@ pub struct ContactSample {
     pub force: Vector2<f64>,
     /// Normal part of the force, N.
     pub normal_force_n: f64,
+}
+
+/// A load on a body from outside the model, in ground axes: a given force plus an optional
+/// linear spring–damper that pulls the body point towards a ground anchor,
+/// `F = f + k·(a − x) − c·ẋ` at the point's ground position x and velocity ẋ. It enters the
+/// generalized forces as `J(x)ᵀ·F` (J = ∂x/∂q), and the damper's `−c·JᵀJ` enters D = ∂h/∂q̇, so
+/// the linearly implicit integrators treat a stiff damper implicitly (the spring stays explicit).
+/// A pure force (k = c = 0) is what an explicit coupling to another body applies; an anchor
+/// (f = 0) is a soft weld of a point to ground, like a stiff OpenSim `PointToPointSpring` to
+/// ground with a damper. A body welded to ground ignores its loads.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ExternalLoad {
+    /// Index of the body in [`Model::bodies`].
+    pub body: usize,
+    /// Point of application in the body frame (x, y), m.
+    pub point_in_body_m: Vector2<f64>,
+    /// Given force f in ground axes, N.
+    pub force_n: Vector2<f64>,
+    /// Anchor a of the spring in ground, m (unused when the stiffness is 0).
+    pub anchor_m: Vector2<f64>,
+    /// Spring stiffness k, N/m (0: no spring).
+    pub stiffness_n_per_m: f64,
+    /// Damping c of the point's ground velocity, N·s/m (0: no damper).
+    pub damping_n_s_per_m: f64,
+}
+
+impl ExternalLoad {
+    /// A force `force_n` (ground axes, N) at `point_in_body_m` (body frame, m) of `body`.
+    pub fn force(body: usize, point_in_body_m: Vector2<f64>, force_n: Vector2<f64>) -> Self {
+        Self {
+            body,
+            point_in_body_m,
+            force_n,
+            anchor_m: Vector2::zeros(),
+            stiffness_n_per_m: 0.0,
+            damping_n_s_per_m: 0.0,
+        }
+    }
+
+    /// A spring (N/m) and damper (N·s/m) from `point_in_body_m` (body frame, m) of `body` to the
+    /// ground point `anchor_m` (m).
+    pub fn anchor(
+        body: usize,
+        point_in_body_m: Vector2<f64>,
+        anchor_m: Vector2<f64>,
+        stiffness_n_per_m: f64,
+        damping_n_s_per_m: f64,
+    ) -> Self {
+        Self {
+            body,
+            point_in_body_m,
+            force_n: Vector2::zeros(),
+            anchor_m,
+            stiffness_n_per_m,
+            damping_n_s_per_m,
+        }
+    }
+
+    /// The force at the point's ground position `x` (m) and velocity `v` (m/s), N.
+    pub fn force_at(&self, x: Vector2<f64>, v: Vector2<f64>) -> Vector2<f64> {
+        self.force_n + (self.anchor_m - x) * self.stiffness_n_per_m - v * self.damping_n_s_per_m
+    }
 }
 
 /// Which generalized forces enter an evaluation (all of them by default).
@@ -125,6 +189,7 @@ pub struct Dynamics {
     pub muscles: Vec<MuscleSample>,
     paths: Vec<PathScratch>,
     coordinate_forces: Vec<f64>,
+    external_loads: Vec<ExternalLoad>,
 }
 
 impl Dynamics {
@@ -151,7 +216,21 @@ impl Dynamics {
                 .map(|m| PathScratch::new(&m.path))
                 .collect(),
             coordinate_forces: vec![0.0; n],
+            external_loads: Vec::new(),
         }
+    }
+
+    /// Replaces the external loads applied at every evaluation (none by default). Reuses its
+    /// buffer: allocates only when more loads are set than ever before. Loads whose body index
+    /// is out of range are ignored.
+    pub fn set_external_loads(&mut self, loads: &[ExternalLoad]) {
+        self.external_loads.clear();
+        self.external_loads.extend_from_slice(loads);
+    }
+
+    /// The external loads applied at every evaluation.
+    pub fn external_loads(&self) -> &[ExternalLoad] {
+        &self.external_loads
     }
 
     /// Generalized accelerations q̈ at `state` under `controls` (the PD targets, then the muscle
@@ -166,6 +245,11 @@ impl Dynamics {
     ) -> Result<&[f64], SingularMassMatrix> {
         self.assemble(model, state, controls, selection);
         self.solve()
+    }
+
+    /// q̈ of the last [`Self::accelerations`] evaluation, rad/s² or m/s².
+    pub fn last_accelerations(&self) -> &[f64] {
+        self.accelerations.as_slice()
     }
 
     /// Assembles, without solving, the mass matrix M and the generalized forces h of the selected
@@ -185,6 +269,7 @@ impl Dynamics {
         if selection.contact {
             self.add_contact_forces(model);
         }
+        self.add_external_loads(model);
         self.coordinate_forces.fill(0.0);
         if selection.muscles && !model.muscles.is_empty() {
             self.add_muscle_forces(model, state, excitations);
@@ -439,6 +524,29 @@ impl Dynamics {
                 // C = c_n·n·nᵀ + c_t·t·tᵀ, the damping of the contact point's velocity.
                 let tensor = n * n.transpose() * along_normal + t * t.transpose() * along_slip;
                 self.add_point_damping(model, pair.segment, point, &tensor);
+            }
+        }
+    }
+
+    /// Adds every [`ExternalLoad`] to its segment's wrench (and its damper to D).
+    fn add_external_loads(&mut self, model: &Model) {
+        for i in 0..self.external_loads.len() {
+            let load = self.external_loads[i];
+            let Some(body) = model.bodies.get(load.body) else {
+                continue;
+            };
+            let Some(segment) = body.segment else {
+                continue;
+            };
+            let motion = &self.kinematics.segments[segment];
+            let x =
+                (motion.pose * body.pose_in_segment * nalgebra::Point2::from(load.point_in_body_m))
+                    .coords;
+            let force = load.force_at(x, motion.point_velocity(x));
+            self.add_point_force(segment, x, force);
+            if self.with_damping && load.damping_n_s_per_m != 0.0 {
+                let tensor = nalgebra::Matrix2::identity() * -load.damping_n_s_per_m;
+                self.add_point_damping(model, segment, x, &tensor);
             }
         }
     }

@@ -5,7 +5,7 @@ use std::sync::Arc;
 use nalgebra::{DMatrix, DVector, Vector2, Vector3};
 use thiserror::Error;
 
-use crate::dynamics::{Dynamics, ForceSelection, SingularMassMatrix, StateView};
+use crate::dynamics::{Dynamics, ExternalLoad, ForceSelection, SingularMassMatrix, StateView};
 use crate::integrator::{IntegrationParameters, Integrator};
 use crate::kinematics::PointKinematics;
 use crate::math::CholeskyFactor;
@@ -246,6 +246,19 @@ impl Simulator {
     /// Chooses which forces act (all by default); for validation against references.
     pub fn set_force_selection(&mut self, forces: ForceSelection) {
         self.forces = forces;
+    }
+
+    /// Sets the loads from outside the model (ground axes, see [`ExternalLoad`]) that act in every
+    /// evaluation of [`Self::step`], [`Self::evaluate`] and [`Self::outputs`] until they are set
+    /// again; an empty slice removes them. Allocates only when more loads are set than ever
+    /// before. Loads on a body index outside [`Model::bodies`] are ignored.
+    pub fn set_external_loads(&mut self, loads: &[ExternalLoad]) {
+        self.dynamics.set_external_loads(loads);
+    }
+
+    /// The external loads in effect.
+    pub fn external_loads(&self) -> &[ExternalLoad] {
+        self.dynamics.external_loads()
     }
 
     /// The equations-of-motion workspace after the last evaluation (per-muscle samples, contact
@@ -591,6 +604,26 @@ impl Simulator {
             self.y[i] += h * (1.5 * ws.k1[i] + 0.5 * ws.k2[i]);
         }
         Ok(())
+    }
+
+    /// Evaluates the equations of motion at `state` under `controls` without allocating, and
+    /// returns the workspace holding what they computed: q̈
+    /// ([`Dynamics::last_accelerations`]), body and centre-of-mass kinematics, contact samples,
+    /// limit forces, actuator torques and muscle samples. The allocation-free counterpart of
+    /// [`Self::outputs`], for observations and rewards in the training loop.
+    pub fn evaluate(&mut self, state: &State, controls: &[f64]) -> Result<&Dynamics, StepError> {
+        self.check_inputs(state, controls)?;
+        let model = Arc::clone(&self.model);
+        if self
+            .dynamics
+            .accelerations(&model, &state.view(), controls, self.forces)
+            .is_err()
+        {
+            return Err(StepError::SingularMassMatrix {
+                time_s: state.time_s,
+            });
+        }
+        Ok(&self.dynamics)
     }
 
     /// Everything reported about `state` under `controls`: accelerations, body and centre-of-mass

@@ -1,0 +1,104 @@
+//! The interface every task exposes to the learner and the actors: `reset` and `step` on flat
+//! `f64` buffers, with per-term rewards and separate termination and truncation.
+
+/// Bounds of a box action space; actions outside are clipped by the environment.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ActionSpace {
+    /// Lower bound per action component.
+    pub low: Vec<f64>,
+    /// Upper bound per action component.
+    pub high: Vec<f64>,
+    /// Name per component (the actuator, muscle or joint it drives).
+    pub names: Vec<String>,
+}
+
+impl ActionSpace {
+    /// Number of action components.
+    pub fn len(&self) -> usize {
+        self.low.len()
+    }
+
+    /// Whether the space has no components.
+    pub fn is_empty(&self) -> bool {
+        self.low.is_empty()
+    }
+}
+
+/// How the episode stands after a step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EpisodeStatus {
+    /// The episode goes on.
+    Running,
+    /// The episode ended in a terminal state (fall, limit violation, simulator failure): the
+    /// learner must not bootstrap from the next state.
+    Terminated(Termination),
+    /// The episode was cut by the horizon: the next state is not terminal, bootstrap from it.
+    Truncated,
+}
+
+impl EpisodeStatus {
+    /// Whether the episode is over (terminated or truncated).
+    pub fn is_done(self) -> bool {
+        !matches!(self, Self::Running)
+    }
+}
+
+/// Why an episode terminated.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Termination {
+    /// The pelvis fell below the configured height.
+    PelvisTooLow,
+    /// A coordinate limit force exceeded its bound (the seed's |limit force| > 1000).
+    LimitForce,
+    /// A generalized acceleration exceeded its bound (the seed's |q̈| > 10000).
+    Acceleration,
+    /// The simulator refused the step or produced non-finite or diverging values.
+    SimulatorFailure,
+    /// A task-specific end (the kick's ball came to rest or left the field, ...).
+    TaskEnded,
+}
+
+impl Termination {
+    /// Short snake_case name for logs and metrics.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::PelvisTooLow => "pelvis_too_low",
+            Self::LimitForce => "limit_force",
+            Self::Acceleration => "acceleration",
+            Self::SimulatorFailure => "simulator_failure",
+            Self::TaskEnded => "task_ended",
+        }
+    }
+}
+
+/// What one step returns besides the observation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepResult {
+    /// Total reward of the step (the weighted combination of the terms).
+    pub reward: f64,
+    /// Whether and how the episode ended.
+    pub status: EpisodeStatus,
+}
+
+/// A reinforcement-learning environment on flat buffers; implementations allocate nothing per
+/// step.
+pub trait Environment: Send {
+    /// Length of the observation vector.
+    fn observation_size(&self) -> usize;
+    /// The action space.
+    fn action_space(&self) -> &ActionSpace;
+    /// Names of the reward terms written by [`Self::step`], in order.
+    fn reward_terms(&self) -> &[String];
+    /// Control interval, s (one `step`).
+    fn control_interval_s(&self) -> f64;
+    /// Starts an episode from the seed and writes the first observation.
+    fn reset(&mut self, seed: u64, observation: &mut [f64]);
+    /// Applies `action` for one control interval, writes the next observation and each reward
+    /// term (order of [`Self::reward_terms`]).
+    fn step(
+        &mut self,
+        action: &[f64],
+        observation: &mut [f64],
+        reward_terms: &mut [f64],
+    ) -> StepResult;
+}
