@@ -20,3 +20,12 @@ if [ -z "${GAIT_SHARED_DIR:-}" ]; then
   return 1 2>/dev/null || exit 1
 fi
 export GAIT_SHARED_DIR
+#   LIBTORCH          libtorch for the learner (tch): the `torch` package of that environment
+#                     (PyPI torch==2.15.0, installed by setup.sh); the learner binary finds its
+#                     libraries through an rpath set by learner/build.rs
+if [ -z "${LIBTORCH:-}" ]; then
+  LIBTORCH="$(ls -d "$GAIT_CACHE_DIR"/venv/lib/python3*/site-packages/torch 2>/dev/null | head -1)"
+fi
+if [ -n "${LIBTORCH:-}" ]; then
+  export LIBTORCH
+fi

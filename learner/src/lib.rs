@@ -1,6 +1,7 @@
-//! Learner of gait-rl.
-//!
-//! Scope (arrives with the distributed-service issue): receives trajectories over gRPC, performs
-//! PPO and DDPG updates with libtorch (`tch`), broadcasts policy weights, checkpoints and serves
-//! remote evaluation. Nothing is implemented here yet; the crate exists so the workspace has the
-//! layout of the design (`../shared/design/ARCHITECTURE.md`).
+//! Learner of gait-rl: receives trajectories over gRPC, performs PPO and DDPG updates with
+//! libtorch (`tch`), broadcasts policy weights, checkpoints and serves remote evaluation.
+
+/// libtorch's CPU/CUDA device choice.
+pub fn default_device() -> tch::Device {
+    tch::Device::cuda_if_available()
+}

@@ -1,0 +1,20 @@
+//! The gait-rl gRPC protocol, package `gait.v1` (`proto/gait.proto`): registration with the
+//! experiment spec, the policy-weights stream, trajectory upload, evaluation and status.
+
+#![allow(missing_docs, clippy::all)] // generated code
+
+/// The messages and services of `gait.v1`.
+pub mod v1 {
+    tonic::include_proto!("gait.v1");
+
+    /// Encoded file descriptor set of `gait.v1`, for the reflection service.
+    pub const FILE_DESCRIPTOR_SET: &[u8] = tonic::include_file_descriptor_set!("gait_v1_descriptor");
+}
+
+/// Protocol version spoken by this build (`RegisterRequest.protocol_version`).
+pub const PROTOCOL_VERSION: u32 = 1;
+
+/// Largest message either side sends or accepts, bytes: a PolicyUpdate of the largest network
+/// the study tried (1024 × 512 hidden, 133 observations, 14 actions ≈ 0.68 M f32 ≈ 2.7 MB) and a
+/// 128-step chunk of the muscle model (≈ 0.1 MB) fit with ample room.
+pub const MAX_MESSAGE_BYTES: usize = 64 * 1024 * 1024;
