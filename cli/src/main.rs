@@ -8,10 +8,12 @@ mod analyze;
 mod bench_env;
 mod columns;
 mod energy;
+mod eval;
 mod inspect;
 mod reference;
 mod scenario;
 mod simulate;
+mod train;
 mod view;
 
 use std::path::PathBuf;
@@ -47,6 +49,13 @@ enum Command {
     /// Reference motions for imitation: list the built-in ones, export one, inspect a file.
     #[command(subcommand)]
     Reference(ReferenceCommand),
+    /// Train a policy locally: a learner and N actor processes on loopback, with progress, until
+    /// the budget is spent (then everything stops and the run directory stays).
+    Train(TrainArgs),
+    /// Evaluate a policy: deterministic episodes from a running learner or a checkpoint, with
+    /// falls, returns per reward term, joint-angle RMSE, cost of transport, cadence and step
+    /// length; `--out` writes the motion as OpenSim .mot and CSV.
+    Eval(EvalArgs),
     /// Task scenarios (the study's gaits, the kick, the pendulum check): list them, or show one's
     /// configuration, observation layout, actions and reward terms.
     #[command(subcommand)]
@@ -55,6 +64,55 @@ enum Command {
     /// as SVG or PNG: the motion in red, `--reference` in green, muscles coloured from blue
     /// (activation 0) to red (1) when the file has activations.
     View(ViewArgs),
+}
+
+/// `gait eval`.
+#[derive(Args)]
+struct EvalArgs {
+    /// A running learner, e.g. http://127.0.0.1:50051.
+    #[arg(long, conflicts_with = "checkpoint")]
+    learner: Option<String>,
+    /// A run directory (its newest checkpoint) or one checkpoint directory.
+    #[arg(long)]
+    checkpoint: Option<PathBuf>,
+    /// Episodes.
+    #[arg(long, default_value_t = 5)]
+    episodes: u32,
+    /// Episode length, s (0: the scenario's horizon).
+    #[arg(long, default_value_t = 0.0)]
+    duration: f64,
+    /// Seed of the episodes.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Write the first episode's motion to FILE.mot and FILE.csv.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Token of the learner (default: GAIT_TOKEN).
+    #[arg(long)]
+    token: Option<String>,
+}
+
+/// `gait train`.
+#[derive(Args)]
+struct TrainArgs {
+    /// Experiment config (configs/*.toml), or a run directory to resume.
+    #[arg(default_value = "configs/walk_torque_ppo.toml")]
+    config: PathBuf,
+    /// Actor processes.
+    #[arg(long, default_value_t = 2)]
+    actors: usize,
+    /// Environments per actor (default: the config's).
+    #[arg(long)]
+    envs: Option<u32>,
+    /// Budget: env steps (2000000, 500k, 2M) or wall time (90s, 30m, 1h); default: the config's.
+    #[arg(long)]
+    budget: Option<train::Budget>,
+    /// Run directory (default: `runs/<config name>-<time>`).
+    #[arg(long)]
+    run_dir: Option<PathBuf>,
+    /// Shared secret for actors and clients (a GAIT_TOKEN in the environment is passed on too).
+    #[arg(long)]
+    token: Option<String>,
 }
 
 #[derive(Subcommand)]
@@ -350,9 +408,36 @@ struct SimArgs {
     integration: IntegrationArgs,
 }
 
+/// `gait … | head` closes stdout early; `println!` then panics with "Broken pipe". Exit quietly
+/// instead, as command-line tools do, and leave every other panic to the default hook.
+fn exit_quietly_on_closed_stdout() {
+    let default = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        let message = info
+            .payload()
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| info.payload().downcast_ref::<&str>().copied())
+            .unwrap_or_default();
+        if message.contains("failed printing to stdout") && message.contains("Broken pipe") {
+            std::process::exit(0);
+        }
+        default(info);
+    }));
+}
+
 fn main() -> ExitCode {
+    exit_quietly_on_closed_stdout();
     let cli = Cli::parse();
+    if let Command::Train(args) = &cli.command {
+        return train::run(args).unwrap_or_else(|error| {
+            eprintln!("error: {error:#}");
+            ExitCode::FAILURE
+        });
+    }
     let result = match cli.command {
+        Command::Train(_) => unreachable!("handled above"),
+        Command::Eval(args) => eval::run(&args),
         Command::Model(ModelCommand::Inspect { model }) => inspect::run(&model),
         Command::Model(ModelCommand::List) => {
             inspect::list();

@@ -1,7 +1,26 @@
 //! Learner of gait-rl: receives trajectories over gRPC, performs PPO and DDPG updates with
 //! libtorch (`tch`), broadcasts policy weights, checkpoints and serves remote evaluation.
+//!
+//! The pieces, in the order data passes them:
+//! - [`config`]: the experiment TOML (`[experiment]`, `[network]`, `[ppo]`, `[ddpg]`);
+//! - [`run_dir`]: the run directory a run leaves and a resume reads;
+//! - [`service`]: the `gait.v1.Learner` gRPC service (with health and reflection), whose
+//!   [`validate`] checks every chunk and whose bounded queue feeds
+//! - [`training`]: the training loop on its own thread, driving an [`algo::Algorithm`], with
+//!   [`checkpoint_store`], [`metrics`] (Prometheus) and [`progress`] (stdout, CSV, JSONL);
+//! - evaluation: deterministic episodes and gait measures, `gait_actor::evaluate` (no
+//!   libtorch, so `gait eval` shares it);
+//! - [`auth`]: the token check;
+//! - [`session`]: all of it started and stopped together, what the `gait-learner` binary runs.
 
-/// libtorch's CPU/CUDA device choice.
-pub fn default_device() -> tch::Device {
-    tch::Device::cuda_if_available()
-}
+pub mod algo;
+pub mod auth;
+pub mod checkpoint_store;
+pub mod config;
+pub mod metrics;
+pub mod progress;
+pub mod run_dir;
+pub mod service;
+pub mod session;
+pub mod training;
+pub mod validate;

@@ -8,7 +8,8 @@ pub mod v1 {
     tonic::include_proto!("gait.v1");
 
     /// Encoded file descriptor set of `gait.v1`, for the reflection service.
-    pub const FILE_DESCRIPTOR_SET: &[u8] = tonic::include_file_descriptor_set!("gait_v1_descriptor");
+    pub const FILE_DESCRIPTOR_SET: &[u8] =
+        tonic::include_file_descriptor_set!("gait_v1_descriptor");
 }
 
 /// Protocol version spoken by this build (`RegisterRequest.protocol_version`).

@@ -75,7 +75,17 @@ pub fn gait() -> PathBuf {
                 .unwrap_or_else(|| repo_root().join("target"));
             let release = !cfg!(debug_assertions);
             let mut build = Command::new(env!("CARGO"));
-            build.args(["build", "--quiet", "-p", "gait-cli"]);
+            // The learner and actor too: `gait train` starts them from beside `gait`.
+            build.args([
+                "build",
+                "--quiet",
+                "-p",
+                "gait-cli",
+                "-p",
+                "gait-learner",
+                "-p",
+                "gait-actor",
+            ]);
             if release {
                 build.arg("--release");
             }

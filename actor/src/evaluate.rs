@@ -1,0 +1,396 @@
+//! Deterministic evaluation episodes of a policy and the gait measures of each: what the
+//! `Evaluate` call returns, and what `gait eval --checkpoint` computes locally. Needs no
+//! libtorch: the policy is the actors' plain-Rust [`PolicyNetwork`].
+//!
+//! Episodes start at phase 0 of the reference (no random phase) and run for the requested
+//! duration (the scenario's horizon when none is given); actions are the policy's mean
+//! (PPO) or its tanh output (DDPG), clipped to [−1, 1] and mapped to each component's bounds,
+//! `low + (a + 1)/2 · (high − low)`. Measures, per episode:
+//! - `fell`: terminated by the pelvis height, a limit force, an acceleration bound or a
+//!   simulator failure (not by the horizon, nor by a task end such as the kick's ball);
+//! - joint-angle RMSE per tracked (rotational) coordinate against the reference, degrees, and
+//!   the centre-of-mass RMSE, m, over the steps of the episode;
+//! - distance: forward travel of the centre of mass, m;
+//! - cost of transport: motor work (torque models) or muscle metabolic energy (muscle models,
+//!   without the basal rate) per body weight × distance; 0 when the body did not advance;
+//! - mean metabolic rate: muscle metabolic energy per second, W (0 without muscles);
+//! - cadence and step length from heel strikes: a foot's total contact force rising above 10 %
+//!   of body weight after it fell below 2 %; cadence = steps per minute between the first and
+//!   the last strike, step length = centre-of-mass travel between them per step.
+
+use std::sync::Arc;
+
+use crate::policy::PolicyNetwork;
+use gait_proto::v1::{CoordinateError, EpisodeEvaluation, EvaluateResponse, Trajectory};
+use sim_core::model::Motion;
+use sim_core::task::{
+    Environment, EpisodeStatus, ScenarioConfig, ScenarioKind, TaskEnv, Termination, episode_seed,
+};
+use sim_core::{Model, Simulator, State};
+
+/// Foot contact force that counts as a strike, share of body weight.
+const STRIKE_ON: f64 = 0.10;
+/// Foot contact force below which a foot is in the air again, share of body weight.
+const STRIKE_OFF: f64 = 0.02;
+
+/// Why an evaluation could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum EvaluateError {
+    /// The scenario's environment could not be built.
+    #[error(transparent)]
+    Scenario(#[from] sim_core::task::ScenarioError),
+    /// The policy does not fit the environment.
+    #[error(
+        "the policy reads {policy} values and writes {policy_actions}; the scenario has {env} observations and {env_actions} actions"
+    )]
+    Mismatch {
+        /// Policy observation size.
+        policy: usize,
+        /// Policy action size.
+        policy_actions: usize,
+        /// Environment observation size.
+        env: usize,
+        /// Environment action size.
+        env_actions: usize,
+    },
+}
+
+/// What to run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EvaluateOptions {
+    /// Episodes (each seeded `episode_seed(seed, 0, 0, k)`).
+    pub episodes: u32,
+    /// Episode length, s (0: the scenario's horizon).
+    pub duration_s: f64,
+    /// Seed of the episodes (matters where the start is random, e.g. the pendulum).
+    pub seed: u64,
+    /// Record the first episode's coordinates.
+    pub trajectory: bool,
+}
+
+/// Runs deterministic episodes of `policy` on the scenario `config` and measures them.
+pub fn evaluate_policy(
+    config: &ScenarioConfig,
+    policy: &mut PolicyNetwork,
+    options: &EvaluateOptions,
+) -> Result<EvaluateResponse, EvaluateError> {
+    let mut config = config.clone();
+    config.episode.random_phase = false;
+    config.episode.initial_phase = 0.0;
+    let requested_steps = (options.duration_s > 0.0).then(|| {
+        ((options.duration_s / config.episode.control_interval_s).round() as usize).max(1)
+    });
+    if let (Some(steps), false) = (requested_steps, config.kind == ScenarioKind::Pendulum) {
+        config.episode.horizon_steps = steps;
+    }
+    let mut env = TaskEnv::new(&config)?;
+    let (obs, act) = (env.observation_size(), env.action_space().len());
+    if policy.observation_size() != obs || policy.action_size() != act {
+        return Err(EvaluateError::Mismatch {
+            policy: policy.observation_size(),
+            policy_actions: policy.action_size(),
+            env: obs,
+            env_actions: act,
+        });
+    }
+    let dt = env.control_interval_s();
+    let limit = if options.duration_s > 0.0 {
+        ((options.duration_s / dt).round() as usize).max(1)
+    } else {
+        usize::MAX
+    };
+    let terms = env.reward_terms().to_vec();
+    let motor_term = terms.iter().position(|t| t == "motor_work_j");
+    let metabolic_term = terms.iter().position(|t| t == "metabolic_energy_j");
+    let mut response = EvaluateResponse {
+        policy_version: policy.version(),
+        reward_terms: terms.clone(),
+        ..Default::default()
+    };
+    let mut observation = vec![0.0; obs];
+    let mut observation_f32 = vec![0.0f32; obs];
+    let mut normalised = vec![0.0f32; act];
+    let mut action = vec![0.0; act];
+    let mut step_terms = vec![0.0; terms.len()];
+    let (low, high) = (
+        env.action_space().low.clone(),
+        env.action_space().high.clone(),
+    );
+    for k in 0..options.episodes {
+        env.reset(
+            episode_seed(options.seed, 0, 0, u64::from(k)),
+            &mut observation,
+        );
+        let mut gait = body(&env).map(|(model, _, _)| GaitMeasures::new(model));
+        let mut trajectory = (options.trajectory && k == 0).then(|| TrajectoryRecorder::new(&env));
+        if let (Some(gait), Some((_, state, _))) = (gait.as_mut(), body(&env)) {
+            gait.observe(state, None, 0.0);
+        }
+        if let Some(recorder) = trajectory.as_mut() {
+            recorder.record(&env, 0.0);
+        }
+        let mut result = EpisodeEvaluation::default();
+        let mut term_returns = vec![0.0; terms.len()];
+        let mut steps = 0usize;
+        let mut end = "truncated".to_string();
+        let mut fell = false;
+        while steps < limit {
+            for (f, &o) in observation_f32.iter_mut().zip(&observation) {
+                *f = o as f32;
+            }
+            policy.forward(&observation_f32, 1, &mut normalised);
+            for i in 0..act {
+                let a = f64::from(normalised[i]).clamp(-1.0, 1.0);
+                action[i] = low[i] + (a + 1.0) / 2.0 * (high[i] - low[i]);
+            }
+            let step = env.step(&action, &mut observation, &mut step_terms);
+            steps += 1;
+            result.total_return += step.reward;
+            for (sum, v) in term_returns.iter_mut().zip(&step_terms) {
+                *sum += v;
+            }
+            let time = steps as f64 * dt;
+            if let (Some(gait), Some((_, state, reference))) = (gait.as_mut(), body(&env)) {
+                gait.observe(state, reference, time);
+            }
+            if let Some(recorder) = trajectory.as_mut() {
+                recorder.record(&env, time);
+            }
+            match step.status {
+                EpisodeStatus::Running => {}
+                EpisodeStatus::Truncated => break,
+                EpisodeStatus::Terminated(reason) => {
+                    end = reason.name().to_string();
+                    fell = reason != Termination::TaskEnded;
+                    break;
+                }
+            }
+        }
+        result.length = steps as u32;
+        result.duration_s = steps as f64 * dt;
+        result.fell = fell;
+        result.end = end;
+        result.term_returns = term_returns.clone();
+        if let (Some(gait), Some((model, _, _))) = (gait, body(&env)) {
+            let energy_term = if model.muscles().is_empty() {
+                motor_term
+            } else {
+                metabolic_term
+            };
+            let energy = energy_term.map(|i| term_returns[i]).unwrap_or(0.0);
+            let metabolic = metabolic_term.map(|i| term_returns[i]).unwrap_or(0.0);
+            gait.finish(model, energy, metabolic, result.duration_s, &mut result);
+        }
+        if let Some(recorder) = trajectory {
+            response.trajectory = Some(recorder.finish());
+        }
+        response.episodes.push(result);
+    }
+    Ok(response)
+}
+
+/// The model, state and current reference frame of an environment with a body.
+fn body(env: &TaskEnv) -> Option<(&Arc<Model>, &State, Option<ReferencePose>)> {
+    match env {
+        TaskEnv::Imitation(env) => {
+            let frame = env.reference().frame(env.start_sample() + env.steps());
+            let pose = ReferencePose {
+                q: frame.q.to_vec(),
+                center_of_mass: (frame.center_of_mass.x, frame.center_of_mass.y),
+            };
+            Some((env.model(), env.state(), Some(pose)))
+        }
+        TaskEnv::Kick(env) => Some((env.model(), env.state(), None)),
+        TaskEnv::Pendulum(_) => None,
+    }
+}
+
+/// The reference at one step.
+struct ReferencePose {
+    q: Vec<f64>,
+    center_of_mass: (f64, f64),
+}
+
+/// Accumulators of one episode's gait measures.
+struct GaitMeasures {
+    model: Arc<Model>,
+    simulator: Simulator,
+    controls: Vec<f64>,
+    /// (name, state index) of the tracked coordinates.
+    tracked: Vec<(String, usize)>,
+    squared_errors: Vec<f64>,
+    com_squared_error: f64,
+    compared: usize,
+    /// Contact pairs of each foot (grouped by contact force).
+    feet: Vec<Vec<usize>>,
+    on_ground: Vec<bool>,
+    weight_n: f64,
+    start_x: Option<f64>,
+    last_x: f64,
+    /// (time, centre-of-mass x) of each strike.
+    strikes: Vec<(f64, f64)>,
+}
+
+impl GaitMeasures {
+    fn new(model: &Arc<Model>) -> Self {
+        let tracked: Vec<(String, usize)> = (0..model.dof())
+            .filter(|&i| model.free_coordinate(i).motion == Motion::Rotational)
+            .map(|i| (model.free_coordinate(i).name.clone(), i))
+            .collect();
+        let mut names: Vec<&str> = Vec::new();
+        let mut feet: Vec<Vec<usize>> = Vec::new();
+        for (j, pair) in model.contact_pairs().iter().enumerate() {
+            match names.iter().position(|n| *n == pair.force_name) {
+                Some(f) => feet[f].push(j),
+                None => {
+                    names.push(&pair.force_name);
+                    feet.push(vec![j]);
+                }
+            }
+        }
+        Self {
+            model: Arc::clone(model),
+            simulator: Simulator::new(Arc::clone(model)),
+            controls: model.default_controls(),
+            squared_errors: vec![0.0; tracked.len()],
+            tracked,
+            com_squared_error: 0.0,
+            compared: 0,
+            on_ground: vec![true; feet.len()],
+            feet,
+            weight_n: model.total_mass_kg() * model.gravity().norm(),
+            start_x: None,
+            last_x: 0.0,
+            strikes: Vec::new(),
+        }
+    }
+
+    /// Measures one state (`reference`: the reference at the same step; none for the initial
+    /// state, which only sets the starting point and contacts).
+    fn observe(&mut self, state: &State, reference: Option<ReferencePose>, time_s: f64) {
+        let Ok(dynamics) = self.simulator.evaluate(state, &self.controls) else {
+            return;
+        };
+        let com = dynamics.kinematics.center_of_mass(&self.model).position;
+        let first = self.start_x.is_none();
+        self.start_x.get_or_insert(com.x);
+        self.last_x = com.x;
+        for (f, pairs) in self.feet.iter().enumerate() {
+            let force: f64 = pairs
+                .iter()
+                .map(|&j| dynamics.contacts[j].normal_force_n.max(0.0))
+                .sum();
+            if first {
+                self.on_ground[f] = force > STRIKE_OFF * self.weight_n;
+            } else if !self.on_ground[f] && force > STRIKE_ON * self.weight_n {
+                self.on_ground[f] = true;
+                self.strikes.push((time_s, com.x));
+            } else if self.on_ground[f] && force < STRIKE_OFF * self.weight_n {
+                self.on_ground[f] = false;
+            }
+        }
+        if let Some(reference) = reference {
+            for ((_, i), sum) in self.tracked.iter().zip(&mut self.squared_errors) {
+                let e = state.q[*i] - reference.q[*i];
+                *sum += e * e;
+            }
+            let (x, y) = reference.center_of_mass;
+            self.com_squared_error += (com.x - x).powi(2) + (com.y - y).powi(2);
+            self.compared += 1;
+        }
+    }
+
+    fn finish(
+        self,
+        model: &Model,
+        energy_j: f64,
+        metabolic_j: f64,
+        duration_s: f64,
+        out: &mut EpisodeEvaluation,
+    ) {
+        if self.compared > 0 {
+            let n = self.compared as f64;
+            out.joint_rmse = self
+                .tracked
+                .iter()
+                .zip(&self.squared_errors)
+                .map(|((name, _), sum)| CoordinateError {
+                    coordinate: name.clone(),
+                    rmse_deg: (sum / n).sqrt().to_degrees(),
+                })
+                .collect();
+            out.center_of_mass_rmse_m = (self.com_squared_error / n).sqrt();
+        }
+        let distance = self.last_x - self.start_x.unwrap_or(self.last_x);
+        out.distance_m = distance;
+        let weight = model.total_mass_kg() * model.gravity().norm();
+        out.cost_of_transport = if distance > 1e-3 && weight > 0.0 {
+            energy_j / (weight * distance)
+        } else {
+            0.0
+        };
+        out.mean_metabolic_rate_w = if duration_s > 0.0 {
+            metabolic_j / duration_s
+        } else {
+            0.0
+        };
+        match self.strikes.as_slice() {
+            [] => {}
+            [_] => {
+                out.cadence_steps_per_min = if duration_s > 0.0 {
+                    60.0 / duration_s
+                } else {
+                    0.0
+                };
+                out.step_length_m = distance.max(0.0);
+            }
+            [(t0, x0), .., (t1, x1)] => {
+                let steps = (self.strikes.len() - 1) as f64;
+                if t1 > t0 {
+                    out.cadence_steps_per_min = 60.0 * steps / (t1 - t0);
+                }
+                out.step_length_m = (x1 - x0) / steps;
+            }
+        }
+    }
+}
+
+/// The first episode's time and coordinates.
+struct TrajectoryRecorder {
+    columns: Vec<String>,
+    values: Vec<f64>,
+}
+
+impl TrajectoryRecorder {
+    fn new(env: &TaskEnv) -> Self {
+        let mut columns = vec!["time".to_string()];
+        match body(env) {
+            Some((model, _, _)) => {
+                columns.extend((0..model.dof()).map(|i| model.free_coordinate(i).name.clone()))
+            }
+            None => columns.extend(["theta".to_string(), "theta_dot".to_string()]),
+        }
+        Self {
+            columns,
+            values: Vec::new(),
+        }
+    }
+
+    fn record(&mut self, env: &TaskEnv, time_s: f64) {
+        self.values.push(time_s);
+        match (env, body(env)) {
+            (_, Some((_, state, _))) => self.values.extend_from_slice(&state.q),
+            (TaskEnv::Pendulum(p), None) => {
+                self.values.extend([p.angle_rad, p.speed_rad_per_s]);
+            }
+            _ => {}
+        }
+    }
+
+    fn finish(self) -> Trajectory {
+        Trajectory {
+            columns: self.columns,
+            values: self.values,
+        }
+    }
+}

@@ -1,0 +1,253 @@
+//! `gait eval`: deterministic episodes of a trained policy, from a running learner (`Evaluate`
+//! over gRPC) or from a checkpoint on disk (run here, without libtorch), with the gait measures
+//! printed and the first episode's motion written as OpenSim `.mot` and CSV.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, bail};
+use gait_actor::PolicyNetwork;
+use gait_actor::evaluate::{EvaluateOptions, evaluate_policy};
+use gait_proto::v1::learner_client::LearnerClient;
+use gait_proto::v1::{EvaluateRequest, EvaluateResponse, PolicyArchitecture, PolicyUpdate};
+use prost::Message;
+use sim_core::Table;
+use sim_core::task::ScenarioConfig;
+
+use crate::EvalArgs;
+
+/// The files a checkpoint keeps the actors' policy in (written by the learner's
+/// `checkpoint_store`).
+const POLICY_FILE: &str = "policy_update.pb";
+const ARCHITECTURE_FILE: &str = "policy_architecture.pb";
+
+/// Runs the evaluation and prints it.
+pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
+    if args.episodes == 0 {
+        bail!("--episodes must be at least 1");
+    }
+    if !(args.duration >= 0.0 && args.duration.is_finite()) {
+        bail!("--duration must be a non-negative number of seconds");
+    }
+    let response = match (&args.learner, &args.checkpoint) {
+        (Some(url), None) => remote(args, url)?,
+        (None, Some(dir)) => local(args, dir)?,
+        _ => bail!("give exactly one of --learner URL or --checkpoint DIR"),
+    };
+    print(&response);
+    if let Some(out) = &args.out {
+        write_trajectory(&response, out)?;
+    }
+    Ok(())
+}
+
+fn remote(args: &EvalArgs, url: &str) -> anyhow::Result<EvaluateResponse> {
+    let runtime = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()?;
+    runtime.block_on(async {
+        let mut client = LearnerClient::connect(url.to_string())
+            .await
+            .with_context(|| format!("connecting to the learner at {url}"))?
+            .max_decoding_message_size(gait_proto::MAX_MESSAGE_BYTES);
+        let mut request = tonic::Request::new(EvaluateRequest {
+            episodes: args.episodes,
+            duration_s: args.duration,
+            seed: args.seed,
+            trajectory: args.out.is_some(),
+        });
+        let token = args
+            .token
+            .clone()
+            .or_else(|| std::env::var("GAIT_TOKEN").ok());
+        if let Some(token) = token {
+            request.metadata_mut().insert(
+                "authorization",
+                format!("Bearer {token}")
+                    .parse()
+                    .context("the token is not valid header text")?,
+            );
+        }
+        let response = client.evaluate(request).await.map_err(|status| {
+            anyhow::anyhow!("Evaluate: {}: {}", status.code(), status.message())
+        })?;
+        Ok(response.into_inner())
+    })
+}
+
+/// The checkpoint directory and the run's scenario for `dir`: a checkpoint itself, or a run
+/// directory (its newest checkpoint).
+fn locate(dir: &Path) -> anyhow::Result<(PathBuf, PathBuf)> {
+    if dir.join(POLICY_FILE).exists() {
+        let run = dir
+            .parent()
+            .and_then(Path::parent)
+            .context("a checkpoint directory lies in <run>/checkpoints/")?;
+        return Ok((dir.to_path_buf(), run.join("scenario.toml")));
+    }
+    let checkpoints = dir.join("checkpoints");
+    let mut versions: Vec<PathBuf> = std::fs::read_dir(&checkpoints)
+        .with_context(|| {
+            format!(
+                "{} is neither a checkpoint nor a run directory",
+                dir.display()
+            )
+        })?
+        .filter_map(Result::ok)
+        .map(|e| e.path())
+        .filter(|p| {
+            p.join(POLICY_FILE).exists()
+                && p.file_name()
+                    .and_then(|n| n.to_str())
+                    .is_some_and(|n| n.bytes().all(|b| b.is_ascii_digit()))
+        })
+        .collect();
+    versions.sort();
+    let newest = versions
+        .pop()
+        .with_context(|| format!("no complete checkpoint in {}", checkpoints.display()))?;
+    Ok((newest, dir.join("scenario.toml")))
+}
+
+fn local(args: &EvalArgs, dir: &Path) -> anyhow::Result<EvaluateResponse> {
+    let (checkpoint, scenario_file) = locate(dir)?;
+    let read = |name: &str| {
+        let path = checkpoint.join(name);
+        std::fs::read(&path).with_context(|| format!("reading {}", path.display()))
+    };
+    let architecture = PolicyArchitecture::decode(read(ARCHITECTURE_FILE)?.as_slice())
+        .with_context(|| format!("decoding {ARCHITECTURE_FILE} in {}", checkpoint.display()))?;
+    let update = PolicyUpdate::decode(read(POLICY_FILE)?.as_slice())
+        .with_context(|| format!("decoding {POLICY_FILE} in {}", checkpoint.display()))?;
+    let mut policy = PolicyNetwork::from_update(&architecture, &update)
+        .with_context(|| format!("the policy in {}", checkpoint.display()))?;
+    let scenario = ScenarioConfig::read(&scenario_file)?;
+    println!(
+        "checkpoint {} (policy version {}), scenario '{}'",
+        checkpoint.display(),
+        policy.version(),
+        scenario.name
+    );
+    Ok(evaluate_policy(
+        &scenario,
+        &mut policy,
+        &EvaluateOptions {
+            episodes: args.episodes,
+            duration_s: args.duration,
+            seed: args.seed,
+            trajectory: args.out.is_some(),
+        },
+    )?)
+}
+
+fn print(response: &EvaluateResponse) {
+    println!(
+        "policy version {}, {} episode(s)",
+        response.policy_version,
+        response.episodes.len()
+    );
+    println!(
+        "{:>3} {:>8} {:>6} {:>18} {:>9} {:>8} {:>8} {:>7} {:>9} {:>8} {:>8}",
+        "ep",
+        "length_s",
+        "fell",
+        "end",
+        "return",
+        "joint°",
+        "com_m",
+        "CoT",
+        "cadence",
+        "step_m",
+        "dist_m"
+    );
+    for (k, e) in response.episodes.iter().enumerate() {
+        let joint = if e.joint_rmse.is_empty() {
+            0.0
+        } else {
+            e.joint_rmse.iter().map(|c| c.rmse_deg).sum::<f64>() / e.joint_rmse.len() as f64
+        };
+        println!(
+            "{k:>3} {:>8.2} {:>6} {:>18} {:>9.2} {:>8.2} {:>8.3} {:>7.3} {:>9.1} {:>8.3} {:>8.2}",
+            e.duration_s,
+            if e.fell { "yes" } else { "no" },
+            e.end,
+            e.total_return,
+            joint,
+            e.center_of_mass_rmse_m,
+            e.cost_of_transport,
+            e.cadence_steps_per_min,
+            e.step_length_m,
+            e.distance_m
+        );
+    }
+    let n = response.episodes.len().max(1) as f64;
+    let falls = response.episodes.iter().filter(|e| e.fell).count();
+    let mean_length = response.episodes.iter().map(|e| e.duration_s).sum::<f64>() / n;
+    let mean_return = response
+        .episodes
+        .iter()
+        .map(|e| e.total_return)
+        .sum::<f64>()
+        / n;
+    println!(
+        "mean episode {mean_length:.2} s, falls {falls} of {}, mean return {mean_return:.2}",
+        response.episodes.len()
+    );
+    if !response.reward_terms.is_empty() {
+        println!("mean return per reward term:");
+        for (t, name) in response.reward_terms.iter().enumerate() {
+            let mean = response
+                .episodes
+                .iter()
+                .map(|e| e.term_returns.get(t).copied().unwrap_or(0.0))
+                .sum::<f64>()
+                / n;
+            println!("  {name:<20} {mean:>10.3}");
+        }
+    }
+    if let Some(first) = response
+        .episodes
+        .first()
+        .filter(|e| !e.joint_rmse.is_empty())
+    {
+        println!("joint-angle RMSE against the reference (first episode):");
+        for c in &first.joint_rmse {
+            println!("  {:<20} {:>7.2}°", c.coordinate, c.rmse_deg);
+        }
+        if first.mean_metabolic_rate_w > 0.0 {
+            println!(
+                "  mean metabolic rate {:.1} W (muscles, basal excluded)",
+                first.mean_metabolic_rate_w
+            );
+        }
+    }
+}
+
+/// Writes the first episode's motion as `<stem>.mot` (OpenSim, radians) and `<stem>.csv`.
+fn write_trajectory(response: &EvaluateResponse, out: &Path) -> anyhow::Result<()> {
+    let Some(trajectory) = response
+        .trajectory
+        .as_ref()
+        .filter(|t| !t.columns.is_empty())
+    else {
+        bail!("the evaluation returned no trajectory to write");
+    };
+    let mut table = Table::new("gait eval", trajectory.columns.clone());
+    for row in trajectory.values.chunks(trajectory.columns.len()) {
+        table.push_row(row.to_vec());
+    }
+    let mot = out.with_extension("mot");
+    let csv = out.with_extension("csv");
+    table
+        .write(&mot)
+        .with_context(|| format!("writing {}", mot.display()))?;
+    table
+        .write(&csv)
+        .with_context(|| format!("writing {}", csv.display()))?;
+    println!(
+        "wrote {} and {} ({} rows)",
+        mot.display(),
+        csv.display(),
+        table.rows.len()
+    );
+    Ok(())
+}

@@ -1,0 +1,283 @@
+//! `gait train`: a local run. Starts a learner and N actor processes on loopback, relays the
+//! learner's progress, stops everything cleanly when the budget is spent or on Ctrl-C/SIGTERM,
+//! and leaves the run directory.
+//!
+//! The processes are the real `gait-learner` and `gait-actor` binaries (found next to `gait`),
+//! talking gRPC over 127.0.0.1, exactly as they would across machines.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitCode, Stdio};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, bail};
+use nix::sys::signal::{Signal, kill};
+use nix::unistd::Pid;
+
+use crate::TrainArgs;
+
+/// How long the learner may take to bind its port and write `learner.addr`.
+const LEARNER_START_TIMEOUT: Duration = Duration::from_secs(120);
+/// How long processes get to exit after SIGTERM before they are killed.
+const STOP_GRACE: Duration = Duration::from_secs(20);
+
+/// A budget given on the command line: env steps (`2000000`, `2M`, `500k`) or a duration (`30m`,
+/// `90s`, `1h`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Budget {
+    /// Environment steps.
+    Steps(u64),
+    /// Wall-clock seconds.
+    Seconds(f64),
+}
+
+impl std::str::FromStr for Budget {
+    type Err = String;
+
+    fn from_str(text: &str) -> Result<Self, Self::Err> {
+        let text = text.trim();
+        let split = text
+            .find(|c: char| !(c.is_ascii_digit() || c == '.'))
+            .unwrap_or(text.len());
+        let (number, unit) = text.split_at(split);
+        let value: f64 = number.parse().map_err(|_| {
+            format!(
+                "budget '{text}': expected steps (2000000, 500k, 2M) or a duration (90s, 30m, 1h)"
+            )
+        })?;
+        if !(value.is_finite() && value > 0.0) {
+            return Err(format!("budget '{text}' must be positive"));
+        }
+        match unit.to_ascii_lowercase().as_str() {
+            "" => Ok(Self::Steps(value as u64)),
+            "k" => Ok(Self::Steps((value * 1e3) as u64)),
+            "m" if unit == "M" => Ok(Self::Steps((value * 1e6) as u64)),
+            "s" => Ok(Self::Seconds(value)),
+            "m" | "min" => Ok(Self::Seconds(value * 60.0)),
+            "h" => Ok(Self::Seconds(value * 3600.0)),
+            _ => Err(format!(
+                "budget '{text}': unknown unit '{unit}' (steps: k, M; time: s, m/min, h)"
+            )),
+        }
+    }
+}
+
+/// A sibling binary of the running `gait` (the learner and actor are built alongside it).
+fn sibling(name: &str) -> anyhow::Result<PathBuf> {
+    let me = std::env::current_exe().context("locating the gait binary")?;
+    let path = me.with_file_name(name);
+    if !path.exists() {
+        bail!(
+            "{} not found next to {} (build it: cargo build --release -p gait-learner -p gait-actor)",
+            path.display(),
+            me.display()
+        );
+    }
+    Ok(path)
+}
+
+/// Sends SIGTERM, waits up to the grace period, then kills.
+fn stop(child: &mut Child, what: &str) {
+    if let Ok(Some(_)) = child.try_wait() {
+        return;
+    }
+    let _ = kill(Pid::from_raw(child.id() as i32), Signal::SIGTERM);
+    let deadline = Instant::now() + STOP_GRACE;
+    while Instant::now() < deadline {
+        if let Ok(Some(_)) = child.try_wait() {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    eprintln!("gait train: {what} did not stop within {STOP_GRACE:?}; killing it");
+    let _ = child.kill();
+    let _ = child.wait();
+}
+
+/// Waits for the learner to write its bound address into the run directory.
+fn learner_address(run_dir: &Path, learner: &mut Child) -> anyhow::Result<String> {
+    let file = run_dir.join("learner.addr");
+    let deadline = Instant::now() + LEARNER_START_TIMEOUT;
+    loop {
+        if let Ok(text) = std::fs::read_to_string(&file) {
+            let address = text.trim();
+            if !address.is_empty() {
+                return Ok(address.to_string());
+            }
+        }
+        if let Some(status) = learner.try_wait()? {
+            bail!("the learner exited ({status}) before it was listening");
+        }
+        if Instant::now() > deadline {
+            bail!(
+                "the learner did not write {} within {LEARNER_START_TIMEOUT:?}",
+                file.display()
+            );
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+}
+
+/// Runs the learner and the actors until the learner ends (budget spent) or a signal arrives.
+pub fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
+    if args.actors == 0 {
+        bail!("--actors must be at least 1");
+    }
+    let learner_bin = sibling("gait-learner")?;
+    let actor_bin = sibling("gait-actor")?;
+    // A directory is a run to resume; a file starts a new run.
+    let resume = args.config.is_dir();
+    let run_dir = match (&args.run_dir, resume) {
+        (_, true) => args.config.clone(),
+        (Some(dir), false) => dir.clone(),
+        (None, false) => default_run_dir(&args.config)?,
+    };
+    if resume {
+        // The learner rewrites it once it listens again.
+        let _ = std::fs::remove_file(run_dir.join("learner.addr"));
+    }
+    let stop_requested = Arc::new(AtomicBool::new(false));
+    for signal in [signal_hook::consts::SIGTERM, signal_hook::consts::SIGINT] {
+        signal_hook::flag::register(signal, Arc::clone(&stop_requested))?;
+    }
+    let mut command = Command::new(&learner_bin);
+    command.arg(&args.config);
+    if !resume {
+        command.arg("--run-dir").arg(&run_dir);
+    }
+    command
+        .arg("--listen")
+        .arg("127.0.0.1:0")
+        .arg("--metrics-listen")
+        .arg("127.0.0.1:0");
+    match args.budget {
+        Some(Budget::Steps(steps)) => {
+            command.arg("--budget-steps").arg(steps.to_string());
+        }
+        Some(Budget::Seconds(seconds)) => {
+            command.arg("--budget-seconds").arg(seconds.to_string());
+        }
+        None => {}
+    }
+    if let Some(token) = &args.token {
+        command.env("GAIT_TOKEN", token);
+    }
+    let mut learner = command
+        .stdin(Stdio::null())
+        .spawn()
+        .with_context(|| format!("starting {}", learner_bin.display()))?;
+    let address = match learner_address(&run_dir, &mut learner) {
+        Ok(address) => address,
+        Err(error) => {
+            stop(&mut learner, "the learner");
+            return Err(error);
+        }
+    };
+    println!(
+        "gait train: learner at {address}, run directory {}; starting {} actor(s)",
+        run_dir.display(),
+        args.actors
+    );
+    let url = format!("http://{address}");
+    let mut actors = Vec::with_capacity(args.actors);
+    for k in 0..args.actors {
+        let log = std::fs::File::create(run_dir.join(format!("actor-{k}.log")))
+            .context("creating the actor log")?;
+        let mut command = Command::new(&actor_bin);
+        command
+            .arg("--learner")
+            .arg(&url)
+            .arg("--name")
+            .arg(format!("local-{k}"));
+        if let Some(envs) = args.envs {
+            command.arg("--envs").arg(envs.to_string());
+        }
+        if let Some(token) = &args.token {
+            command.env("GAIT_TOKEN", token);
+        }
+        let child = command
+            .stdin(Stdio::null())
+            .stdout(log.try_clone()?)
+            .stderr(log)
+            .spawn()
+            .with_context(|| format!("starting {}", actor_bin.display()))?;
+        actors.push(child);
+    }
+    let learner_status = loop {
+        if let Some(status) = learner.try_wait()? {
+            break Some(status);
+        }
+        if stop_requested.load(Ordering::Relaxed) {
+            break None;
+        }
+        for (k, actor) in actors.iter_mut().enumerate() {
+            if let Some(status) = actor.try_wait()? {
+                eprintln!(
+                    "gait train: actor {k} exited ({status}); restarting it (see actor-{k}.log)"
+                );
+                let log = std::fs::OpenOptions::new()
+                    .append(true)
+                    .open(run_dir.join(format!("actor-{k}.log")))?;
+                let mut command = Command::new(&actor_bin);
+                command.arg("--learner").arg(&url);
+                if let Some(envs) = args.envs {
+                    command.arg("--envs").arg(envs.to_string());
+                }
+                if let Some(token) = &args.token {
+                    command.env("GAIT_TOKEN", token);
+                }
+                *actor = command
+                    .stdin(Stdio::null())
+                    .stdout(log.try_clone()?)
+                    .stderr(log)
+                    .spawn()?;
+            }
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    };
+    if learner_status.is_none() {
+        println!("gait train: stopping (checkpointing the learner)");
+        stop(&mut learner, "the learner");
+    }
+    for actor in &mut actors {
+        stop(actor, "an actor");
+    }
+    println!(
+        "gait train: done; run directory {} (metrics.csv, checkpoints/)",
+        run_dir.display()
+    );
+    Ok(match learner_status {
+        Some(status) if !status.success() => ExitCode::FAILURE,
+        _ => ExitCode::SUCCESS,
+    })
+}
+
+/// `runs/<config stem>-<UTC timestamp>`.
+fn default_run_dir(config: &Path) -> anyhow::Result<PathBuf> {
+    let stem = config
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "run".into());
+    let seconds = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)?
+        .as_secs();
+    Ok(PathBuf::from("runs").join(format!("{stem}-{seconds}")))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn budgets_parse_steps_and_durations() {
+        assert_eq!("2000000".parse(), Ok(Budget::Steps(2_000_000)));
+        assert_eq!("500k".parse(), Ok(Budget::Steps(500_000)));
+        assert_eq!("2M".parse(), Ok(Budget::Steps(2_000_000)));
+        assert_eq!("30m".parse(), Ok(Budget::Seconds(1800.0)));
+        assert_eq!("90s".parse(), Ok(Budget::Seconds(90.0)));
+        assert_eq!("1h".parse(), Ok(Budget::Seconds(3600.0)));
+        assert!("12x".parse::<Budget>().is_err());
+        assert!("-5".parse::<Budget>().is_err());
+    }
+}

@@ -1,0 +1,112 @@
+//! Files of a checkpoint directory: safetensors (readable from Python with
+//! `safetensors.torch.load_file`) and a `state.json` of counters and generator state.
+//!
+//! | file | contents |
+//! |---|---|
+//! | `policy.safetensors` | the behaviour policy as broadcast: `layers.<i>.weight` [out, in], `layers.<i>.bias` \[out\] (f32), PPO also `log_std` \[actions\] |
+//! | `value.safetensors` | PPO: the value network, `layers.<i>.*` |
+//! | `critic.safetensors`, `target_policy.safetensors`, `target_critic.safetensors` | DDPG: critic and target networks, `layers.<i>.*` |
+//! | `optimizer.safetensors` | Adam state per optimiser: `<opt>.<parameter>.exp_avg`, `<opt>.<parameter>.exp_avg_sq`, `<opt>.step` (f64); `<opt>` is `policy`/`value` (PPO) or `actor`/`critic` (DDPG) |
+//! | `normalizer.safetensors` | observation statistics (f64): `count`, `mean`, `m2` (Σ squared deviations) and the not yet merged `pending.count`, `pending.mean`, `pending.m2` |
+//! | `state.json` | format, algorithm, sizes, policy version, counters, generator state, algorithm-specific counters |
+//! | `batch.pb` | PPO: the partly filled batch, `gait.v1.TrajectoryChunk` messages each prefixed by its varint length (protobuf's delimited format) |
+//! | `replay.safetensors` | DDPG, when saved with the replay: `observations`, `actions`, `rewards`, `terminated` (0/1), `next_observations` (f32, rows in storage order) |
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+use serde::de::DeserializeOwned;
+use tch::{Device, Tensor};
+
+use super::AlgoError;
+
+/// Version of the checkpoint layout written into `state.json`.
+pub const FORMAT_VERSION: u32 = 1;
+
+/// An error about `file` in `dir`.
+pub fn error(dir: &Path, file: &str, message: impl Into<String>) -> AlgoError {
+    AlgoError::Checkpoint {
+        path: dir.join(file),
+        message: message.into(),
+    }
+}
+
+fn io_error(path: PathBuf, source: std::io::Error) -> AlgoError {
+    AlgoError::Io { path, source }
+}
+
+/// Writes named tensors (moved to the CPU, made contiguous) to `dir/file`.
+pub fn write_tensors(
+    dir: &Path,
+    file: &str,
+    tensors: &[(String, Tensor)],
+) -> Result<(), AlgoError> {
+    let cpu: Vec<(&str, Tensor)> = tensors
+        .iter()
+        .map(|(name, t)| {
+            (
+                name.as_str(),
+                t.detach().to_device(Device::Cpu).contiguous(),
+            )
+        })
+        .collect();
+    Tensor::write_safetensors(&cpu, dir.join(file)).map_err(|e| error(dir, file, e.to_string()))
+}
+
+/// Reads every tensor of `dir/file` onto `device`.
+pub fn read_tensors(
+    dir: &Path,
+    file: &str,
+    device: Device,
+) -> Result<HashMap<String, Tensor>, AlgoError> {
+    let path = dir.join(file);
+    if !path.is_file() {
+        return Err(error(dir, file, "file is missing"));
+    }
+    let tensors = Tensor::read_safetensors(&path).map_err(|e| error(dir, file, e.to_string()))?;
+    Ok(tensors
+        .into_iter()
+        .map(|(name, t)| (name, t.to_device(device)))
+        .collect())
+}
+
+/// Writes `value` as pretty JSON to `dir/file`.
+pub fn write_json<T: Serialize>(dir: &Path, file: &str, value: &T) -> Result<(), AlgoError> {
+    let text = serde_json::to_string_pretty(value).map_err(|e| error(dir, file, e.to_string()))?;
+    std::fs::write(dir.join(file), text).map_err(|e| io_error(dir.join(file), e))
+}
+
+/// Reads JSON from `dir/file`.
+pub fn read_json<T: DeserializeOwned>(dir: &Path, file: &str) -> Result<T, AlgoError> {
+    let text = std::fs::read_to_string(dir.join(file)).map_err(|e| io_error(dir.join(file), e))?;
+    serde_json::from_str(&text).map_err(|e| error(dir, file, e.to_string()))
+}
+
+/// Writes raw bytes to `dir/file`.
+pub fn write_bytes(dir: &Path, file: &str, bytes: &[u8]) -> Result<(), AlgoError> {
+    std::fs::write(dir.join(file), bytes).map_err(|e| io_error(dir.join(file), e))
+}
+
+/// Reads raw bytes from `dir/file`.
+pub fn read_bytes(dir: &Path, file: &str) -> Result<Vec<u8>, AlgoError> {
+    std::fs::read(dir.join(file)).map_err(|e| io_error(dir.join(file), e))
+}
+
+/// Checks that a saved value equals the configured one.
+pub fn expect_equal<T: PartialEq + std::fmt::Debug>(
+    dir: &Path,
+    key: &str,
+    saved: &T,
+    configured: &T,
+) -> Result<(), AlgoError> {
+    if saved == configured {
+        Ok(())
+    } else {
+        Err(error(
+            dir,
+            "state.json",
+            format!("{key} is {saved:?} in the checkpoint but {configured:?} in the configuration"),
+        ))
+    }
+}

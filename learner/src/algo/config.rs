@@ -1,0 +1,308 @@
+//! Hyper-parameters of the learning algorithms, as read from an experiment's TOML.
+//!
+//! Defaults are the study's (`shared/design/TASK.md`, "Training Hyper-parameters": 2 × 512 tanh;
+//! PPO γ 0.995, policy lr 3e-4, value lr 1e-3, clip 0.2, GAE λ 0.95; DDPG for the torque model
+//! γ 0.99, actor lr 3e-4, critic lr 3e-3, τ 0.001, batch 128, replay 50,000, Ornstein–Uhlenbeck
+//! noise). Where the study gives no value the default is CleanRL's
+//! (`ppo_continuous_action.py`, `ddpg_continuous_action.py`) or Stable-Baselines3's, and says so.
+//!
+//! In TOML an [`AlgorithmConfig`] is a table named after the algorithm:
+//!
+//! ```toml
+//! [network]
+//! hidden = [64, 64]
+//! activation = "tanh"
+//!
+//! [algorithm.ppo]
+//! gamma = 0.9
+//! ```
+
+use serde::Deserialize;
+
+use super::AlgoError;
+
+/// Clip of normalised observations, in standard deviations: Stable-Baselines3's `VecNormalize`
+/// `clip_obs` and CleanRL's `TransformObservation(np.clip(obs, -10, 10))`.
+pub const OBSERVATION_CLIP: f32 = 10.0;
+
+/// Added to the running variance before the square root, so a constant observation component
+/// gets a finite scale: std = √(var + 1e-8) (Stable-Baselines3's `VecNormalize` epsilon).
+pub const VARIANCE_EPSILON: f64 = 1e-8;
+
+/// Hidden-layer nonlinearity of every network.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Activation {
+    /// Hyperbolic tangent (the study's, and CleanRL's PPO).
+    Tanh,
+    /// Rectified linear unit (CleanRL's and Stable-Baselines3's DDPG).
+    Relu,
+}
+
+impl Activation {
+    /// The wire enum of `gait.v1.PolicyArchitecture.activation`.
+    pub fn to_proto(self) -> gait_proto::v1::Activation {
+        match self {
+            Self::Tanh => gait_proto::v1::Activation::Tanh,
+            Self::Relu => gait_proto::v1::Activation::Relu,
+        }
+    }
+}
+
+/// The multilayer perceptrons: policy, value function and (unless
+/// [`DdpgConfig::critic_hidden`] says otherwise) the DDPG critic.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct NetworkConfig {
+    /// Width of each hidden layer, units. Default [512, 512] (the study's network-size study:
+    /// {512, 512} best of five).
+    pub hidden: Vec<usize>,
+    /// Hidden nonlinearity. Default tanh (the study).
+    pub activation: Activation,
+}
+
+impl Default for NetworkConfig {
+    fn default() -> Self {
+        Self {
+            hidden: vec![512, 512],
+            activation: Activation::Tanh,
+        }
+    }
+}
+
+/// Proximal policy optimisation with a clipped surrogate, GAE, a state-independent Gaussian
+/// policy and a separate value network (CleanRL's `ppo_continuous_action.py`), learning from
+/// the actors' behaviour log-probabilities.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PpoConfig {
+    /// Discount factor per step. Default 0.995 (the study, PPO muscle model).
+    pub gamma: f64,
+    /// GAE λ. Default 0.95 (the study).
+    pub gae_lambda: f64,
+    /// Clip ε of the probability ratio. Default 0.2 (the study).
+    pub clip: f64,
+    /// Adam learning rate of the policy (mean network and `log_std`). Default 3e-4 (the study).
+    pub policy_lr: f64,
+    /// Adam learning rate of the value network. Default 1e-3 (the study).
+    pub value_lr: f64,
+    /// Passes over each batch. Default 10 (CleanRL `update_epochs`, SB3 `n_epochs`).
+    pub epochs: usize,
+    /// Steps per minibatch (the last one of an epoch may be smaller). Default 256
+    /// (gait-rl: 16 minibatches of the default batch).
+    pub minibatch_size: usize,
+    /// Fresh environment steps per update, summed over all actors. Default 4096 (gait-rl:
+    /// e.g. 32 environments × 128 steps).
+    pub batch_steps: usize,
+    /// Weight of the entropy bonus. Default 0.0 (CleanRL `ent_coef`).
+    pub entropy_coef: f64,
+    /// Weight of the value loss ½(V − R)². Default 0.5 (CleanRL `vf_coef`); with separate
+    /// networks and optimisers it only matters through Adam's ε and gradient clipping.
+    pub value_coef: f64,
+    /// Largest L2 norm of each network's gradient (policy and value clipped separately).
+    /// Default 0.5 (CleanRL `max_grad_norm`).
+    pub max_grad_norm: f64,
+    /// Chunks whose policy version is more than this many versions behind the learner are
+    /// dropped and counted, versions. Default 2 (gait-rl decision).
+    pub max_policy_lag: u64,
+    /// Initial log standard deviation of the Gaussian policy in normalised action space.
+    /// Default −0.5, σ ≈ 0.61 (gait-rl decision; CleanRL starts at 0).
+    pub initial_log_std: f64,
+    /// Standardise advantages within each minibatch. Default true (CleanRL `norm_adv`).
+    pub normalize_advantages: bool,
+    /// Normalise observations by running mean and variance. Default true (CleanRL's
+    /// `NormalizeObservation`).
+    pub normalize_observations: bool,
+}
+
+impl Default for PpoConfig {
+    fn default() -> Self {
+        Self {
+            gamma: 0.995,
+            gae_lambda: 0.95,
+            clip: 0.2,
+            policy_lr: 3e-4,
+            value_lr: 1e-3,
+            epochs: 10,
+            minibatch_size: 256,
+            batch_steps: 4096,
+            entropy_coef: 0.0,
+            value_coef: 0.5,
+            max_grad_norm: 0.5,
+            max_policy_lag: 2,
+            initial_log_std: -0.5,
+            normalize_advantages: true,
+            normalize_observations: true,
+        }
+    }
+}
+
+/// Deep deterministic policy gradient (Lillicrap et al. 2016; CleanRL's
+/// `ddpg_continuous_action.py`) with a replay buffer, target networks and Ornstein–Uhlenbeck
+/// exploration in the actors.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DdpgConfig {
+    /// Discount factor per step. Default 0.99 (the study, torque model; 0.995 for muscles).
+    pub gamma: f64,
+    /// Adam learning rate of the actor. Default 3e-4 (the study, torque; 4e-4 for muscles).
+    pub actor_lr: f64,
+    /// Adam learning rate of the critic. Default 3e-3 (the study, torque; 4e-3 for muscles).
+    pub critic_lr: f64,
+    /// Polyak factor of the target networks per gradient step. Default 0.001 (the study).
+    pub tau: f64,
+    /// Transitions per gradient step. Default 128 (the study).
+    pub batch_size: usize,
+    /// Transitions kept, the oldest replaced first. Default 50,000 (the study).
+    pub replay_capacity: usize,
+    /// Transitions in the replay buffer before the first gradient step. Default 10,000
+    /// (Stable-Baselines3 zoo's usual `learning_starts`).
+    pub learning_starts: usize,
+    /// Gradient steps per environment step received once learning has started. Default 1.0
+    /// (SB3 `train_freq` 1, `gradient_steps` 1).
+    pub updates_per_step: f64,
+    /// Mean-reversion rate θ of the actors' Ornstein–Uhlenbeck noise per step (x ← x − θx +
+    /// σ·N(0, 1)). Default 0.15 (Lillicrap et al. 2016).
+    pub ou_theta: f64,
+    /// Scale σ of the Ornstein–Uhlenbeck noise per step, normalised action units. Default 0.2
+    /// (Lillicrap et al. 2016).
+    pub ou_sigma: f64,
+    /// Uniform-random steps per actor environment before it follows the policy. Default 0.
+    pub random_steps: u32,
+    /// Normalise observations by running mean and variance. Default true (gait-rl: the gait
+    /// observations span accelerations of thousands and phases in [0, 1]).
+    pub normalize_observations: bool,
+    /// Hidden widths of the critic, units; `None` uses [`NetworkConfig::hidden`].
+    pub critic_hidden: Option<Vec<usize>>,
+}
+
+impl Default for DdpgConfig {
+    fn default() -> Self {
+        Self {
+            gamma: 0.99,
+            actor_lr: 3e-4,
+            critic_lr: 3e-3,
+            tau: 0.001,
+            batch_size: 128,
+            replay_capacity: 50_000,
+            learning_starts: 10_000,
+            updates_per_step: 1.0,
+            ou_theta: 0.15,
+            ou_sigma: 0.2,
+            random_steps: 0,
+            normalize_observations: true,
+            critic_hidden: None,
+        }
+    }
+}
+
+/// Which algorithm learns, with its hyper-parameters (TOML: `[algorithm.ppo]` or
+/// `[algorithm.ddpg]`).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum AlgorithmConfig {
+    /// Proximal policy optimisation.
+    Ppo(PpoConfig),
+    /// Deep deterministic policy gradient.
+    Ddpg(DdpgConfig),
+}
+
+impl Default for AlgorithmConfig {
+    fn default() -> Self {
+        Self::Ppo(PpoConfig::default())
+    }
+}
+
+impl AlgorithmConfig {
+    /// The wire enum of `gait.v1.ExperimentSpec.algorithm`.
+    pub fn to_proto(&self) -> gait_proto::v1::Algorithm {
+        match self {
+            Self::Ppo(_) => gait_proto::v1::Algorithm::Ppo,
+            Self::Ddpg(_) => gait_proto::v1::Algorithm::Ddpg,
+        }
+    }
+
+    /// The behaviour-policy noise the actors apply (`gait.v1.ExperimentSpec.exploration`).
+    pub fn exploration(&self) -> gait_proto::v1::Exploration {
+        use gait_proto::v1::exploration::Noise;
+        let noise = match self {
+            Self::Ppo(_) => Noise::Gaussian(gait_proto::v1::GaussianPolicy {}),
+            Self::Ddpg(c) => Noise::OrnsteinUhlenbeck(gait_proto::v1::OrnsteinUhlenbeck {
+                theta: c.ou_theta,
+                sigma: c.ou_sigma,
+                random_steps: c.random_steps,
+            }),
+        };
+        gait_proto::v1::Exploration { noise: Some(noise) }
+    }
+
+    /// Checks every value's range; the error names the key and the allowed range.
+    pub fn validate(&self, network: &NetworkConfig) -> Result<(), AlgoError> {
+        let bad = |key: &str, why: &str| Err(AlgoError::Config(format!("{key}: {why}")));
+        let widths = |key: &str, hidden: &[usize]| {
+            if hidden.contains(&0) {
+                bad(key, "hidden layers need at least one unit")
+            } else {
+                Ok(())
+            }
+        };
+        widths("network.hidden", &network.hidden)?;
+        let unit = |x: f64| (0.0..=1.0).contains(&x);
+        let positive = |x: f64| x.is_finite() && x > 0.0;
+        match self {
+            Self::Ppo(c) => {
+                if !unit(c.gamma) {
+                    return bad("ppo.gamma", "must lie in [0, 1]");
+                }
+                if !unit(c.gae_lambda) {
+                    return bad("ppo.gae_lambda", "must lie in [0, 1]");
+                }
+                if !positive(c.clip) {
+                    return bad("ppo.clip", "must be > 0");
+                }
+                if !positive(c.policy_lr) || !positive(c.value_lr) {
+                    return bad("ppo.policy_lr / ppo.value_lr", "must be > 0");
+                }
+                if c.epochs == 0 || c.minibatch_size == 0 || c.batch_steps == 0 {
+                    return bad("ppo.epochs / minibatch_size / batch_steps", "must be ≥ 1");
+                }
+                if !c.entropy_coef.is_finite() || !c.value_coef.is_finite() || c.value_coef < 0.0 {
+                    return bad("ppo.entropy_coef / value_coef", "must be finite, value ≥ 0");
+                }
+                if !positive(c.max_grad_norm) {
+                    return bad("ppo.max_grad_norm", "must be > 0");
+                }
+                if !c.initial_log_std.is_finite() {
+                    return bad("ppo.initial_log_std", "must be finite");
+                }
+            }
+            Self::Ddpg(c) => {
+                if !unit(c.gamma) {
+                    return bad("ddpg.gamma", "must lie in [0, 1]");
+                }
+                if !positive(c.actor_lr) || !positive(c.critic_lr) {
+                    return bad("ddpg.actor_lr / ddpg.critic_lr", "must be > 0");
+                }
+                if !(c.tau > 0.0 && c.tau <= 1.0) {
+                    return bad("ddpg.tau", "must lie in (0, 1]");
+                }
+                if c.batch_size == 0 || c.replay_capacity == 0 {
+                    return bad("ddpg.batch_size / replay_capacity", "must be ≥ 1");
+                }
+                if c.learning_starts > c.replay_capacity {
+                    return bad("ddpg.learning_starts", "must not exceed replay_capacity");
+                }
+                if !(c.updates_per_step.is_finite() && c.updates_per_step >= 0.0) {
+                    return bad("ddpg.updates_per_step", "must be finite and ≥ 0");
+                }
+                if !(c.ou_theta.is_finite() && c.ou_sigma.is_finite() && c.ou_sigma >= 0.0) {
+                    return bad("ddpg.ou_theta / ou_sigma", "must be finite, sigma ≥ 0");
+                }
+                if let Some(hidden) = &c.critic_hidden {
+                    widths("ddpg.critic_hidden", hidden)?;
+                }
+            }
+        }
+        Ok(())
+    }
+}

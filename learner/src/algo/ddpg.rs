@@ -1,0 +1,380 @@
+//! Deep deterministic policy gradient (Lillicrap et al. 2016), following CleanRL's
+//! `ddpg_continuous_action.py`: a tanh actor and a Q(o, a) critic (PyTorch's default `Linear`
+//! initialisation), Polyak-averaged target networks, uniform replay, and per gradient step a
+//! critic step on the TD target r + γ(1 − terminated)·Q'(o', μ'(o')) followed by an actor step
+//! on −Q(o, μ(o)) and the target update. Exploration (Ornstein–Uhlenbeck noise) is the actors'.
+//!
+//! Gait-rl differences: observations are normalised by the learner at sampling time; the actor
+//! is updated every gradient step (CleanRL delays it by `policy_frequency` 2); gradient steps
+//! follow the environment steps received (`updates_per_step`), in blocks of at most
+//! [`MAX_GRADIENT_STEPS_PER_UPDATE`] so new weights reach the actors regularly.
+
+use std::path::Path;
+use std::time::Instant;
+
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use tch::{Device, Kind, Tensor};
+
+use super::checkpoint::{self, error};
+use super::config::{DdpgConfig, NetworkConfig};
+use super::networks::{Init, Mlp};
+use super::normalizer::ObservationNormalizer;
+use super::optimizer::Adam;
+use super::random::{self, RngState};
+use super::replay::ReplayBuffer;
+use super::{
+    AlgoError, Algorithm, CommonState, Counters, Ingest, Losses, UpdateStats, hidden_u32,
+    next_observation, step_observations, to_proto_tensors,
+};
+use gait_proto::v1::{PolicyArchitecture, PolicyUpdate, TrajectoryChunk};
+
+/// Most gradient steps of one update: the rest of the budget waits for the next update, so a
+/// learner that falls behind its actors still publishes weights every few seconds.
+pub const MAX_GRADIENT_STEPS_PER_UPDATE: usize = 1000;
+
+/// DDPG's learner state.
+#[derive(Debug)]
+pub struct Ddpg {
+    config: DdpgConfig,
+    network: NetworkConfig,
+    critic_hidden: Vec<usize>,
+    observation_size: usize,
+    action_size: usize,
+    device: Device,
+    actor: Mlp,
+    critic: Mlp,
+    target_actor: Mlp,
+    target_critic: Mlp,
+    actor_optimizer: Adam,
+    critic_optimizer: Adam,
+    normalizer: ObservationNormalizer,
+    replay: ReplayBuffer,
+    rng: ChaCha8Rng,
+    /// Gradient steps earned by received environment steps and not yet taken.
+    budget: f64,
+    version: u64,
+    counters: Counters,
+}
+
+/// `state.json` of a DDPG checkpoint.
+#[derive(Debug, Serialize, Deserialize)]
+struct DdpgState {
+    #[serde(flatten)]
+    common: CommonState,
+    critic_hidden: Vec<usize>,
+    /// Gradient steps owed, as Rust's shortest round-trip decimal (exact on reload).
+    gradient_step_budget: String,
+    replay_included: bool,
+    replay_len: usize,
+    replay_position: usize,
+}
+
+impl Ddpg {
+    /// A freshly initialised learner (weights drawn from `seed`).
+    pub fn new(
+        config: DdpgConfig,
+        network: NetworkConfig,
+        observation_size: usize,
+        action_size: usize,
+        seed: u64,
+        device: Device,
+    ) -> Self {
+        let mut rng = random::generator(seed, 0);
+        let critic_hidden = config
+            .critic_hidden
+            .clone()
+            .unwrap_or_else(|| network.hidden.clone());
+        let sizes = |input: usize, hidden: &[usize], output: usize| {
+            let mut sizes = vec![input];
+            sizes.extend(hidden);
+            sizes.push(output);
+            sizes
+        };
+        let actor_sizes = sizes(observation_size, &network.hidden, action_size);
+        let critic_sizes = sizes(observation_size + action_size, &critic_hidden, 1);
+        let mlp = |sizes: &[usize], tanh: bool, rng: &mut ChaCha8Rng| {
+            Mlp::new(
+                sizes,
+                network.activation,
+                tanh,
+                Init::PytorchDefault,
+                rng,
+                device,
+            )
+        };
+        let actor = mlp(&actor_sizes, true, &mut rng);
+        let critic = mlp(&critic_sizes, false, &mut rng);
+        let mut target_actor = mlp(&actor_sizes, true, &mut rng);
+        let mut target_critic = mlp(&critic_sizes, false, &mut rng);
+        target_actor.copy_from(&actor);
+        target_critic.copy_from(&critic);
+        Self {
+            actor_optimizer: Adam::new(actor.named_parameters(), config.actor_lr),
+            critic_optimizer: Adam::new(critic.named_parameters(), config.critic_lr),
+            normalizer: ObservationNormalizer::new(
+                observation_size,
+                config.normalize_observations,
+                device,
+            ),
+            replay: ReplayBuffer::new(config.replay_capacity, observation_size, action_size),
+            config,
+            network,
+            critic_hidden,
+            observation_size,
+            action_size,
+            device,
+            actor,
+            critic,
+            target_actor,
+            target_critic,
+            rng,
+            budget: 0.0,
+            version: 0,
+            counters: Counters::default(),
+        }
+    }
+
+    fn common_state(&self) -> CommonState {
+        CommonState {
+            format: checkpoint::FORMAT_VERSION,
+            algorithm: "ddpg".into(),
+            observation_size: self.observation_size,
+            action_size: self.action_size,
+            hidden: self.network.hidden.clone(),
+            version: self.version,
+            counters: self.counters,
+            rng: RngState::of(&self.rng),
+        }
+    }
+
+    fn learning_started(&self) -> bool {
+        !self.replay.is_empty() && self.replay.len() >= self.config.learning_starts
+    }
+
+    /// One critic step, one actor step, one target update; returns (critic loss, actor loss,
+    /// mean Q).
+    fn gradient_step(&mut self) -> (f64, f64, f64) {
+        let sample = self
+            .replay
+            .sample(self.config.batch_size, &mut self.rng, self.device);
+        let observations = self.normalizer.normalize(&sample.observations);
+        let next_observations = self.normalizer.normalize(&sample.next_observations);
+        let target = tch::no_grad(|| {
+            let next_actions = self.target_actor.forward(&next_observations);
+            let next_q = self
+                .target_critic
+                .forward(&Tensor::cat(&[&next_observations, &next_actions], 1))
+                .squeeze_dim(-1);
+            let continuing = &sample.terminated * -1.0 + 1.0;
+            &sample.rewards + continuing * next_q * self.config.gamma
+        });
+        let q = self
+            .critic
+            .forward(&Tensor::cat(&[&observations, &sample.actions], 1))
+            .squeeze_dim(-1);
+        let critic_loss: Tensor = (&q - &target).square().mean(Kind::Float);
+        self.critic_optimizer.zero_grad();
+        critic_loss.backward();
+        self.critic_optimizer.step();
+
+        let actions = self.actor.forward(&observations);
+        let actor_loss = -self
+            .critic
+            .forward(&Tensor::cat(&[&observations, &actions], 1))
+            .mean(Kind::Float);
+        self.actor_optimizer.zero_grad();
+        actor_loss.backward();
+        self.actor_optimizer.step();
+
+        self.target_actor.soft_update(&self.actor, self.config.tau);
+        self.target_critic
+            .soft_update(&self.critic, self.config.tau);
+        (
+            critic_loss.double_value(&[]),
+            actor_loss.double_value(&[]),
+            q.mean(Kind::Float).double_value(&[]),
+        )
+    }
+}
+
+impl Algorithm for Ddpg {
+    fn ingest(&mut self, chunk: &TrajectoryChunk) -> Ingest {
+        let (o, a) = (self.observation_size, self.action_size);
+        let steps = chunk.steps as usize;
+        let lag = self.version.saturating_sub(chunk.policy_version);
+        self.normalizer.observe(step_observations(chunk, o));
+        let mut truncated_index = 0;
+        for t in 0..steps {
+            let next = next_observation(chunk, o, t, truncated_index);
+            if chunk.truncated[t] {
+                truncated_index += 1;
+            }
+            self.replay.push(
+                &chunk.observations[t * o..(t + 1) * o],
+                &chunk.actions[t * a..(t + 1) * a],
+                chunk.rewards[t],
+                chunk.terminated[t],
+                next,
+            );
+            if self.learning_started() {
+                self.budget += self.config.updates_per_step;
+            }
+        }
+        self.counters.accept(steps, lag)
+    }
+
+    fn ready(&self) -> bool {
+        self.learning_started() && self.budget >= 1.0
+    }
+
+    fn update(&mut self) -> UpdateStats {
+        let start = Instant::now();
+        self.normalizer.commit();
+        let steps = if self.learning_started() {
+            (self.budget.floor() as usize).min(MAX_GRADIENT_STEPS_PER_UPDATE)
+        } else {
+            0
+        };
+        let mut sums = [0.0f64; 3];
+        for _ in 0..steps {
+            let (critic, actor, q) = self.gradient_step();
+            sums[0] += critic;
+            sums[1] += actor;
+            sums[2] += q;
+        }
+        self.budget -= steps as f64;
+        self.version += 1;
+        let mean = |s: f64| s / steps.max(1) as f64;
+        UpdateStats {
+            version: self.version,
+            samples: steps * self.config.batch_size,
+            gradient_steps: steps,
+            seconds: start.elapsed().as_secs_f64(),
+            losses: Losses::Ddpg {
+                critic_loss: mean(sums[0]),
+                actor_loss: mean(sums[1]),
+                q_mean: mean(sums[2]),
+            },
+        }
+    }
+
+    fn version(&self) -> u64 {
+        self.version
+    }
+
+    fn policy(&self) -> PolicyUpdate {
+        PolicyUpdate {
+            version: self.version,
+            weights: to_proto_tensors(&self.actor.named_parameters()),
+            normalizer: Some(self.normalizer.to_proto()),
+        }
+    }
+
+    fn architecture(&self) -> PolicyArchitecture {
+        PolicyArchitecture {
+            observation_size: self.observation_size as u32,
+            action_size: self.action_size as u32,
+            hidden: hidden_u32(&self.network.hidden),
+            activation: self.network.activation.to_proto() as i32,
+            tanh_output: true,
+        }
+    }
+
+    fn save(&self, dir: &Path, include_replay: bool) -> Result<(), AlgoError> {
+        let networks = [
+            ("policy.safetensors", &self.actor),
+            ("critic.safetensors", &self.critic),
+            ("target_policy.safetensors", &self.target_actor),
+            ("target_critic.safetensors", &self.target_critic),
+        ];
+        for (file, network) in networks {
+            checkpoint::write_tensors(dir, file, &network.named_parameters())?;
+        }
+        let mut optimizer = self.actor_optimizer.state("actor");
+        optimizer.extend(self.critic_optimizer.state("critic"));
+        checkpoint::write_tensors(dir, "optimizer.safetensors", &optimizer)?;
+        checkpoint::write_tensors(dir, "normalizer.safetensors", &self.normalizer.tensors())?;
+        if include_replay {
+            checkpoint::write_tensors(dir, "replay.safetensors", &self.replay.tensors())?;
+        }
+        let state = DdpgState {
+            common: self.common_state(),
+            critic_hidden: self.critic_hidden.clone(),
+            gradient_step_budget: self.budget.to_string(),
+            replay_included: include_replay,
+            replay_len: self.replay.len(),
+            replay_position: self.replay.position(),
+        };
+        checkpoint::write_json(dir, "state.json", &state)
+    }
+
+    fn load(&mut self, dir: &Path) -> Result<(), AlgoError> {
+        let state: DdpgState = checkpoint::read_json(dir, "state.json")?;
+        state.common.check(dir, &self.common_state())?;
+        checkpoint::expect_equal(
+            dir,
+            "critic_hidden",
+            &state.critic_hidden,
+            &self.critic_hidden,
+        )?;
+        let rng = state
+            .common
+            .rng
+            .restore()
+            .map_err(|e| error(dir, "state.json", e))?;
+        let networks = [
+            ("policy.safetensors", &mut self.actor),
+            ("critic.safetensors", &mut self.critic),
+            ("target_policy.safetensors", &mut self.target_actor),
+            ("target_critic.safetensors", &mut self.target_critic),
+        ];
+        for (file, network) in networks {
+            let tensors = checkpoint::read_tensors(dir, file, self.device)?;
+            network.load(&tensors).map_err(|e| error(dir, file, e))?;
+        }
+        let file = "optimizer.safetensors";
+        let tensors = checkpoint::read_tensors(dir, file, self.device)?;
+        self.actor_optimizer
+            .load_state("actor", &tensors)
+            .map_err(|e| error(dir, file, e))?;
+        self.critic_optimizer
+            .load_state("critic", &tensors)
+            .map_err(|e| error(dir, file, e))?;
+        let file = "normalizer.safetensors";
+        let tensors = checkpoint::read_tensors(dir, file, Device::Cpu)?;
+        self.normalizer
+            .load(&tensors)
+            .map_err(|e| error(dir, file, e))?;
+        self.replay = ReplayBuffer::new(
+            self.config.replay_capacity,
+            self.observation_size,
+            self.action_size,
+        );
+        if state.replay_included {
+            let file = "replay.safetensors";
+            let tensors = checkpoint::read_tensors(dir, file, Device::Cpu)?;
+            self.replay
+                .load(&tensors, state.replay_len, state.replay_position)
+                .map_err(|e| error(dir, file, e))?;
+        }
+        self.rng = rng;
+        self.budget = state.gradient_step_budget.parse::<f64>().map_err(|_| {
+            error(
+                dir,
+                "state.json",
+                format!(
+                    "gradient_step_budget {:?} is not a number",
+                    state.gradient_step_budget
+                ),
+            )
+        })?;
+        self.version = state.common.version;
+        self.counters = state.common.counters;
+        Ok(())
+    }
+
+    fn counters(&self) -> Counters {
+        self.counters
+    }
+}

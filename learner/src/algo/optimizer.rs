@@ -1,0 +1,154 @@
+//! Adam with state that checkpoints can hold, and gradient-norm clipping.
+//!
+//! `tch::nn::Optimizer` keeps Adam's moments inside libtorch without a way to read or restore
+//! them, so a resumed run would restart the moments and bias corrections. This is Adam as
+//! `torch.optim.Adam` computes it (β₁ 0.9, β₂ 0.999, ε 1e-8, no weight decay, PyTorch's
+//! defaults), over named parameters, with its moments and step count exposed.
+
+use std::collections::HashMap;
+
+use tch::{Kind, Tensor};
+
+use super::networks::copy_checked;
+
+/// First-moment decay β₁ (PyTorch's default).
+pub const BETA1: f64 = 0.9;
+/// Second-moment decay β₂ (PyTorch's default).
+pub const BETA2: f64 = 0.999;
+/// Denominator guard ε (PyTorch's default).
+pub const EPSILON: f64 = 1e-8;
+
+/// Adam over a fixed list of named parameters.
+#[derive(Debug)]
+pub struct Adam {
+    parameters: Vec<(String, Tensor)>,
+    exp_avg: Vec<Tensor>,
+    exp_avg_sq: Vec<Tensor>,
+    learning_rate: f64,
+    steps: u64,
+}
+
+impl Adam {
+    /// An optimiser of `parameters` (handles sharing storage with the network).
+    pub fn new(parameters: Vec<(String, Tensor)>, learning_rate: f64) -> Self {
+        let zeros = |p: &Tensor| tch::no_grad(|| p.zeros_like());
+        let exp_avg = parameters.iter().map(|(_, p)| zeros(p)).collect();
+        let exp_avg_sq = parameters.iter().map(|(_, p)| zeros(p)).collect();
+        Self {
+            parameters,
+            exp_avg,
+            exp_avg_sq,
+            learning_rate,
+            steps: 0,
+        }
+    }
+
+    /// Clears every parameter's gradient.
+    pub fn zero_grad(&mut self) {
+        for (_, p) in &mut self.parameters {
+            p.zero_grad();
+        }
+    }
+
+    /// Scales the gradients so their joint L2 norm is at most `max_norm`
+    /// (`torch.nn.utils.clip_grad_norm_`, with its 1e-6 guard); returns the norm before
+    /// clipping.
+    pub fn clip_grad_norm(&mut self, max_norm: f64) -> f64 {
+        let grads: Vec<Tensor> = self
+            .parameters
+            .iter()
+            .map(|(_, p)| p.grad())
+            .filter(Tensor::defined)
+            .collect();
+        if grads.is_empty() {
+            return 0.0;
+        }
+        let squares: Vec<Tensor> = grads.iter().map(|g| g.square().sum(Kind::Float)).collect();
+        let total = Tensor::stack(&squares, 0).sum(Kind::Float).sqrt();
+        let norm = total.double_value(&[]);
+        let coefficient = (max_norm / (norm + 1e-6)).min(1.0);
+        if coefficient < 1.0 {
+            tch::no_grad(|| {
+                for mut g in grads {
+                    let _ = g.g_mul_scalar_(coefficient);
+                }
+            });
+        }
+        norm
+    }
+
+    /// One Adam step from the current gradients (parameters without a gradient are skipped).
+    pub fn step(&mut self) {
+        self.steps += 1;
+        let bias1 = 1.0 - BETA1.powi(self.steps as i32);
+        let bias2_sqrt = (1.0 - BETA2.powi(self.steps as i32)).sqrt();
+        let step_size = self.learning_rate / bias1;
+        tch::no_grad(|| {
+            for (i, (_, p)) in self.parameters.iter_mut().enumerate() {
+                let g = p.grad();
+                if !g.defined() {
+                    continue;
+                }
+                let m = &self.exp_avg[i] * BETA1 + &g * (1.0 - BETA1);
+                let v = &self.exp_avg_sq[i] * BETA2 + g.square() * (1.0 - BETA2);
+                let denominator = v.sqrt() / bias2_sqrt + EPSILON;
+                let update = &m / denominator * step_size;
+                let _ = p.g_sub_(&update);
+                self.exp_avg[i] = m;
+                self.exp_avg_sq[i] = v;
+            }
+        });
+    }
+
+    /// The state as named tensors: `<prefix>.<parameter>.exp_avg`, `….exp_avg_sq` and
+    /// `<prefix>.step` (f64 scalar, as PyTorch's `state["step"]`).
+    pub fn state(&self, prefix: &str) -> Vec<(String, Tensor)> {
+        let mut named = Vec::with_capacity(2 * self.parameters.len() + 1);
+        for (i, (name, _)) in self.parameters.iter().enumerate() {
+            named.push((
+                format!("{prefix}.{name}.exp_avg"),
+                self.exp_avg[i].shallow_clone(),
+            ));
+            named.push((
+                format!("{prefix}.{name}.exp_avg_sq"),
+                self.exp_avg_sq[i].shallow_clone(),
+            ));
+        }
+        named.push((
+            format!("{prefix}.step"),
+            Tensor::from_slice(&[self.steps as f64]),
+        ));
+        named
+    }
+
+    /// Restores a state written by [`Self::state`]; the error names the tensor at fault.
+    pub fn load_state(
+        &mut self,
+        prefix: &str,
+        tensors: &HashMap<String, Tensor>,
+    ) -> Result<(), String> {
+        let get = |name: String| {
+            tensors
+                .get(&name)
+                .ok_or_else(|| format!("tensor {name} is missing"))
+                .map(|t| (name, t))
+        };
+        for i in 0..self.parameters.len() {
+            let parameter = &self.parameters[i].0;
+            let (name, source) = get(format!("{prefix}.{parameter}.exp_avg"))?;
+            copy_checked(&name, &mut self.exp_avg[i], source)?;
+            let (name, source) = get(format!("{prefix}.{parameter}.exp_avg_sq"))?;
+            copy_checked(&name, &mut self.exp_avg_sq[i], source)?;
+        }
+        let (name, step) = get(format!("{prefix}.step"))?;
+        if step.numel() != 1 {
+            return Err(format!("tensor {name} must hold one value"));
+        }
+        let steps = step.double_value(&[0]);
+        if !(steps >= 0.0 && steps.fract() == 0.0) {
+            return Err(format!("tensor {name} = {steps} is not a step count"));
+        }
+        self.steps = steps as u64;
+        Ok(())
+    }
+}

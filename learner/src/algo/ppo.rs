@@ -1,0 +1,518 @@
+//! Proximal policy optimisation (Schulman et al. 2017) for continuous actions, following
+//! CleanRL's `ppo_continuous_action.py`: separate policy-mean and value MLPs (orthogonal init,
+//! gain √2 hidden, 0.01 policy head, 1 value head), a state-independent `log_std`, GAE, the
+//! clipped surrogate with per-minibatch advantage standardisation, an unclipped value loss and
+//! gradient-norm clipping. The "old" policy is the actors' behaviour log-probability, so chunks a
+//! few versions old (up to `max_policy_lag`) are corrected by the ratio like fresh ones.
+//!
+//! Gait-rl differences from CleanRL: the policy and value networks have their own Adam (the
+//! study's separate learning rates) and their gradients are clipped separately; observations
+//! are normalised by the learner (see [`super::normalizer`]) instead of a wrapper in the actor;
+//! no learning-rate annealing (the learner does not know the run's length in updates).
+
+use std::f64::consts::PI;
+use std::path::Path;
+use std::time::Instant;
+
+use prost::Message;
+use rand_chacha::ChaCha8Rng;
+use tch::{Device, Kind, Tensor};
+
+use super::checkpoint::{self, error};
+use super::config::{NetworkConfig, PpoConfig};
+use super::networks::{Init, Mlp};
+use super::normalizer::ObservationNormalizer;
+use super::optimizer::Adam;
+use super::random::{self, RngState};
+use super::{
+    AlgoError, Algorithm, CommonState, Counters, Ingest, Losses, UpdateStats, hidden_u32, matrix,
+    step_observations, to_proto_tensors, to_vec_f32,
+};
+use gait_proto::v1::{PolicyArchitecture, PolicyUpdate, TrajectoryChunk};
+
+/// Name of the policy's log standard deviation tensor (wire and checkpoint).
+pub const LOG_STD: &str = "log_std";
+
+/// Generalised advantage estimates and value targets of one chunk (Schulman et al. 2016).
+///
+/// `values` holds V(observations\[t\]) for t = 0..=T (the last bootstraps the chunk end);
+/// `truncated_values` holds V of each truncated step's cut state, in order. With
+/// V'_t = 0 after a terminated step, `truncated_values[k]` after the k-th truncated step and
+/// `values[t + 1]` otherwise: δ_t = r_t + γ·V'_t − V(o_t), A_t = δ_t + γλ·A_{t+1}, the
+/// recursion cut after any done step. Returns (advantages, returns = A + V), each of length T.
+pub fn gae(
+    rewards: &[f32],
+    values: &[f32],
+    terminated: &[bool],
+    truncated: &[bool],
+    truncated_values: &[f32],
+    gamma: f64,
+    lambda: f64,
+) -> (Vec<f32>, Vec<f32>) {
+    let steps = rewards.len();
+    assert_eq!(values.len(), steps + 1, "values need T + 1 entries");
+    // Value of the state after each step, as the target sees it.
+    let mut next_values = Vec::with_capacity(steps);
+    let mut k = 0;
+    for t in 0..steps {
+        let next = if truncated[t] {
+            k += 1;
+            f64::from(truncated_values[k - 1])
+        } else {
+            f64::from(values[t + 1])
+        };
+        next_values.push(if terminated[t] { 0.0 } else { next });
+    }
+    assert_eq!(
+        k,
+        truncated_values.len(),
+        "one truncated value per truncated step"
+    );
+    let mut advantages = vec![0.0f32; steps];
+    let mut returns = vec![0.0f32; steps];
+    let mut next_advantage = 0.0f64;
+    for t in (0..steps).rev() {
+        if terminated[t] || truncated[t] {
+            next_advantage = 0.0;
+        }
+        let delta = f64::from(rewards[t]) + gamma * next_values[t] - f64::from(values[t]);
+        let advantage = delta + gamma * lambda * next_advantage;
+        advantages[t] = advantage as f32;
+        returns[t] = (advantage + f64::from(values[t])) as f32;
+        next_advantage = advantage;
+    }
+    (advantages, returns)
+}
+
+/// Log-density of `actions` [batch, actions] under N(`mean`, exp(`log_std`)²) with
+/// `log_std` \[actions\], summed over components: \[batch\].
+pub fn gaussian_log_prob(actions: &Tensor, mean: &Tensor, log_std: &Tensor) -> Tensor {
+    let z = (actions - mean) / log_std.exp();
+    (z.square() * -0.5 - log_std - 0.5 * (2.0 * PI).ln()).sum_dim_intlist(-1, false, Kind::Float)
+}
+
+/// Entropy of the diagonal Gaussian with `log_std` \[actions\], nats: Σ (½ + ½ log 2π + log σ).
+pub fn gaussian_entropy(log_std: &Tensor) -> Tensor {
+    (log_std + 0.5 + 0.5 * (2.0 * PI).ln()).sum(Kind::Float)
+}
+
+/// PPO's clipped surrogate loss mean(max(−A·r, −A·clip(r, 1 − ε, 1 + ε))) with the ratio
+/// r = exp(log π_new − log π_old).
+pub fn clipped_surrogate(
+    log_prob: &Tensor,
+    old_log_prob: &Tensor,
+    advantages: &Tensor,
+    clip: f64,
+) -> Tensor {
+    let ratio = (log_prob - old_log_prob).exp();
+    let unclipped = -advantages * &ratio;
+    let clipped = -advantages * ratio.clamp(1.0 - clip, 1.0 + clip);
+    unclipped.maximum(&clipped).mean(Kind::Float)
+}
+
+/// PPO's learner state.
+#[derive(Debug)]
+pub struct Ppo {
+    config: PpoConfig,
+    network: NetworkConfig,
+    observation_size: usize,
+    action_size: usize,
+    device: Device,
+    policy: Mlp,
+    log_std: Tensor,
+    value: Mlp,
+    policy_optimizer: Adam,
+    value_optimizer: Adam,
+    normalizer: ObservationNormalizer,
+    rng: ChaCha8Rng,
+    batch: Vec<TrajectoryChunk>,
+    batch_steps: usize,
+    version: u64,
+    counters: Counters,
+}
+
+impl Ppo {
+    /// A freshly initialised learner (weights drawn from `seed`).
+    pub fn new(
+        config: PpoConfig,
+        network: NetworkConfig,
+        observation_size: usize,
+        action_size: usize,
+        seed: u64,
+        device: Device,
+    ) -> Self {
+        let mut rng = random::generator(seed, 0);
+        let sizes = |output: usize| {
+            let mut sizes = vec![observation_size];
+            sizes.extend(&network.hidden);
+            sizes.push(output);
+            sizes
+        };
+        let policy = Mlp::new(
+            &sizes(action_size),
+            network.activation,
+            false,
+            Init::Orthogonal { output_gain: 0.01 },
+            &mut rng,
+            device,
+        );
+        let value = Mlp::new(
+            &sizes(1),
+            network.activation,
+            false,
+            Init::Orthogonal { output_gain: 1.0 },
+            &mut rng,
+            device,
+        );
+        let log_std = Tensor::full(
+            [action_size as i64],
+            config.initial_log_std,
+            (Kind::Float, device),
+        )
+        .set_requires_grad(true);
+        let policy_optimizer =
+            Adam::new(Self::policy_parameters(&policy, &log_std), config.policy_lr);
+        let value_optimizer = Adam::new(value.named_parameters(), config.value_lr);
+        Self {
+            normalizer: ObservationNormalizer::new(
+                observation_size,
+                config.normalize_observations,
+                device,
+            ),
+            config,
+            network,
+            observation_size,
+            action_size,
+            device,
+            policy,
+            log_std,
+            value,
+            policy_optimizer,
+            value_optimizer,
+            rng,
+            batch: Vec::new(),
+            batch_steps: 0,
+            version: 0,
+            counters: Counters::default(),
+        }
+    }
+
+    fn policy_parameters(policy: &Mlp, log_std: &Tensor) -> Vec<(String, Tensor)> {
+        let mut named = policy.named_parameters();
+        named.push((LOG_STD.to_string(), log_std.shallow_clone()));
+        named
+    }
+
+    fn common_state(&self) -> CommonState {
+        CommonState {
+            format: checkpoint::FORMAT_VERSION,
+            algorithm: "ppo".into(),
+            observation_size: self.observation_size,
+            action_size: self.action_size,
+            hidden: self.network.hidden.clone(),
+            version: self.version,
+            counters: self.counters,
+            rng: RngState::of(&self.rng),
+        }
+    }
+
+    /// Flattened batch with advantages and value targets from the current value network.
+    fn prepare_batch(&self, batch: &[TrajectoryChunk]) -> PreparedBatch {
+        let (o, a) = (self.observation_size, self.action_size);
+        // One value pass over every observation row and every truncated observation.
+        let mut inputs: Vec<f32> = Vec::new();
+        for chunk in batch {
+            inputs.extend_from_slice(&chunk.observations);
+        }
+        for chunk in batch {
+            inputs.extend_from_slice(&chunk.truncated_observations);
+        }
+        let values = tch::no_grad(|| {
+            let x = self.normalizer.normalize(&matrix(&inputs, o, self.device));
+            to_vec_f32(&self.value.forward(&x))
+        });
+        let steps: usize = batch.iter().map(|c| c.steps as usize).sum();
+        let mut prepared = PreparedBatch {
+            observations: Vec::with_capacity(steps * o),
+            actions: Vec::with_capacity(steps * a),
+            log_probs: Vec::with_capacity(steps),
+            advantages: Vec::with_capacity(steps),
+            returns: Vec::with_capacity(steps),
+            values: Vec::with_capacity(steps),
+        };
+        let mut row = 0;
+        let mut truncated_row: usize = batch.iter().map(|c| c.steps as usize + 1).sum();
+        for chunk in batch {
+            let t = chunk.steps as usize;
+            let truncated = chunk.truncated_observations.len() / o;
+            let chunk_values = &values[row..row + t + 1];
+            let (advantages, returns) = gae(
+                &chunk.rewards,
+                chunk_values,
+                &chunk.terminated,
+                &chunk.truncated,
+                &values[truncated_row..truncated_row + truncated],
+                self.config.gamma,
+                self.config.gae_lambda,
+            );
+            row += t + 1;
+            truncated_row += truncated;
+            prepared
+                .observations
+                .extend_from_slice(step_observations(chunk, o));
+            prepared.actions.extend_from_slice(&chunk.actions);
+            prepared.log_probs.extend_from_slice(&chunk.log_probs);
+            prepared.advantages.extend(advantages);
+            prepared.returns.extend(returns);
+            prepared.values.extend_from_slice(&chunk_values[..t]);
+        }
+        prepared
+    }
+}
+
+/// A batch flattened over its chunks, with GAE applied.
+struct PreparedBatch {
+    observations: Vec<f32>,
+    actions: Vec<f32>,
+    log_probs: Vec<f32>,
+    advantages: Vec<f32>,
+    returns: Vec<f32>,
+    values: Vec<f32>,
+}
+
+/// 1 − Var(y − ŷ)/Var(y) (NaN when the targets are constant).
+fn explained_variance(predicted: &[f32], targets: &[f32]) -> f64 {
+    let variance = |x: &mut dyn Iterator<Item = f64>| {
+        let values: Vec<f64> = x.collect();
+        let n = values.len() as f64;
+        let mean = values.iter().sum::<f64>() / n;
+        values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n
+    };
+    let target_variance = variance(&mut targets.iter().map(|&y| f64::from(y)));
+    let residual_variance = variance(
+        &mut targets
+            .iter()
+            .zip(predicted)
+            .map(|(&y, &p)| f64::from(y) - f64::from(p)),
+    );
+    if target_variance == 0.0 {
+        f64::NAN
+    } else {
+        1.0 - residual_variance / target_variance
+    }
+}
+
+impl Algorithm for Ppo {
+    fn ingest(&mut self, chunk: &TrajectoryChunk) -> Ingest {
+        let steps = chunk.steps as usize;
+        let lag = self.version.saturating_sub(chunk.policy_version);
+        if lag > self.config.max_policy_lag {
+            return self.counters.reject(steps, lag);
+        }
+        self.normalizer
+            .observe(step_observations(chunk, self.observation_size));
+        self.batch.push(chunk.clone());
+        self.batch_steps += steps;
+        self.counters.accept(steps, lag)
+    }
+
+    fn ready(&self) -> bool {
+        self.batch_steps >= self.config.batch_steps
+    }
+
+    fn update(&mut self) -> UpdateStats {
+        let start = Instant::now();
+        self.normalizer.commit();
+        let batch = std::mem::take(&mut self.batch);
+        self.batch_steps = 0;
+        let prepared = self.prepare_batch(&batch);
+        let n = prepared.log_probs.len();
+        let device = self.device;
+        let observations = self.normalizer.normalize(&matrix(
+            &prepared.observations,
+            self.observation_size,
+            device,
+        ));
+        let actions = matrix(&prepared.actions, self.action_size, device);
+        let vector = |v: &[f32]| Tensor::from_slice(v).to_device(device);
+        let (old_log_probs, advantages, returns) = (
+            vector(&prepared.log_probs),
+            vector(&prepared.advantages),
+            vector(&prepared.returns),
+        );
+        let explained_variance = explained_variance(&prepared.values, &prepared.returns);
+
+        let clip = self.config.clip;
+        let mut sums = [0.0f64; 5]; // policy loss, value loss, entropy, approx KL, clip fraction
+        let mut gradient_steps = 0;
+        for _ in 0..self.config.epochs {
+            let order = random::permutation(&mut self.rng, n);
+            for minibatch in order.chunks(self.config.minibatch_size) {
+                let index: Vec<i64> = minibatch.iter().map(|&i| i as i64).collect();
+                let index = Tensor::from_slice(&index).to_device(device);
+                let o = observations.index_select(0, &index);
+                let mean = self.policy.forward(&o);
+                let log_prob =
+                    gaussian_log_prob(&actions.index_select(0, &index), &mean, &self.log_std);
+                let old = old_log_probs.index_select(0, &index);
+                let mut advantage = advantages.index_select(0, &index);
+                if self.config.normalize_advantages && minibatch.len() > 1 {
+                    advantage =
+                        (&advantage - advantage.mean(Kind::Float)) / (advantage.std(true) + 1e-8);
+                }
+                let policy_loss = clipped_surrogate(&log_prob, &old, &advantage, clip);
+                let entropy = gaussian_entropy(&self.log_std);
+                let value = self.value.forward(&o).squeeze_dim(-1);
+                let value_loss = (value - returns.index_select(0, &index))
+                    .square()
+                    .mean(Kind::Float)
+                    * 0.5;
+                let loss = &policy_loss - &entropy * self.config.entropy_coef
+                    + &value_loss * self.config.value_coef;
+                self.policy_optimizer.zero_grad();
+                self.value_optimizer.zero_grad();
+                loss.backward();
+                self.policy_optimizer
+                    .clip_grad_norm(self.config.max_grad_norm);
+                self.value_optimizer
+                    .clip_grad_norm(self.config.max_grad_norm);
+                self.policy_optimizer.step();
+                self.value_optimizer.step();
+                let (approx_kl, clip_fraction) = tch::no_grad(|| {
+                    let log_ratio = log_prob.detach() - &old;
+                    let ratio = log_ratio.exp();
+                    let kl = ((&ratio - 1.0) - &log_ratio).mean(Kind::Float);
+                    let clipped = (ratio - 1.0).abs().gt(clip).to_kind(Kind::Float);
+                    (
+                        kl.double_value(&[]),
+                        clipped.mean(Kind::Float).double_value(&[]),
+                    )
+                });
+                sums[0] += policy_loss.double_value(&[]);
+                sums[1] += value_loss.double_value(&[]);
+                sums[2] += entropy.double_value(&[]);
+                sums[3] += approx_kl;
+                sums[4] += clip_fraction;
+                gradient_steps += 1;
+            }
+        }
+        self.version += 1;
+        let mean = |s: f64| s / gradient_steps.max(1) as f64;
+        UpdateStats {
+            version: self.version,
+            samples: n,
+            gradient_steps,
+            seconds: start.elapsed().as_secs_f64(),
+            losses: Losses::Ppo {
+                policy_loss: mean(sums[0]),
+                value_loss: mean(sums[1]),
+                entropy: mean(sums[2]),
+                approx_kl: mean(sums[3]),
+                clip_fraction: mean(sums[4]),
+                explained_variance,
+                action_std: tch::no_grad(|| self.log_std.exp().mean(Kind::Float).double_value(&[])),
+            },
+        }
+    }
+
+    fn version(&self) -> u64 {
+        self.version
+    }
+
+    fn policy(&self) -> PolicyUpdate {
+        PolicyUpdate {
+            version: self.version,
+            weights: to_proto_tensors(&Self::policy_parameters(&self.policy, &self.log_std)),
+            normalizer: Some(self.normalizer.to_proto()),
+        }
+    }
+
+    fn architecture(&self) -> PolicyArchitecture {
+        PolicyArchitecture {
+            observation_size: self.observation_size as u32,
+            action_size: self.action_size as u32,
+            hidden: hidden_u32(&self.network.hidden),
+            activation: self.network.activation.to_proto() as i32,
+            tanh_output: false,
+        }
+    }
+
+    fn save(&self, dir: &Path, _include_replay: bool) -> Result<(), AlgoError> {
+        checkpoint::write_tensors(
+            dir,
+            "policy.safetensors",
+            &Self::policy_parameters(&self.policy, &self.log_std),
+        )?;
+        checkpoint::write_tensors(dir, "value.safetensors", &self.value.named_parameters())?;
+        let mut optimizer = self.policy_optimizer.state("policy");
+        optimizer.extend(self.value_optimizer.state("value"));
+        checkpoint::write_tensors(dir, "optimizer.safetensors", &optimizer)?;
+        checkpoint::write_tensors(dir, "normalizer.safetensors", &self.normalizer.tensors())?;
+        let mut batch = Vec::new();
+        for chunk in &self.batch {
+            chunk
+                .encode_length_delimited(&mut batch)
+                .map_err(|e| error(dir, "batch.pb", e.to_string()))?;
+        }
+        checkpoint::write_bytes(dir, "batch.pb", &batch)?;
+        checkpoint::write_json(dir, "state.json", &self.common_state())
+    }
+
+    fn load(&mut self, dir: &Path) -> Result<(), AlgoError> {
+        let state: CommonState = checkpoint::read_json(dir, "state.json")?;
+        state.check(dir, &self.common_state())?;
+        let rng = state
+            .rng
+            .restore()
+            .map_err(|e| error(dir, "state.json", e))?;
+
+        let file = "policy.safetensors";
+        let tensors = checkpoint::read_tensors(dir, file, self.device)?;
+        self.policy
+            .load(&tensors)
+            .map_err(|e| error(dir, file, e))?;
+        let log_std = tensors
+            .get(LOG_STD)
+            .ok_or_else(|| error(dir, file, format!("tensor {LOG_STD} is missing")))?;
+        super::networks::copy_checked(LOG_STD, &mut self.log_std, log_std)
+            .map_err(|e| error(dir, file, e))?;
+
+        let file = "value.safetensors";
+        let tensors = checkpoint::read_tensors(dir, file, self.device)?;
+        self.value.load(&tensors).map_err(|e| error(dir, file, e))?;
+
+        let file = "optimizer.safetensors";
+        let tensors = checkpoint::read_tensors(dir, file, self.device)?;
+        self.policy_optimizer
+            .load_state("policy", &tensors)
+            .map_err(|e| error(dir, file, e))?;
+        self.value_optimizer
+            .load_state("value", &tensors)
+            .map_err(|e| error(dir, file, e))?;
+
+        let file = "normalizer.safetensors";
+        let tensors = checkpoint::read_tensors(dir, file, Device::Cpu)?;
+        self.normalizer
+            .load(&tensors)
+            .map_err(|e| error(dir, file, e))?;
+
+        let bytes = checkpoint::read_bytes(dir, "batch.pb")?;
+        let mut cursor: &[u8] = &bytes;
+        let mut batch = Vec::new();
+        while !cursor.is_empty() {
+            let chunk = TrajectoryChunk::decode_length_delimited(&mut cursor)
+                .map_err(|e| error(dir, "batch.pb", format!("chunk {}: {e}", batch.len())))?;
+            batch.push(chunk);
+        }
+        self.batch_steps = batch.iter().map(|c| c.steps as usize).sum();
+        self.batch = batch;
+        self.rng = rng;
+        self.version = state.version;
+        self.counters = state.counters;
+        Ok(())
+    }
+
+    fn counters(&self) -> Counters {
+        self.counters
+    }
+}

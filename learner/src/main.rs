@@ -1,0 +1,128 @@
+//! `gait-learner CONFIG | RUN_DIR`: trains an experiment, serving the `gait.v1.Learner` gRPC
+//! service that actors connect to. A config file starts a new run in
+//! `runs/<name>-<timestamp>/` (or `--run-dir`); a run directory resumes from its newest
+//! complete checkpoint. SIGTERM or SIGINT writes a checkpoint and exits cleanly; so does
+//! reaching the budget.
+
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::sync::atomic::Ordering;
+
+use clap::Parser;
+use gait_learner::config::DeviceChoice;
+use gait_learner::session::{Session, StartOptions};
+
+/// Trains a gait-rl experiment: the learner of the actor–learner service.
+#[derive(Debug, Parser)]
+#[command(name = "gait-learner", version)]
+struct Cli {
+    /// An experiment config (.toml) to start a new run, or a run directory to resume.
+    target: PathBuf,
+    /// Directory of the new run (default: RUNS/<name>-<UTC timestamp>).
+    #[arg(long, value_name = "DIR")]
+    run_dir: Option<PathBuf>,
+    /// Parent directory of new runs.
+    #[arg(long, value_name = "RUNS", default_value = "runs")]
+    runs: PathBuf,
+    /// gRPC address (overrides experiment.listen; port 0 picks a free port).
+    #[arg(long, value_name = "HOST:PORT")]
+    listen: Option<SocketAddr>,
+    /// Prometheus address (overrides experiment.metrics_listen).
+    #[arg(long, value_name = "HOST:PORT")]
+    metrics_listen: Option<SocketAddr>,
+    /// Environment-step budget (overrides experiment.budget_env_steps; kept by a new run).
+    #[arg(long, value_name = "STEPS")]
+    budget_steps: Option<u64>,
+    /// Wall-time budget, s (overrides experiment.budget_seconds; kept by a new run).
+    #[arg(long, value_name = "SECONDS")]
+    budget_seconds: Option<f64>,
+    /// auto, cpu or cuda (overrides experiment.device; kept by a new run).
+    #[arg(long, value_parser = parse_device)]
+    device: Option<DeviceChoice>,
+    /// No progress lines on stdout.
+    #[arg(long)]
+    quiet: bool,
+}
+
+fn parse_device(text: &str) -> Result<DeviceChoice, String> {
+    match text {
+        "auto" => Ok(DeviceChoice::Auto),
+        "cpu" => Ok(DeviceChoice::Cpu),
+        "cuda" => Ok(DeviceChoice::Cuda),
+        other => Err(format!("expected auto, cpu or cuda, got '{other}'")),
+    }
+}
+
+fn main() -> std::process::ExitCode {
+    let cli = Cli::parse();
+    tracing_subscriber::fmt()
+        .with_writer(std::io::stderr)
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
+        )
+        .init();
+    let runtime = match tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+    {
+        Ok(runtime) => runtime,
+        Err(e) => {
+            eprintln!("gait-learner: starting the runtime: {e}");
+            return std::process::ExitCode::FAILURE;
+        }
+    };
+    match runtime.block_on(run(cli)) {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("gait-learner: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
+async fn run(cli: Cli) -> anyhow::Result<()> {
+    let options = StartOptions {
+        target: cli.target,
+        run_dir: cli.run_dir,
+        runs_root: cli.runs,
+        listen: cli.listen,
+        metrics_listen: cli.metrics_listen,
+        budget_env_steps: cli.budget_steps,
+        budget_seconds: cli.budget_seconds,
+        device: cli.device,
+        print_progress: !cli.quiet,
+    };
+    let session = Session::start(options).await?;
+    println!(
+        "gait-learner: run directory {}; listening on {}{}",
+        session.run_dir().path().display(),
+        session.address(),
+        session
+            .resumed_from()
+            .map(|p| format!("; resumed from {}", p.display()))
+            .unwrap_or_default()
+    );
+    let stop = session.stopper();
+    let signals = tokio::spawn(async move {
+        let mut terminate =
+            tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())?;
+        tokio::select! {
+            _ = tokio::signal::ctrl_c() => tracing::info!("SIGINT: checkpointing and stopping"),
+            _ = terminate.recv() => tracing::info!("SIGTERM: checkpointing and stopping"),
+        }
+        stop.store(true, Ordering::Relaxed);
+        anyhow::Ok(())
+    });
+    let outcome = session.wait().await;
+    signals.abort();
+    let outcome = outcome?;
+    println!(
+        "gait-learner: {} after {} env steps, policy version {}; checkpoint {}",
+        outcome.reason.describe(),
+        outcome.state.env_steps,
+        outcome.state.version,
+        outcome.checkpoint.display()
+    );
+    Ok(())
+}

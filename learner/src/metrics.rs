@@ -1,0 +1,362 @@
+//! The learner's counters and gauges, shared by the gRPC service and the training loop, in
+//! the Prometheus text exposition format on `GET /metrics`.
+
+use std::collections::{BTreeMap, VecDeque};
+use std::fmt::Write as _;
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
+
+use gait_proto::v1::EpisodeStats;
+use tokio::io::{AsyncReadExt, AsyncWriteExt};
+use tokio::net::TcpListener;
+
+use crate::checkpoint_store::TrainingState;
+use crate::validate::Reason;
+
+/// Finished episodes the mean return is taken over.
+pub const RECENT_EPISODES: usize = 100;
+
+/// An f64 gauge in an atomic.
+#[derive(Debug, Default)]
+pub struct Gauge(AtomicU64);
+
+impl Gauge {
+    /// Sets the value.
+    pub fn set(&self, value: f64) {
+        self.0.store(value.to_bits(), Ordering::Relaxed);
+    }
+
+    /// The value.
+    pub fn get(&self) -> f64 {
+        f64::from_bits(self.0.load(Ordering::Relaxed))
+    }
+}
+
+/// Mean return, overall and per term, over the last [`RECENT_EPISODES`] episodes.
+#[derive(Debug, Default)]
+pub struct RecentEpisodes {
+    episodes: VecDeque<(f64, Vec<f64>)>,
+}
+
+impl RecentEpisodes {
+    /// Adds a finished episode.
+    pub fn push(&mut self, episode: &EpisodeStats) {
+        if self.episodes.len() == RECENT_EPISODES {
+            self.episodes.pop_front();
+        }
+        self.episodes
+            .push_back((episode.total_return, episode.term_returns.clone()));
+    }
+
+    /// (mean return, mean per term) — NaN and empty before the first episode.
+    pub fn means(&self, terms: usize) -> (f64, Vec<f64>) {
+        let n = self.episodes.len();
+        if n == 0 {
+            return (f64::NAN, vec![f64::NAN; terms]);
+        }
+        let mut per_term = vec![0.0; terms];
+        let mut total = 0.0;
+        for (r, t) in &self.episodes {
+            total += r;
+            for (sum, v) in per_term.iter_mut().zip(t) {
+                *sum += v;
+            }
+        }
+        per_term.iter_mut().for_each(|s| *s /= n as f64);
+        (total / n as f64, per_term)
+    }
+}
+
+/// Everything counted about the run.
+#[derive(Debug)]
+pub struct Metrics {
+    /// Names of the reward terms.
+    pub reward_terms: Vec<String>,
+    /// The configured step budget (0: none).
+    pub budget_env_steps: u64,
+    /// Environment steps received in valid chunks (stale ones included), this run in total.
+    pub env_steps: AtomicU64,
+    /// Finished episodes reported by actors.
+    pub episodes: AtomicU64,
+    /// Algorithm updates.
+    pub updates: AtomicU64,
+    /// Version of the published policy.
+    pub policy_version: AtomicU64,
+    /// Valid chunks the algorithm used.
+    pub accepted_chunks: AtomicU64,
+    /// Valid chunks the algorithm dropped as too old.
+    pub stale_chunks: AtomicU64,
+    /// Calls refused for a missing or wrong token.
+    pub unauthenticated: AtomicU64,
+    /// Open trajectory streams.
+    pub actors: AtomicU32,
+    /// Chunks waiting for the training loop.
+    pub queue_depth: AtomicU64,
+    /// Environment steps per second over the last progress interval.
+    pub steps_per_second: Gauge,
+    /// Mean lag, versions, of the chunks of the last progress interval.
+    pub mean_policy_lag: Gauge,
+    rejected: Mutex<BTreeMap<Reason, u64>>,
+    recent: Mutex<RecentEpisodes>,
+}
+
+impl Metrics {
+    /// Zeroed metrics for a run with these reward terms and step budget.
+    pub fn new(reward_terms: Vec<String>, budget_env_steps: u64) -> Self {
+        Self {
+            reward_terms,
+            budget_env_steps,
+            env_steps: AtomicU64::new(0),
+            episodes: AtomicU64::new(0),
+            updates: AtomicU64::new(0),
+            policy_version: AtomicU64::new(0),
+            accepted_chunks: AtomicU64::new(0),
+            stale_chunks: AtomicU64::new(0),
+            unauthenticated: AtomicU64::new(0),
+            actors: AtomicU32::new(0),
+            queue_depth: AtomicU64::new(0),
+            steps_per_second: Gauge::default(),
+            mean_policy_lag: Gauge::default(),
+            rejected: Mutex::new(BTreeMap::new()),
+            recent: Mutex::new(RecentEpisodes::default()),
+        }
+    }
+
+    /// Sets the counters the training loop keeps (at start and after every change).
+    pub fn set_counters(&self, state: &TrainingState) {
+        self.env_steps.store(state.env_steps, Ordering::Relaxed);
+        self.episodes.store(state.episodes, Ordering::Relaxed);
+        self.updates.store(state.updates, Ordering::Relaxed);
+        self.policy_version.store(state.version, Ordering::Relaxed);
+        self.accepted_chunks
+            .store(state.accepted_chunks, Ordering::Relaxed);
+        self.stale_chunks
+            .store(state.stale_chunks, Ordering::Relaxed);
+    }
+
+    /// Counts a rejected chunk.
+    pub fn reject(&self, reason: Reason) {
+        *lock(&self.rejected).entry(reason).or_default() += 1;
+    }
+
+    /// Rejected chunks per reason.
+    pub fn rejected(&self) -> BTreeMap<Reason, u64> {
+        lock(&self.rejected).clone()
+    }
+
+    /// Rejected chunks in total.
+    pub fn rejected_total(&self) -> u64 {
+        lock(&self.rejected).values().sum()
+    }
+
+    /// Adds finished episodes to the recent ones the mean returns are taken over (the
+    /// `episodes` counter is the training loop's).
+    pub fn add_episodes(&self, episodes: &[EpisodeStats]) {
+        if episodes.is_empty() {
+            return;
+        }
+        let mut recent = lock(&self.recent);
+        for e in episodes {
+            recent.push(e);
+        }
+    }
+
+    /// Mean return and mean per term over the recent episodes.
+    pub fn mean_returns(&self) -> (f64, Vec<f64>) {
+        lock(&self.recent).means(self.reward_terms.len())
+    }
+
+    /// The Prometheus text exposition (format 0.0.4).
+    pub fn render(&self) -> String {
+        let mut out = String::new();
+        let load = |a: &AtomicU64| a.load(Ordering::Relaxed);
+        let mut metric = |name: &str, kind: &str, help: &str, value: f64| {
+            let _ = writeln!(out, "# HELP gait_{name} {help}");
+            let _ = writeln!(out, "# TYPE gait_{name} {kind}");
+            let _ = writeln!(out, "gait_{name} {}", number(value));
+        };
+        metric(
+            "env_steps_total",
+            "counter",
+            "Environment steps received in valid chunks.",
+            load(&self.env_steps) as f64,
+        );
+        metric(
+            "updates_total",
+            "counter",
+            "Algorithm updates.",
+            load(&self.updates) as f64,
+        );
+        metric(
+            "policy_version",
+            "gauge",
+            "Version of the published policy.",
+            load(&self.policy_version) as f64,
+        );
+        metric(
+            "episodes_total",
+            "counter",
+            "Finished episodes reported by actors.",
+            load(&self.episodes) as f64,
+        );
+        metric(
+            "accepted_chunks_total",
+            "counter",
+            "Valid chunks the algorithm used.",
+            load(&self.accepted_chunks) as f64,
+        );
+        metric(
+            "stale_chunks_total",
+            "counter",
+            "Valid chunks dropped as older than the policy-lag limit.",
+            load(&self.stale_chunks) as f64,
+        );
+        metric(
+            "unauthenticated_calls_total",
+            "counter",
+            "Calls refused for a missing or wrong token.",
+            load(&self.unauthenticated) as f64,
+        );
+        let (mean_return, terms) = self.mean_returns();
+        metric(
+            "mean_return",
+            "gauge",
+            "Mean return of the last 100 finished episodes.",
+            mean_return,
+        );
+        metric(
+            "steps_per_second",
+            "gauge",
+            "Environment steps per second over the last progress interval.",
+            self.steps_per_second.get(),
+        );
+        metric(
+            "mean_policy_lag",
+            "gauge",
+            "Mean policy lag of recent chunks, versions.",
+            self.mean_policy_lag.get(),
+        );
+        metric(
+            "queue_depth",
+            "gauge",
+            "Chunks waiting for the training loop.",
+            load(&self.queue_depth) as f64,
+        );
+        metric(
+            "actors",
+            "gauge",
+            "Open trajectory streams.",
+            self.actors.load(Ordering::Relaxed) as f64,
+        );
+        let _ = writeln!(
+            out,
+            "# HELP gait_mean_term_return Mean return per reward term of the last 100 episodes."
+        );
+        let _ = writeln!(out, "# TYPE gait_mean_term_return gauge");
+        for (name, value) in self.reward_terms.iter().zip(&terms) {
+            let _ = writeln!(
+                out,
+                "gait_mean_term_return{{term=\"{}\"}} {}",
+                escape(name),
+                number(*value)
+            );
+        }
+        let _ = writeln!(
+            out,
+            "# HELP gait_rejected_chunks_total Chunks refused by validation, by reason."
+        );
+        let _ = writeln!(out, "# TYPE gait_rejected_chunks_total counter");
+        let rejected = self.rejected();
+        for reason in Reason::ALL {
+            let _ = writeln!(
+                out,
+                "gait_rejected_chunks_total{{reason=\"{}\"}} {}",
+                reason.label(),
+                rejected.get(&reason).copied().unwrap_or(0)
+            );
+        }
+        out
+    }
+}
+
+fn lock<T>(mutex: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    mutex
+        .lock()
+        .unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
+/// A sample value as Prometheus writes it.
+fn number(value: f64) -> String {
+    if value.is_nan() {
+        "NaN".into()
+    } else if value.is_infinite() {
+        if value > 0.0 { "+Inf" } else { "-Inf" }.into()
+    } else {
+        value.to_string()
+    }
+}
+
+fn escape(label: &str) -> String {
+    label
+        .replace('\\', "\\\\")
+        .replace('"', "\\\"")
+        .replace('\n', "\\n")
+}
+
+/// Serves `GET /metrics` (HTTP/1.1, one request per connection) until `shutdown` resolves.
+pub async fn serve_prometheus(
+    listener: TcpListener,
+    metrics: std::sync::Arc<Metrics>,
+    shutdown: impl std::future::Future<Output = ()>,
+) {
+    tokio::pin!(shutdown);
+    loop {
+        let (mut socket, _) = tokio::select! {
+            _ = &mut shutdown => return,
+            accepted = listener.accept() => match accepted {
+                Ok(pair) => pair,
+                Err(e) => {
+                    tracing::warn!("metrics endpoint: accept: {e}");
+                    continue;
+                }
+            },
+        };
+        let metrics = std::sync::Arc::clone(&metrics);
+        tokio::spawn(async move {
+            let mut request = Vec::with_capacity(1024);
+            let mut buffer = [0u8; 1024];
+            // Read the request head (bounded; a slow or huge request is dropped).
+            let read = tokio::time::timeout(std::time::Duration::from_secs(5), async {
+                while !request.windows(4).any(|w| w == b"\r\n\r\n") && request.len() < 8192 {
+                    match socket.read(&mut buffer).await {
+                        Ok(0) | Err(_) => return false,
+                        Ok(n) => request.extend_from_slice(&buffer[..n]),
+                    }
+                }
+                true
+            })
+            .await;
+            if !matches!(read, Ok(true)) {
+                return;
+            }
+            let line = request.split(|&b| b == b'\r').next().unwrap_or_default();
+            let mut parts = line.split(|&b| b == b' ');
+            let (method, path) = (parts.next(), parts.next());
+            let response = match (method, path) {
+                (Some(b"GET"), Some(b"/metrics")) => {
+                    let body = metrics.render();
+                    format!(
+                        "HTTP/1.1 200 OK\r\nContent-Type: text/plain; version=0.0.4; \
+                         charset=utf-8\r\nContent-Length: {}\r\nConnection: close\r\n\r\n{body}",
+                        body.len()
+                    )
+                }
+                _ => "HTTP/1.1 404 Not Found\r\nContent-Length: 22\r\nConnection: close\r\n\r\n\
+                      only GET /metrics here"
+                    .to_string(),
+            };
+            let _ = socket.write_all(response.as_bytes()).await;
+            let _ = socket.shutdown().await;
+        });
+    }
+}

@@ -1,0 +1,484 @@
+//! The `gait.v1.Learner` gRPC service: registration, the policy broadcast, trajectory upload
+//! with validation and back-pressure, evaluation and status; and the server that hosts it
+//! with the standard health and reflection services on one port.
+//!
+//! The service never touches libtorch: accepted chunks go through a bounded queue to the
+//! training loop (a thread of its own), and policies come back through a watch channel.
+//!
+//! How a run ends, as actors see it: the health status of `gait.v1.Learner` turns
+//! NOT_SERVING, `WatchPolicy` streams end with OK, `StreamTrajectories` calls return OK with
+//! their summary, and the server closes its connections. A learner that died instead leaves
+//! transport errors (UNAVAILABLE).
+
+use std::collections::HashMap;
+use std::net::SocketAddr;
+use std::pin::Pin;
+use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
+
+use gait_proto::v1::learner_server::{Learner, LearnerServer};
+use gait_proto::v1::{
+    Algorithm as AlgorithmKind, EvaluateRequest, EvaluateResponse, ExperimentSpec, Exploration,
+    FileContents, PolicyArchitecture, PolicyUpdate, RegisterRequest, StatusRequest, StreamSummary,
+    TrajectoryChunk, WatchPolicyRequest,
+};
+use gait_proto::{MAX_MESSAGE_BYTES, PROTOCOL_VERSION};
+use sim_core::task::ScenarioConfig;
+use tokio::sync::{Semaphore, mpsc, watch};
+use tokio_stream::Stream;
+use tokio_stream::wrappers::ReceiverStream;
+use tonic::codec::CompressionEncoding;
+use tonic::service::interceptor::InterceptedService;
+use tonic::{Code, Request, Response, Status, Streaming};
+
+use crate::auth::TokenCheck;
+use crate::config::MAX_ENVS_PER_ACTOR;
+use crate::metrics::Metrics;
+use crate::validate::{self, ChunkShape, Reason, StreamRuns};
+use gait_actor::evaluate::{EvaluateOptions, evaluate_policy};
+
+/// HTTP/2 flow-control window of each trajectory stream and connection, bytes.
+const TRANSPORT_WINDOW_BYTES: u32 = 64 * 1024;
+
+/// The fully qualified name of the service (its health-check name).
+pub const SERVICE_NAME: &str = "gait.v1.Learner";
+
+/// Most episodes one `Evaluate` call may ask for.
+pub const MAX_EVALUATION_EPISODES: u32 = 1000;
+
+/// Longest evaluation episode, s.
+pub const MAX_EVALUATION_SECONDS: f64 = 3600.0;
+
+/// What the service tells actors and checks their chunks against.
+#[derive(Debug, Clone)]
+pub struct ServiceConfig {
+    /// The run's name.
+    pub run_name: String,
+    /// The experiment seed.
+    pub experiment_seed: u64,
+    /// Environments of an actor that asks for none.
+    pub envs_per_actor: u32,
+    /// The scenario as TOML, as actors rebuild it.
+    pub scenario_toml: String,
+    /// Files the scenario names, by the path written in it, with their text.
+    pub scenario_files: Vec<(String, String)>,
+    /// The parsed scenario (for evaluation).
+    pub scenario: ScenarioConfig,
+    /// The policy network's shape.
+    pub architecture: PolicyArchitecture,
+    /// Which algorithm learns.
+    pub algorithm: AlgorithmKind,
+    /// The actors' exploration.
+    pub exploration: Exploration,
+    /// What chunks look like.
+    pub shape: ChunkShape,
+    /// High 32 bits of the actor ids of this learner start (ids of different starts on one run
+    /// directory never collide).
+    pub actor_epoch: u64,
+}
+
+/// A registered actor.
+#[derive(Debug, Clone)]
+struct Registered {
+    envs: u32,
+}
+
+struct Inner {
+    config: ServiceConfig,
+    actors: Mutex<HashMap<u64, Registered>>,
+    next_actor: AtomicU64,
+    policy: watch::Receiver<Arc<PolicyUpdate>>,
+    chunks: mpsc::Sender<TrajectoryChunk>,
+    stopping: watch::Receiver<bool>,
+    metrics: Arc<Metrics>,
+    evaluations: Semaphore,
+}
+
+/// The service (cheap to clone: shared state).
+#[derive(Clone)]
+pub struct LearnerService {
+    inner: Arc<Inner>,
+}
+
+/// The training loop's and the host's ends of the service's channels.
+pub struct ServiceChannels {
+    /// Validated chunks, in arrival order (bounded: a full queue holds actors back).
+    pub chunks: mpsc::Receiver<TrajectoryChunk>,
+    /// The published policy: every `WatchPolicy` stream sends each new value.
+    pub policy: watch::Sender<Arc<PolicyUpdate>>,
+    /// Set to true to end every open stream (the run is over).
+    pub stopping: watch::Sender<bool>,
+}
+
+impl LearnerService {
+    /// The service of `config`, broadcasting `initial` until the training loop publishes
+    /// another, with a queue of `queue_chunks` chunks to the training loop.
+    pub fn new(
+        config: ServiceConfig,
+        initial: PolicyUpdate,
+        queue_chunks: usize,
+        metrics: Arc<Metrics>,
+    ) -> (Self, ServiceChannels) {
+        let (chunk_tx, chunk_rx) = mpsc::channel(queue_chunks.max(1));
+        let (policy_tx, policy_rx) = watch::channel(Arc::new(initial));
+        let (stop_tx, stop_rx) = watch::channel(false);
+        let service = Self {
+            inner: Arc::new(Inner {
+                config,
+                actors: Mutex::new(HashMap::new()),
+                next_actor: AtomicU64::new(1),
+                policy: policy_rx,
+                chunks: chunk_tx,
+                stopping: stop_rx,
+                metrics,
+                evaluations: Semaphore::new(1),
+            }),
+        };
+        (
+            service,
+            ServiceChannels {
+                chunks: chunk_rx,
+                policy: policy_tx,
+                stopping: stop_tx,
+            },
+        )
+    }
+
+    fn registered_envs(&self, actor_id: u64) -> Option<u32> {
+        lock(&self.inner.actors).get(&actor_id).map(|a| a.envs)
+    }
+
+    fn current_version(&self) -> u64 {
+        self.inner.policy.borrow().version
+    }
+
+    /// Validates one chunk of a stream; on success its run is recorded.
+    fn admit(
+        &self,
+        runs: &mut StreamRuns,
+        chunk: &TrajectoryChunk,
+    ) -> Result<(), validate::Rejection> {
+        let envs = self
+            .registered_envs(chunk.actor_id)
+            .ok_or_else(|| validate::unknown_actor(chunk.actor_id))?;
+        validate::check_env_index(chunk, envs)?;
+        validate::check_contents(&self.inner.config.shape, chunk)?;
+        validate::check_version(chunk, self.current_version())?;
+        runs.check(chunk)?;
+        runs.record(chunk);
+        Ok(())
+    }
+}
+
+fn lock<T>(mutex: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    mutex
+        .lock()
+        .unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
+/// Counts an open stream for as long as it lives.
+struct OpenStream<'a>(&'a AtomicU32);
+
+impl<'a> OpenStream<'a> {
+    fn new(counter: &'a AtomicU32) -> Self {
+        counter.fetch_add(1, Ordering::Relaxed);
+        Self(counter)
+    }
+}
+
+impl Drop for OpenStream<'_> {
+    fn drop(&mut self) {
+        self.0.fetch_sub(1, Ordering::Relaxed);
+    }
+}
+
+/// Resolves when the run is over (`stopping` turns true, or its sender is dropped).
+pub(crate) async fn stopped(mut stopping: watch::Receiver<bool>) {
+    // An error means the host dropped its end: over as well.
+    let _ = stopping.wait_for(|&s| s).await;
+}
+
+type PolicyStream = Pin<Box<dyn Stream<Item = Result<PolicyUpdate, Status>> + Send>>;
+
+#[tonic::async_trait]
+impl Learner for LearnerService {
+    async fn register(
+        &self,
+        request: Request<RegisterRequest>,
+    ) -> Result<Response<ExperimentSpec>, Status> {
+        let request = request.into_inner();
+        if request.protocol_version != PROTOCOL_VERSION {
+            return Err(Status::failed_precondition(format!(
+                "protocol_version: this learner speaks gait.v1 protocol version {PROTOCOL_VERSION}, \
+                 the caller {}",
+                request.protocol_version
+            )));
+        }
+        if *self.inner.stopping.borrow() {
+            return Err(Status::unavailable(
+                "the run is over: the learner is shutting down",
+            ));
+        }
+        let config = &self.inner.config;
+        let envs = match request.requested_envs {
+            0 => config.envs_per_actor,
+            n => n.min(MAX_ENVS_PER_ACTOR),
+        };
+        let serial = self.inner.next_actor.fetch_add(1, Ordering::Relaxed);
+        let actor_id = (config.actor_epoch << 32) | (serial & 0xFFFF_FFFF);
+        lock(&self.inner.actors).insert(actor_id, Registered { envs });
+        tracing::info!(
+            "registered actor {actor_id} ('{}') with {envs} environments",
+            request.actor_name
+        );
+        Ok(Response::new(ExperimentSpec {
+            protocol_version: PROTOCOL_VERSION,
+            run_name: config.run_name.clone(),
+            actor_id,
+            experiment_seed: config.experiment_seed,
+            envs,
+            scenario_toml: config.scenario_toml.clone(),
+            files: config
+                .scenario_files
+                .iter()
+                .map(|(path, text)| FileContents {
+                    path: path.clone(),
+                    text: text.clone(),
+                })
+                .collect(),
+            policy: Some(config.architecture.clone()),
+            algorithm: config.algorithm as i32,
+            chunk_steps: config.shape.chunk_steps,
+            exploration: Some(config.exploration),
+        }))
+    }
+
+    type WatchPolicyStream = PolicyStream;
+
+    async fn watch_policy(
+        &self,
+        request: Request<WatchPolicyRequest>,
+    ) -> Result<Response<Self::WatchPolicyStream>, Status> {
+        let actor_id = request.into_inner().actor_id;
+        if actor_id != 0 && self.registered_envs(actor_id).is_none() {
+            return Err(validate::unknown_actor(actor_id).to_status());
+        }
+        let mut policy = self.inner.policy.clone();
+        let stopping = self.inner.stopping.clone();
+        let (tx, rx) = mpsc::channel(1);
+        tokio::spawn(async move {
+            let stop = stopped(stopping);
+            tokio::pin!(stop);
+            loop {
+                let update = Arc::clone(&policy.borrow_and_update());
+                tokio::select! {
+                    _ = &mut stop => return,
+                    sent = tx.send(Ok((*update).clone())) => if sent.is_err() { return },
+                }
+                tokio::select! {
+                    _ = &mut stop => return,
+                    changed = policy.changed() => if changed.is_err() { return },
+                    _ = tx.closed() => return,
+                }
+            }
+        });
+        Ok(Response::new(Box::pin(ReceiverStream::new(rx))))
+    }
+
+    async fn stream_trajectories(
+        &self,
+        request: Request<Streaming<TrajectoryChunk>>,
+    ) -> Result<Response<StreamSummary>, Status> {
+        let metrics = &self.inner.metrics;
+        let _open = OpenStream::new(&metrics.actors);
+        let mut stream = request.into_inner();
+        let mut runs = StreamRuns::default();
+        let mut summary = StreamSummary::default();
+        let stop = stopped(self.inner.stopping.clone());
+        tokio::pin!(stop);
+        loop {
+            let next = tokio::select! {
+                _ = &mut stop => return Ok(Response::new(summary)),
+                next = stream.message() => next,
+            };
+            let chunk = match next {
+                Ok(Some(chunk)) => chunk,
+                Ok(None) => return Ok(Response::new(summary)),
+                Err(status) => {
+                    if matches!(
+                        status.code(),
+                        Code::OutOfRange | Code::ResourceExhausted | Code::Internal
+                    ) {
+                        metrics.reject(Reason::Decode);
+                        tracing::warn!("rejected a chunk: {}", status.message());
+                    }
+                    return Err(status);
+                }
+            };
+            if let Err(rejection) = self.admit(&mut runs, &chunk) {
+                metrics.reject(rejection.reason);
+                tracing::warn!(
+                    "rejected a chunk of actor {} ({}): {}",
+                    chunk.actor_id,
+                    rejection.reason.label(),
+                    rejection.message
+                );
+                return Err(rejection.to_status());
+            }
+            let steps = u64::from(chunk.steps);
+            // Back-pressure: with the queue full this waits, and the stream is not read on.
+            tokio::select! {
+                _ = &mut stop => return Ok(Response::new(summary)),
+                sent = self.inner.chunks.send(chunk) => if sent.is_err() {
+                    return Err(Status::unavailable("the training loop has stopped"));
+                },
+            }
+            summary.accepted_chunks += 1;
+            summary.accepted_steps += steps;
+        }
+    }
+
+    async fn evaluate(
+        &self,
+        request: Request<EvaluateRequest>,
+    ) -> Result<Response<EvaluateResponse>, Status> {
+        let request = request.into_inner();
+        if request.episodes > MAX_EVALUATION_EPISODES {
+            return Err(Status::invalid_argument(format!(
+                "episodes: expected at most {MAX_EVALUATION_EPISODES}, got {}",
+                request.episodes
+            )));
+        }
+        if !(request.duration_s.is_finite()
+            && (0.0..=MAX_EVALUATION_SECONDS).contains(&request.duration_s))
+        {
+            return Err(Status::invalid_argument(format!(
+                "duration_s: expected 0 (the horizon) to {MAX_EVALUATION_SECONDS} s, got {}",
+                request.duration_s
+            )));
+        }
+        let _permit = self
+            .inner
+            .evaluations
+            .acquire()
+            .await
+            .map_err(|_| Status::unavailable("the learner is shutting down"))?;
+        let update = Arc::clone(&self.inner.policy.borrow());
+        let architecture = self.inner.config.architecture.clone();
+        let scenario = self.inner.config.scenario.clone();
+        let options = EvaluateOptions {
+            episodes: request.episodes.max(1),
+            duration_s: request.duration_s,
+            seed: request.seed,
+            trajectory: request.trajectory,
+        };
+        let response = tokio::task::spawn_blocking(move || {
+            let mut policy = gait_actor::policy::PolicyNetwork::from_update(&architecture, &update)
+                .map_err(|e| Status::internal(format!("the current policy: {e}")))?;
+            evaluate_policy(&scenario, &mut policy, &options)
+                .map_err(|e| Status::internal(format!("evaluation: {e}")))
+        })
+        .await
+        .map_err(|e| Status::internal(format!("evaluation failed: {e}")))??;
+        Ok(Response::new(response))
+    }
+
+    async fn get_status(
+        &self,
+        _request: Request<StatusRequest>,
+    ) -> Result<Response<gait_proto::v1::Status>, Status> {
+        let m = &self.inner.metrics;
+        let load = |a: &AtomicU64| a.load(Ordering::Relaxed);
+        let (mean_return, mean_term_returns) = m.mean_returns();
+        Ok(Response::new(gait_proto::v1::Status {
+            run_name: self.inner.config.run_name.clone(),
+            policy_version: self.current_version(),
+            env_steps: load(&m.env_steps),
+            updates: load(&m.updates),
+            episodes: load(&m.episodes),
+            actors: m.actors.load(Ordering::Relaxed),
+            env_steps_per_s: m.steps_per_second.get(),
+            mean_return,
+            reward_terms: m.reward_terms.clone(),
+            mean_term_returns,
+            rejected_chunks: m.rejected_total(),
+            stale_chunks: load(&m.stale_chunks),
+            mean_policy_lag: m.mean_policy_lag.get(),
+            budget_env_steps: m.budget_env_steps,
+        }))
+    }
+}
+
+/// How the server is reached.
+#[derive(Debug, Clone, Default)]
+pub struct ServeOptions {
+    /// The token calls to the `Learner` service must carry (none: no authentication).
+    pub token: Option<String>,
+    /// PEM certificate chain and private key: TLS when given.
+    pub tls: Option<(Vec<u8>, Vec<u8>)>,
+}
+
+/// Serves `service` with the health service (`health`, whose reporter the caller keeps) and
+/// reflection on `listener` until `shutdown` resolves, then finishes the open calls.
+pub async fn serve<H>(
+    listener: tokio::net::TcpListener,
+    service: LearnerService,
+    health: tonic_health::pb::health_server::HealthServer<H>,
+    options: ServeOptions,
+    shutdown: impl std::future::Future<Output = ()> + Send,
+) -> anyhow::Result<()>
+where
+    H: tonic_health::pb::health_server::Health,
+{
+    let metrics = Arc::clone(&service.inner.metrics);
+    let learner = LearnerServer::new(service)
+        .max_decoding_message_size(MAX_MESSAGE_BYTES)
+        .max_encoding_message_size(MAX_MESSAGE_BYTES)
+        .accept_compressed(CompressionEncoding::Gzip)
+        .send_compressed(CompressionEncoding::Gzip);
+    let learner = InterceptedService::new(learner, TokenCheck::new(options.token, metrics));
+    let reflection = tonic_reflection::server::Builder::configure()
+        .register_encoded_file_descriptor_set(gait_proto::v1::FILE_DESCRIPTOR_SET)
+        .register_encoded_file_descriptor_set(tonic_health::pb::FILE_DESCRIPTOR_SET)
+        .build_v1()?;
+    // Small HTTP/2 receive windows: trajectory data waits in the actors (which then block and
+    // follow the newest policy) instead of piling up in transport buffers, where it would go
+    // stale. 64 KiB (HTTP/2's default) holds two chunks of the muscle model; larger messages still
+    // pass (the window only paces them).
+    let mut builder = tonic::transport::Server::builder()
+        .initial_stream_window_size(Some(TRANSPORT_WINDOW_BYTES))
+        .initial_connection_window_size(Some(TRANSPORT_WINDOW_BYTES))
+        .http2_keepalive_interval(Some(std::time::Duration::from_secs(20)))
+        .http2_keepalive_timeout(Some(std::time::Duration::from_secs(20)));
+    if let Some((cert, key)) = options.tls {
+        let identity = tonic::transport::Identity::from_pem(cert, key);
+        builder =
+            builder.tls_config(tonic::transport::ServerTlsConfig::new().identity(identity))?;
+    }
+    let incoming = tokio_stream::StreamExt::map(
+        tokio_stream::wrappers::TcpListenerStream::new(listener),
+        |connection| {
+            if let Ok(stream) = &connection {
+                // Small chunks and policy updates should not wait for Nagle's algorithm.
+                let _ = stream.set_nodelay(true);
+            }
+            connection
+        },
+    );
+    builder
+        .add_service(health)
+        .add_service(reflection)
+        .add_service(learner)
+        .serve_with_incoming_shutdown(incoming, shutdown)
+        .await?;
+    Ok(())
+}
+
+/// Binds the service's address (port 0: a free port) and says which it got.
+pub async fn bind(address: SocketAddr) -> anyhow::Result<(tokio::net::TcpListener, SocketAddr)> {
+    let listener = tokio::net::TcpListener::bind(address)
+        .await
+        .map_err(|e| anyhow::anyhow!("binding {address}: {e}"))?;
+    let bound = listener.local_addr()?;
+    Ok((listener, bound))
+}

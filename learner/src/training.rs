@@ -1,0 +1,311 @@
+//! The training loop, on a thread of its own (libtorch work never blocks the async runtime):
+//! validated chunks from the service's queue → the algorithm → updates while it is ready →
+//! the new policy to every `WatchPolicy` stream → metrics and progress → checkpoints on
+//! schedule → at the budget or a stop request, a final checkpoint.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use gait_proto::v1::{PolicyUpdate, TrajectoryChunk};
+use tokio::sync::{mpsc, watch};
+
+use crate::algo::{Algorithm, Ingest};
+use crate::checkpoint_store::{CheckpointStore, TrainingState};
+use crate::metrics::Metrics;
+use crate::progress::{ProgressRow, ProgressWriter, bottleneck};
+
+/// Longest wait for a chunk before the loop looks at its clocks.
+const POLL: Duration = Duration::from_millis(50);
+
+/// When the run ends.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Budget {
+    /// Environment steps in total (0: no limit).
+    pub env_steps: u64,
+    /// Training wall time in total, s (0: no limit).
+    pub seconds: f64,
+}
+
+/// When to checkpoint and report.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Schedule {
+    /// Every this many updates (0: not by updates).
+    pub checkpoint_every_updates: u64,
+    /// Every this many seconds (0: not by time).
+    pub checkpoint_every_seconds: f64,
+    /// Include the replay buffer (DDPG).
+    pub include_replay: bool,
+    /// Between progress reports.
+    pub progress_interval: Duration,
+}
+
+/// Why the loop ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StopReason {
+    /// The step budget was reached.
+    StepBudget,
+    /// The time budget was reached.
+    TimeBudget,
+    /// A stop was requested (SIGTERM, SIGINT, the host).
+    Requested,
+    /// The service went away.
+    ServiceGone,
+}
+
+impl StopReason {
+    /// For logs.
+    pub fn describe(self) -> &'static str {
+        match self {
+            Self::StepBudget => "the step budget is reached",
+            Self::TimeBudget => "the time budget is reached",
+            Self::Requested => "a stop was requested",
+            Self::ServiceGone => "the service stopped",
+        }
+    }
+}
+
+/// What the loop leaves.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Outcome {
+    /// Why it ended.
+    pub reason: StopReason,
+    /// The counters at the end.
+    pub state: TrainingState,
+    /// The final checkpoint.
+    pub checkpoint: PathBuf,
+}
+
+/// Everything the training loop owns.
+pub struct Trainer {
+    /// The algorithm (restored or fresh).
+    pub algorithm: Box<dyn Algorithm>,
+    /// Validated chunks from the service.
+    pub chunks: mpsc::Receiver<TrajectoryChunk>,
+    /// Capacity of that queue.
+    pub queue_capacity: usize,
+    /// Where new policies are published.
+    pub policy: watch::Sender<Arc<PolicyUpdate>>,
+    /// Shared counters.
+    pub metrics: Arc<Metrics>,
+    /// The run's checkpoints.
+    pub store: CheckpointStore,
+    /// Counters restored from the checkpoint (default for a fresh run).
+    pub state: TrainingState,
+    /// When to stop.
+    pub budget: Budget,
+    /// When to checkpoint and report.
+    pub schedule: Schedule,
+    /// The reports.
+    pub progress: ProgressWriter,
+    /// Set to stop (a final checkpoint is written).
+    pub stop: Arc<AtomicBool>,
+    /// Called once when the loop ends, before the final checkpoint (ends the service's
+    /// streams).
+    pub on_end: Option<Box<dyn FnOnce() + Send>>,
+}
+
+/// Counts of one progress interval.
+struct Window {
+    start: Instant,
+    env_steps: u64,
+    busy: Duration,
+    wait: Duration,
+    lag_sum: u64,
+    chunks: u64,
+}
+
+impl Window {
+    fn new(env_steps: u64) -> Self {
+        Self {
+            start: Instant::now(),
+            env_steps,
+            busy: Duration::ZERO,
+            wait: Duration::ZERO,
+            lag_sum: 0,
+            chunks: 0,
+        }
+    }
+}
+
+impl Trainer {
+    /// Runs the loop to its end and writes the final checkpoint.
+    pub fn run(mut self) -> anyhow::Result<Outcome> {
+        let runtime = tokio::runtime::Builder::new_current_thread()
+            .enable_time()
+            .build()?;
+        let started = Instant::now();
+        let wall_before = self.state.wall_time_s;
+        let mut last_checkpoint = Instant::now();
+        let mut updates_at_checkpoint = self.state.updates;
+        let mut window = Window::new(self.state.env_steps);
+        let mut losses = Vec::new();
+        self.publish_counters();
+        let reason = loop {
+            self.state.wall_time_s = wall_before + started.elapsed().as_secs_f64();
+            if let Some(reason) = self.finished() {
+                break reason;
+            }
+            let waited = Instant::now();
+            let chunks = &mut self.chunks;
+            let next = runtime.block_on(async { tokio::time::timeout(POLL, chunks.recv()).await });
+            window.wait += waited.elapsed();
+            let busy = Instant::now();
+            match next {
+                Err(_) => {}
+                Ok(None) => break StopReason::ServiceGone,
+                Ok(Some(chunk)) => self.ingest(&chunk, &mut window),
+            }
+            while self.algorithm.ready() && self.finished().is_none() {
+                let stats = self.algorithm.update();
+                self.state.updates += 1;
+                self.state.version = self.algorithm.version();
+                self.policy.send_replace(Arc::new(self.algorithm.policy()));
+                self.publish_counters();
+                losses = stats.metrics();
+                let every = self.schedule.checkpoint_every_updates;
+                if every > 0 && self.state.updates - updates_at_checkpoint >= every {
+                    self.checkpoint()?;
+                    updates_at_checkpoint = self.state.updates;
+                    last_checkpoint = Instant::now();
+                }
+            }
+            window.busy += busy.elapsed();
+            let every = self.schedule.checkpoint_every_seconds;
+            if every > 0.0 && last_checkpoint.elapsed().as_secs_f64() >= every {
+                self.checkpoint()?;
+                updates_at_checkpoint = self.state.updates;
+                last_checkpoint = Instant::now();
+            }
+            if window.start.elapsed() >= self.schedule.progress_interval {
+                self.report(&window, &losses)?;
+                window = Window::new(self.state.env_steps);
+            }
+        };
+        self.state.wall_time_s = wall_before + started.elapsed().as_secs_f64();
+        tracing::info!("training ends: {}", reason.describe());
+        if let Some(on_end) = self.on_end.take() {
+            on_end();
+        }
+        self.report(&window, &losses)?;
+        let checkpoint = self.checkpoint()?;
+        Ok(Outcome {
+            reason,
+            state: self.state,
+            checkpoint,
+        })
+    }
+
+    /// Why the loop should end now, if it should.
+    fn finished(&self) -> Option<StopReason> {
+        if self.stop.load(Ordering::Relaxed) {
+            return Some(StopReason::Requested);
+        }
+        if self.budget.env_steps > 0 && self.state.env_steps >= self.budget.env_steps {
+            return Some(StopReason::StepBudget);
+        }
+        if self.budget.seconds > 0.0 && self.state.wall_time_s >= self.budget.seconds {
+            return Some(StopReason::TimeBudget);
+        }
+        None
+    }
+
+    fn ingest(&mut self, chunk: &TrajectoryChunk, window: &mut Window) {
+        let lag = self
+            .algorithm
+            .version()
+            .saturating_sub(chunk.policy_version);
+        window.lag_sum += lag;
+        window.chunks += 1;
+        self.state.env_steps += u64::from(chunk.steps);
+        self.state.episodes += chunk.episodes.len() as u64;
+        self.metrics.add_episodes(&chunk.episodes);
+        match self.algorithm.ingest(chunk) {
+            Ingest::Accepted { .. } => self.state.accepted_chunks += 1,
+            Ingest::Stale { .. } => self.state.stale_chunks += 1,
+        }
+        self.publish_counters();
+    }
+
+    /// Copies the counters into the shared metrics.
+    fn publish_counters(&mut self) {
+        self.state.version = self.algorithm.version();
+        self.metrics.set_counters(&self.state);
+        self.metrics
+            .queue_depth
+            .store(self.chunks.len() as u64, Ordering::Relaxed);
+    }
+
+    fn checkpoint(&mut self) -> anyhow::Result<PathBuf> {
+        self.state.version = self.algorithm.version();
+        let started = Instant::now();
+        let path = self.store.save(
+            self.algorithm.as_ref(),
+            self.schedule.include_replay,
+            &self.state,
+        )?;
+        tracing::info!(
+            "checkpoint {} ({} env steps) in {:.2} s",
+            path.display(),
+            self.state.env_steps,
+            started.elapsed().as_secs_f64()
+        );
+        Ok(path)
+    }
+
+    fn report(&mut self, window: &Window, losses: &[(&'static str, f64)]) -> std::io::Result<()> {
+        let seconds = window.start.elapsed().as_secs_f64();
+        let steps = self.state.env_steps - window.env_steps;
+        let rate = if seconds > 0.0 {
+            steps as f64 / seconds
+        } else {
+            0.0
+        };
+        let lag = if window.chunks > 0 {
+            window.lag_sum as f64 / window.chunks as f64
+        } else {
+            0.0
+        };
+        let m = &self.metrics;
+        m.steps_per_second.set(rate);
+        m.mean_policy_lag.set(lag);
+        let queue_depth = self.chunks.len() as u64;
+        m.queue_depth.store(queue_depth, Ordering::Relaxed);
+        let mut eta: Option<f64> = None;
+        if self.budget.env_steps > 0 && rate > 0.0 {
+            let left = self.budget.env_steps.saturating_sub(self.state.env_steps);
+            eta = Some(left as f64 / rate);
+        }
+        if self.budget.seconds > 0.0 {
+            let left = (self.budget.seconds - self.state.wall_time_s).max(0.0);
+            eta = Some(eta.map_or(left, |e| e.min(left)));
+        }
+        let (mean_return, mean_terms) = m.mean_returns();
+        let (busy_s, wait_s) = (window.busy.as_secs_f64(), window.wait.as_secs_f64());
+        let row = ProgressRow {
+            time_s: self.state.wall_time_s,
+            env_steps: self.state.env_steps,
+            budget_fraction: (self.budget.env_steps > 0)
+                .then(|| self.state.env_steps as f64 / self.budget.env_steps as f64),
+            steps_per_s: rate,
+            episodes: self.state.episodes,
+            mean_return,
+            mean_terms,
+            policy_version: self.algorithm.version(),
+            mean_policy_lag: lag,
+            updates: self.state.updates,
+            busy_s,
+            wait_s,
+            bottleneck: bottleneck(queue_depth, self.queue_capacity as u64, busy_s, wait_s),
+            eta_s: eta,
+            queue_depth,
+            queue_capacity: self.queue_capacity as u64,
+            actors: m.actors.load(Ordering::Relaxed),
+            rejected_chunks: m.rejected_total(),
+            stale_chunks: self.state.stale_chunks,
+            losses: losses.to_vec(),
+        };
+        self.progress.write(&row)
+    }
+}

@@ -1,0 +1,447 @@
+//! Validation of incoming trajectory chunks against the experiment spec: shapes, finite
+//! numbers, a registered actor, a known run with increasing sequence numbers, a policy version
+//! not from the future. A failure says which field is wrong, what was expected and what came,
+//! and carries the gRPC code the stream ends with.
+
+use std::collections::HashMap;
+
+use gait_proto::v1::TrajectoryChunk;
+use tonic::Code;
+
+/// What every chunk of the experiment must look like.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ChunkShape {
+    /// Observation length.
+    pub observation_size: usize,
+    /// Action length.
+    pub action_size: usize,
+    /// Number of reward terms.
+    pub reward_terms: usize,
+    /// Steps per chunk (T); actors may cut a chunk short at a policy change, so 1..=T.
+    pub chunk_steps: u32,
+    /// Whether behaviour log-probabilities come with the actions (PPO).
+    pub log_probs: bool,
+}
+
+/// Why a chunk was rejected (the label of `rejected_chunks_total{reason}`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Reason {
+    /// `actor_id` was not handed out by this learner (not registered, or before a restart).
+    UnknownActor,
+    /// `env_index` beyond the environments granted to the actor.
+    EnvIndex,
+    /// The first chunk of a `run_id` in a stream does not have sequence 0.
+    UnknownRun,
+    /// The sequence number did not increase within the run.
+    Sequence,
+    /// `steps` is 0 or more than the spec's chunk length.
+    Steps,
+    /// A vector's length does not match the spec.
+    Shape,
+    /// A number is NaN or infinite.
+    NonFinite,
+    /// Both terminated and truncated at one step.
+    Flags,
+    /// `policy_version` newer than the learner's.
+    FutureVersion,
+    /// The message could not be decoded or is larger than the limit.
+    Decode,
+}
+
+impl Reason {
+    /// Every reason, in label order of the metrics.
+    pub const ALL: [Reason; 10] = [
+        Reason::UnknownActor,
+        Reason::EnvIndex,
+        Reason::UnknownRun,
+        Reason::Sequence,
+        Reason::Steps,
+        Reason::Shape,
+        Reason::NonFinite,
+        Reason::Flags,
+        Reason::FutureVersion,
+        Reason::Decode,
+    ];
+
+    /// Label for metrics.
+    pub fn label(self) -> &'static str {
+        match self {
+            Self::UnknownActor => "unknown_actor",
+            Self::EnvIndex => "env_index",
+            Self::UnknownRun => "unknown_run",
+            Self::Sequence => "sequence",
+            Self::Steps => "steps",
+            Self::Shape => "shape",
+            Self::NonFinite => "non_finite",
+            Self::Flags => "flags",
+            Self::FutureVersion => "future_version",
+            Self::Decode => "decode",
+        }
+    }
+
+    /// The gRPC code a chunk rejected for this reason ends its stream with: INVALID_ARGUMENT
+    /// for a malformed chunk, FAILED_PRECONDITION when the chunk is well formed but does not
+    /// fit the learner's state (unknown actor or run, a version from the future).
+    pub fn code(self) -> Code {
+        match self {
+            Self::UnknownActor | Self::UnknownRun | Self::FutureVersion => Code::FailedPrecondition,
+            _ => Code::InvalidArgument,
+        }
+    }
+}
+
+/// A rejected chunk: why, and a message naming the field, the expected and the received.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Rejection {
+    /// The reason.
+    pub reason: Reason,
+    /// For people.
+    pub message: String,
+}
+
+impl Rejection {
+    fn new(reason: Reason, message: String) -> Self {
+        Self { reason, message }
+    }
+
+    /// The status the stream ends with.
+    pub fn to_status(&self) -> tonic::Status {
+        tonic::Status::new(self.reason.code(), self.message.clone())
+    }
+}
+
+/// Checks what a chunk holds against the shape: step count, vector lengths, finite values,
+/// flags and episode statistics. Pure: it needs no learner state.
+pub fn check_contents(shape: &ChunkShape, chunk: &TrajectoryChunk) -> Result<(), Rejection> {
+    let t = chunk.steps as usize;
+    if chunk.steps == 0 || chunk.steps > shape.chunk_steps {
+        return Err(Rejection::new(
+            Reason::Steps,
+            format!(
+                "steps: expected 1..={}, got {}",
+                shape.chunk_steps, chunk.steps
+            ),
+        ));
+    }
+    let truncations = chunk.truncated.iter().filter(|&&t| t).count();
+    let lengths: [(&str, usize, usize, &str); 8] = [
+        (
+            "observations",
+            (t + 1) * shape.observation_size,
+            chunk.observations.len(),
+            "(steps + 1) × observation size",
+        ),
+        (
+            "actions",
+            t * shape.action_size,
+            chunk.actions.len(),
+            "steps × action size",
+        ),
+        (
+            "log_probs",
+            if shape.log_probs { t } else { 0 },
+            chunk.log_probs.len(),
+            if shape.log_probs {
+                "steps (PPO)"
+            } else {
+                "none (DDPG)"
+            },
+        ),
+        ("rewards", t, chunk.rewards.len(), "steps"),
+        (
+            "reward_terms",
+            t * shape.reward_terms,
+            chunk.reward_terms.len(),
+            "steps × reward terms",
+        ),
+        ("terminated", t, chunk.terminated.len(), "steps"),
+        ("truncated", t, chunk.truncated.len(), "steps"),
+        (
+            "truncated_observations",
+            truncations * shape.observation_size,
+            chunk.truncated_observations.len(),
+            "truncated steps × observation size",
+        ),
+    ];
+    for (field, expected, got, rule) in lengths {
+        if expected != got {
+            return Err(Rejection::new(
+                Reason::Shape,
+                format!(
+                    "{field}: expected {expected} values ({rule}, steps = {t}, observation size \
+                     {}, action size {}, {} reward terms), got {got}",
+                    shape.observation_size, shape.action_size, shape.reward_terms
+                ),
+            ));
+        }
+    }
+    let floats: [(&str, &[f32]); 6] = [
+        ("observations", &chunk.observations),
+        ("actions", &chunk.actions),
+        ("log_probs", &chunk.log_probs),
+        ("rewards", &chunk.rewards),
+        ("reward_terms", &chunk.reward_terms),
+        ("truncated_observations", &chunk.truncated_observations),
+    ];
+    for (field, values) in floats {
+        if let Some(i) = values.iter().position(|v| !v.is_finite()) {
+            return Err(Rejection::new(
+                Reason::NonFinite,
+                format!("{field}[{i}]: expected a finite number, got {}", values[i]),
+            ));
+        }
+    }
+    if let Some(i) = (0..t).find(|&i| chunk.terminated[i] && chunk.truncated[i]) {
+        return Err(Rejection::new(
+            Reason::Flags,
+            format!("terminated[{i}] and truncated[{i}]: expected at most one, got both"),
+        ));
+    }
+    if chunk.episodes.len() > t {
+        return Err(Rejection::new(
+            Reason::Shape,
+            format!(
+                "episodes: expected at most {t} (one per step), got {}",
+                chunk.episodes.len()
+            ),
+        ));
+    }
+    for (k, episode) in chunk.episodes.iter().enumerate() {
+        if episode.term_returns.len() != shape.reward_terms {
+            return Err(Rejection::new(
+                Reason::Shape,
+                format!(
+                    "episodes[{k}].term_returns: expected {} values, got {}",
+                    shape.reward_terms,
+                    episode.term_returns.len()
+                ),
+            ));
+        }
+        let values = std::iter::once(&episode.total_return).chain(&episode.term_returns);
+        if let Some(v) = values.into_iter().find(|v| !v.is_finite()) {
+            return Err(Rejection::new(
+                Reason::NonFinite,
+                format!("episodes[{k}]: expected finite returns, got {v}"),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Checks that the chunk's policy version is not newer than the learner's.
+pub fn check_version(chunk: &TrajectoryChunk, current: u64) -> Result<(), Rejection> {
+    if chunk.policy_version > current {
+        return Err(Rejection::new(
+            Reason::FutureVersion,
+            format!(
+                "policy_version: expected at most the learner's current version {current}, got {}",
+                chunk.policy_version
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// The runs of one trajectory stream: each `run_id` starts at sequence 0 and its sequence
+/// numbers increase. A run lives within one `StreamTrajectories` call; an actor that opens a
+/// new call starts new runs.
+#[derive(Debug, Default)]
+pub struct StreamRuns {
+    last_sequence: HashMap<u64, (u32, u64)>,
+}
+
+impl StreamRuns {
+    /// Checks the chunk's run and sequence without recording it.
+    pub fn check(&self, chunk: &TrajectoryChunk) -> Result<(), Rejection> {
+        match self.last_sequence.get(&chunk.run_id) {
+            None if chunk.sequence != 0 => Err(Rejection::new(
+                Reason::UnknownRun,
+                format!(
+                    "run_id {:#x}: unknown in this stream: expected its first chunk (sequence 0), \
+                     got sequence {} (a run starts anew with every stream)",
+                    chunk.run_id, chunk.sequence
+                ),
+            )),
+            None => Ok(()),
+            Some(&(env, _)) if env != chunk.env_index => Err(Rejection::new(
+                Reason::UnknownRun,
+                format!(
+                    "run_id {:#x}: env_index: expected {env} (as in its first chunk), got {}",
+                    chunk.run_id, chunk.env_index
+                ),
+            )),
+            Some(&(_, last)) if chunk.sequence <= last => Err(Rejection::new(
+                Reason::Sequence,
+                format!(
+                    "sequence of run_id {:#x}: expected more than {last}, got {}",
+                    chunk.run_id, chunk.sequence
+                ),
+            )),
+            Some(_) => Ok(()),
+        }
+    }
+
+    /// Records an accepted chunk.
+    pub fn record(&mut self, chunk: &TrajectoryChunk) {
+        self.last_sequence
+            .insert(chunk.run_id, (chunk.env_index, chunk.sequence));
+    }
+}
+
+/// Checks the chunk's environment index against the environments granted to its actor.
+pub fn check_env_index(chunk: &TrajectoryChunk, envs: u32) -> Result<(), Rejection> {
+    if chunk.env_index >= envs {
+        return Err(Rejection::new(
+            Reason::EnvIndex,
+            format!(
+                "env_index: expected less than the {envs} environments granted to actor {}, got {}",
+                chunk.actor_id, chunk.env_index
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// The rejection of a chunk whose actor is not registered.
+pub fn unknown_actor(actor_id: u64) -> Rejection {
+    Rejection::new(
+        Reason::UnknownActor,
+        format!(
+            "actor_id: expected an id handed out by Register of this learner, got {actor_id} \
+             (the learner may have restarted: register again)"
+        ),
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use gait_proto::v1::EpisodeStats;
+
+    const SHAPE: ChunkShape = ChunkShape {
+        observation_size: 3,
+        action_size: 1,
+        reward_terms: 2,
+        chunk_steps: 4,
+        log_probs: true,
+    };
+
+    fn honest(steps: usize) -> TrajectoryChunk {
+        let mut truncated = vec![false; steps];
+        truncated[steps - 1] = true;
+        TrajectoryChunk {
+            actor_id: 1,
+            run_id: 7,
+            env_index: 0,
+            sequence: 0,
+            policy_version: 0,
+            steps: steps as u32,
+            observations: vec![0.5; (steps + 1) * 3],
+            actions: vec![0.1; steps],
+            log_probs: vec![-1.0; steps],
+            rewards: vec![1.0; steps],
+            reward_terms: vec![0.5; steps * 2],
+            terminated: vec![false; steps],
+            truncated,
+            truncated_observations: vec![0.0; 3],
+            episodes: vec![EpisodeStats {
+                total_return: 4.0,
+                length: 4,
+                term_returns: vec![2.0, 2.0],
+                end: "truncated".into(),
+            }],
+        }
+    }
+
+    #[test]
+    fn honest_chunks_pass_and_short_ones_too() {
+        check_contents(&SHAPE, &honest(4)).unwrap();
+        check_contents(&SHAPE, &honest(1)).unwrap();
+    }
+
+    #[test]
+    fn each_defect_names_its_field() {
+        type Corrupt = Box<dyn Fn(&mut TrajectoryChunk)>;
+        let cases: Vec<(Corrupt, Reason, &str)> = vec![
+            (
+                Box::new(|c| c.observations[2] = f32::NAN),
+                Reason::NonFinite,
+                "observations[2]",
+            ),
+            (
+                Box::new(|c| c.actions.push(0.0)),
+                Reason::Shape,
+                "actions: expected 4",
+            ),
+            (
+                Box::new(|c| c.log_probs.clear()),
+                Reason::Shape,
+                "log_probs",
+            ),
+            (
+                Box::new(|c| c.steps = 5),
+                Reason::Steps,
+                "steps: expected 1..=4, got 5",
+            ),
+            (Box::new(|c| c.steps = 0), Reason::Steps, "got 0"),
+            (
+                Box::new(|c| c.truncated_observations.clear()),
+                Reason::Shape,
+                "truncated_observations",
+            ),
+            (
+                Box::new(|c| c.terminated[3] = true),
+                Reason::Flags,
+                "terminated[3]",
+            ),
+            (
+                Box::new(|c| {
+                    c.episodes[0].term_returns.pop();
+                }),
+                Reason::Shape,
+                "term_returns",
+            ),
+            (
+                Box::new(|c| c.rewards[0] = f32::INFINITY),
+                Reason::NonFinite,
+                "rewards[0]",
+            ),
+        ];
+        for (k, (corrupt, reason, needle)) in cases.into_iter().enumerate() {
+            let mut chunk = honest(4);
+            corrupt(&mut chunk);
+            let rejection = check_contents(&SHAPE, &chunk).unwrap_err();
+            assert_eq!(rejection.reason, reason, "case {k}: {}", rejection.message);
+            assert!(
+                rejection.message.contains(needle),
+                "case {k}: {}",
+                rejection.message
+            );
+        }
+    }
+
+    #[test]
+    fn runs_start_at_zero_and_increase() {
+        let mut runs = StreamRuns::default();
+        let mut chunk = honest(4);
+        chunk.sequence = 3;
+        assert_eq!(runs.check(&chunk).unwrap_err().reason, Reason::UnknownRun);
+        chunk.sequence = 0;
+        runs.check(&chunk).unwrap();
+        runs.record(&chunk);
+        assert_eq!(runs.check(&chunk).unwrap_err().reason, Reason::Sequence);
+        chunk.sequence = 1;
+        runs.check(&chunk).unwrap();
+        chunk.env_index = 1;
+        assert_eq!(runs.check(&chunk).unwrap_err().reason, Reason::UnknownRun);
+    }
+
+    #[test]
+    fn versions_from_the_future_are_refused() {
+        let mut chunk = honest(2);
+        chunk.policy_version = 4;
+        check_version(&chunk, 4).unwrap();
+        let rejection = check_version(&chunk, 3).unwrap_err();
+        assert_eq!(rejection.reason.code(), Code::FailedPrecondition);
+    }
+}

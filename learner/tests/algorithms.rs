@@ -1,0 +1,612 @@
+//! The learning algorithms (`gait_learner::algo`): GAE, PPO's log-probability and surrogate,
+//! the observation normaliser, stale-chunk handling, exact resumption from checkpoints, and
+//! (ignored by default, run in release) learning checks on Gymnasium's Pendulum-v1:
+//!
+//! ```text
+//! cargo test -p gait-learner --release --test algorithms -- --ignored --nocapture
+//! ```
+
+use std::path::{Path, PathBuf};
+
+use gait_learner::algo::local::{self, LocalActor, PolicyNetwork};
+use gait_learner::algo::normalizer::RunningStats;
+use gait_learner::algo::ppo::{clipped_surrogate, gae, gaussian_log_prob};
+use gait_learner::algo::{
+    Activation, Algorithm, AlgorithmConfig, DdpgConfig, Ingest, NetworkConfig, PpoConfig, build,
+};
+use gait_proto::v1::TrajectoryChunk;
+use sim_core::task::pendulum::Pendulum;
+use tch::{Device, Kind, Tensor};
+
+fn close(a: f64, b: f64, tolerance: f64) -> bool {
+    (a - b).abs() <= tolerance * (1.0 + a.abs().max(b.abs()))
+}
+
+/// An empty scratch directory for one test.
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("gait-algo-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn pendulum_actor(
+    algorithm: &AlgorithmConfig,
+    envs: usize,
+    chunk: usize,
+    seed: u64,
+) -> LocalActor<Pendulum> {
+    let envs = (0..envs).map(|_| Pendulum::new()).collect();
+    LocalActor::new(envs, &algorithm.exploration(), chunk, seed)
+}
+
+fn collect(algorithm: &dyn Algorithm, actor: &mut LocalActor<Pendulum>) -> Vec<TrajectoryChunk> {
+    let policy = PolicyNetwork::new(&algorithm.architecture(), &algorithm.policy()).unwrap();
+    actor.collect(&policy, algorithm.version())
+}
+
+fn small_network() -> NetworkConfig {
+    NetworkConfig {
+        hidden: vec![16, 16],
+        activation: Activation::Tanh,
+    }
+}
+
+fn small_ppo() -> AlgorithmConfig {
+    AlgorithmConfig::Ppo(PpoConfig {
+        batch_steps: 64,
+        minibatch_size: 16,
+        epochs: 2,
+        ..PpoConfig::default()
+    })
+}
+
+fn small_ddpg() -> AlgorithmConfig {
+    AlgorithmConfig::Ddpg(DdpgConfig {
+        batch_size: 16,
+        replay_capacity: 100,
+        learning_starts: 32,
+        random_steps: 8,
+        ..DdpgConfig::default()
+    })
+}
+
+#[test]
+fn gae_matches_a_hand_computed_example() {
+    // γ 0.9, λ 0.8 (γλ = 0.72). Step 1 terminates (no bootstrap), step 2 is truncated
+    // (bootstrap from its cut state, V = 10), step 3 bootstraps from V(observations[4]) = 2.5.
+    let rewards = [1.0, 2.0, 3.0, 4.0];
+    let values = [0.5, 1.0, 1.5, 2.0, 2.5];
+    let terminated = [false, true, false, false];
+    let truncated = [false, false, true, false];
+    let (advantages, returns) = gae(
+        &rewards,
+        &values,
+        &terminated,
+        &truncated,
+        &[10.0],
+        0.9,
+        0.8,
+    );
+    // δ = [1 + 0.9·1 − 0.5, 2 − 1, 3 + 0.9·10 − 1.5, 4 + 0.9·2.5 − 2] = [1.4, 1, 10.5, 4.25];
+    // the recursion is cut after steps 1 and 2: A = [1.4 + 0.72·1, 1, 10.5, 4.25].
+    let expected = [2.12, 1.0, 10.5, 4.25];
+    for t in 0..4 {
+        assert!(
+            close(advantages[t].into(), expected[t], 1e-6),
+            "A[{t}] = {}",
+            advantages[t]
+        );
+        assert!(close(
+            returns[t].into(),
+            expected[t] + f64::from(values[t]),
+            1e-6
+        ));
+    }
+    // Without the truncation, step 2 bootstraps from values[3] and continues the recursion:
+    // A₂ = 3 + 0.9·2 − 1.5 + 0.72·4.25 = 6.36.
+    let (advantages, _) = gae(&rewards, &values, &terminated, &[false; 4], &[], 0.9, 0.8);
+    assert!(close(advantages[2].into(), 6.36, 1e-6), "{advantages:?}");
+    assert!(close(advantages[1].into(), 1.0, 1e-6));
+}
+
+#[test]
+fn log_prob_of_the_wire_formula_equals_the_learners() {
+    tch::set_num_threads(1);
+    let (batch, actions) = (5usize, 3usize);
+    let values = |k: usize, scale: f32| -> Vec<f32> {
+        (0..k)
+            .map(|i| scale * ((i as f32 * 0.731).sin() + 0.1))
+            .collect()
+    };
+    let a = values(batch * actions, 1.7);
+    let mean = values(batch * actions, -0.6);
+    let log_std = vec![-0.5f32, 0.2, -1.3];
+    let to = |v: &[f32]| Tensor::from_slice(v).view([batch as i64, actions as i64]);
+    let learner = gaussian_log_prob(&to(&a), &to(&mean), &Tensor::from_slice(&log_std));
+    let learner = Vec::<f32>::try_from(&learner).unwrap();
+    for b in 0..batch {
+        let row = b * actions..(b + 1) * actions;
+        let wire = local::gaussian_log_prob(&a[row.clone()], &mean[row.clone()], &log_std);
+        // The same formula in f64.
+        let exact: f64 = (0..actions)
+            .map(|i| {
+                let s = f64::from(log_std[i]);
+                let z = (f64::from(a[row.start + i]) - f64::from(mean[row.start + i])) / s.exp();
+                -0.5 * z * z - s - 0.5 * (2.0 * std::f64::consts::PI).ln()
+            })
+            .sum();
+        assert!(
+            close(learner[b].into(), exact, 1e-6),
+            "{} vs {exact}",
+            learner[b]
+        );
+        assert!(close(wire.into(), exact, 1e-6), "{wire} vs {exact}");
+    }
+}
+
+#[test]
+fn clipped_objective_is_the_policy_gradient_at_ratio_one() {
+    tch::set_num_threads(1);
+    let mean = Tensor::from_slice(&[0.3f32, -0.2, 0.5, 0.1, -0.7, 0.9])
+        .view([3, 2])
+        .set_requires_grad(true);
+    let log_std = Tensor::from_slice(&[-0.4f32, 0.1]).set_requires_grad(true);
+    let actions = Tensor::from_slice(&[0.5f32, 0.1, -0.3, 0.4, 0.0, 1.2]).view([3, 2]);
+    let advantages = Tensor::from_slice(&[1.5f32, -0.7, 0.3]);
+    let gradients = |loss: &Tensor| {
+        let g = Tensor::run_backward(&[loss], &[&mean, &log_std], false, false);
+        (
+            Vec::<f32>::try_from(&g[0].reshape([-1])).unwrap(),
+            Vec::<f32>::try_from(&g[1]).unwrap(),
+        )
+    };
+    let log_prob = gaussian_log_prob(&actions, &mean, &log_std);
+    let surrogate = clipped_surrogate(&log_prob, &log_prob.detach(), &advantages, 0.2);
+    // At ratio 1 the loss is −mean(A) and its gradient is −mean(A ∇log π).
+    assert!(close(
+        surrogate.double_value(&[]),
+        -(1.5 - 0.7 + 0.3) / 3.0,
+        1e-6
+    ));
+    let (clipped_mean, clipped_std) = gradients(&surrogate);
+    let log_prob = gaussian_log_prob(&actions, &mean, &log_std);
+    let policy_gradient = -(&advantages * log_prob).mean(Kind::Float);
+    let (pg_mean, pg_std) = gradients(&policy_gradient);
+    for (x, y) in clipped_mean
+        .iter()
+        .chain(&clipped_std)
+        .zip(pg_mean.iter().chain(&pg_std))
+    {
+        assert!(close((*x).into(), (*y).into(), 1e-6), "{x} vs {y}");
+    }
+    // Beyond the clip the positive-advantage sample stops pulling: zero gradient.
+    let old = gaussian_log_prob(&actions, &mean, &log_std).detach() - 1.0; // ratio e > 1.2
+    let surrogate = clipped_surrogate(
+        &gaussian_log_prob(&actions, &mean, &log_std),
+        &old,
+        &advantages.ones_like(),
+        0.2,
+    );
+    let (g_mean, _) = gradients(&surrogate);
+    assert!(g_mean.iter().all(|&g| g == 0.0), "{g_mean:?}");
+}
+
+#[test]
+fn normalizer_statistics_merge_like_one_batch() {
+    let rows: Vec<f32> = (0..60)
+        .map(|i| ((i * 37 % 11) as f32) * 0.5 - 2.0 + (i % 3) as f32 * 100.0)
+        .collect();
+    let mut whole = RunningStats::new(3);
+    whole.add_rows(&rows);
+    let mut parts = RunningStats::new(3);
+    for piece in rows.chunks(3 * 7) {
+        parts.add_rows(piece);
+    }
+    assert_eq!(whole.count, 20);
+    assert_eq!(parts.count, 20);
+    for c in 0..3 {
+        let column: Vec<f64> = rows
+            .iter()
+            .skip(c)
+            .step_by(3)
+            .map(|&x| f64::from(x))
+            .collect();
+        let mean = column.iter().sum::<f64>() / 20.0;
+        let variance = column.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / 20.0;
+        for stats in [&whole, &parts] {
+            assert!(close(stats.mean[c], mean, 1e-12));
+            assert!(close(stats.variance()[c], variance, 1e-12));
+        }
+    }
+}
+
+#[test]
+fn configuration_defaults_are_the_studys_and_toml_is_strict() {
+    #[derive(serde::Deserialize)]
+    struct Experiment {
+        algorithm: AlgorithmConfig,
+        #[serde(default)]
+        network: NetworkConfig,
+    }
+    let parsed: Experiment = toml::from_str("[algorithm.ppo]\ngamma = 0.9\n").unwrap();
+    let AlgorithmConfig::Ppo(c) = &parsed.algorithm else {
+        panic!("expected PPO")
+    };
+    assert_eq!((c.gamma, c.gae_lambda, c.clip), (0.9, 0.95, 0.2));
+    assert_eq!((c.policy_lr, c.value_lr), (3e-4, 1e-3));
+    assert_eq!(parsed.network.hidden, vec![512, 512]);
+    assert_eq!(parsed.network.activation, Activation::Tanh);
+    let parsed: Experiment =
+        toml::from_str("[algorithm.ddpg]\n[network]\nhidden = [64]\nactivation = \"relu\"\n")
+            .unwrap();
+    let AlgorithmConfig::Ddpg(c) = &parsed.algorithm else {
+        panic!("expected DDPG")
+    };
+    assert_eq!(
+        (c.gamma, c.actor_lr, c.critic_lr, c.tau),
+        (0.99, 3e-4, 3e-3, 0.001)
+    );
+    assert_eq!((c.batch_size, c.replay_capacity), (128, 50_000));
+    assert_eq!(parsed.network.activation, Activation::Relu);
+    assert!(toml::from_str::<Experiment>("[algorithm.ppo]\ngama = 0.9\n").is_err());
+    assert!(toml::from_str::<Experiment>("[algorithm.sac]\n").is_err());
+    let bad = AlgorithmConfig::Ppo(PpoConfig {
+        gamma: 1.5,
+        ..PpoConfig::default()
+    });
+    let message = bad
+        .validate(&NetworkConfig::default())
+        .unwrap_err()
+        .to_string();
+    assert!(message.contains("ppo.gamma"), "{message}");
+}
+
+#[test]
+fn policy_broadcast_has_the_wire_names_and_the_actor_reproduces_it() {
+    tch::set_num_threads(1);
+    let network = NetworkConfig {
+        hidden: vec![8, 4],
+        activation: Activation::Tanh,
+    };
+    let algorithm = build(small_ppo(), &network, 3, 2, 5, Device::Cpu);
+    let update = algorithm.policy();
+    let shapes: Vec<(String, Vec<u32>)> = update
+        .weights
+        .iter()
+        .map(|t| (t.name.clone(), t.shape.clone()))
+        .collect();
+    let expected = [
+        ("layers.0.weight", vec![8, 3]),
+        ("layers.0.bias", vec![8]),
+        ("layers.1.weight", vec![4, 8]),
+        ("layers.1.bias", vec![4]),
+        ("layers.2.weight", vec![2, 4]),
+        ("layers.2.bias", vec![2]),
+        ("log_std", vec![2]),
+    ];
+    assert_eq!(shapes, expected.map(|(n, s)| (n.to_string(), s)).to_vec());
+    let architecture = algorithm.architecture();
+    assert!(!architecture.tanh_output);
+    assert_eq!(architecture.hidden, vec![8, 4]);
+    // Plain-Rust forward pass against tch on the broadcast weights.
+    let tensor = |name: &str| {
+        let t = update.weights.iter().find(|t| t.name == name).unwrap();
+        Tensor::from_slice(&t.data).reshape(t.shape.iter().map(|&d| d as i64).collect::<Vec<_>>())
+    };
+    let observation = [0.3f32, -0.8, 2.0];
+    let mut x = Tensor::from_slice(&observation).view([1, 3]);
+    for i in 0..3 {
+        x = x.linear(
+            &tensor(&format!("layers.{i}.weight")),
+            Some(tensor(&format!("layers.{i}.bias"))),
+        );
+        if i < 2 {
+            x = x.tanh();
+        }
+    }
+    let expected = Vec::<f32>::try_from(&x.reshape([-1])).unwrap();
+    let actor = PolicyNetwork::new(&architecture, &update).unwrap();
+    for (a, e) in actor.act(&observation).iter().zip(&expected) {
+        assert!(close((*a).into(), (*e).into(), 1e-5), "{a} vs {e}");
+    }
+    // DDPG's actor is a tanh MLP without log_std.
+    let ddpg = build(small_ddpg(), &network, 3, 2, 5, Device::Cpu);
+    assert!(ddpg.architecture().tanh_output);
+    assert!(ddpg.policy().weights.iter().all(|t| t.name != "log_std"));
+}
+
+#[test]
+fn stale_chunks_are_dropped_and_counted() {
+    tch::set_num_threads(1);
+    let config = AlgorithmConfig::Ppo(PpoConfig {
+        batch_steps: 32,
+        minibatch_size: 32,
+        epochs: 1,
+        max_policy_lag: 1,
+        ..PpoConfig::default()
+    });
+    let mut algorithm = build(config.clone(), &small_network(), 3, 1, 1, Device::Cpu);
+    let mut actor = pendulum_actor(&config, 1, 32, 2);
+    for _ in 0..3 {
+        for chunk in collect(algorithm.as_ref(), &mut actor) {
+            assert_eq!(algorithm.ingest(&chunk), Ingest::Accepted { steps: 32 });
+        }
+        assert!(algorithm.ready());
+        algorithm.update();
+    }
+    assert_eq!(algorithm.version(), 3);
+    let mut chunk = collect(algorithm.as_ref(), &mut actor).remove(0);
+    chunk.policy_version = 1;
+    assert_eq!(algorithm.ingest(&chunk), Ingest::Stale { lag: 2 });
+    assert!(
+        !algorithm.ready(),
+        "a stale chunk adds nothing to the batch"
+    );
+    chunk.policy_version = 2;
+    assert_eq!(algorithm.ingest(&chunk), Ingest::Accepted { steps: 32 });
+    let counters = algorithm.counters();
+    assert_eq!(counters.stale_chunks, 1);
+    assert_eq!(counters.stale_steps, 32);
+    assert_eq!(counters.chunks_accepted, 4);
+    assert_eq!(counters.steps_ingested, 128);
+    assert!(close(counters.mean_policy_lag(), 0.25, 1e-12));
+    // DDPG is off-policy: old chunks are kept.
+    let mut ddpg = build(small_ddpg(), &small_network(), 3, 1, 1, Device::Cpu);
+    for _ in 0..3 {
+        ddpg.ingest(&chunk);
+        ddpg.update();
+    }
+    chunk.policy_version = 0;
+    assert_eq!(ddpg.ingest(&chunk), Ingest::Accepted { steps: 32 });
+    assert_eq!(ddpg.counters().stale_chunks, 0);
+}
+
+/// Every file of two checkpoint directories, byte for byte.
+fn assert_same_checkpoints(a: &Path, b: &Path) {
+    let mut names: Vec<_> = std::fs::read_dir(a)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    names.sort();
+    let mut other: Vec<_> = std::fs::read_dir(b)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    other.sort();
+    assert_eq!(names, other);
+    for name in names {
+        let (x, y) = (
+            std::fs::read(a.join(&name)).unwrap(),
+            std::fs::read(b.join(&name)).unwrap(),
+        );
+        assert!(x == y, "{name:?} differs");
+    }
+}
+
+/// Runs `updates` updates, saves (with a partial batch or replay pending), restores into a
+/// learner built from another seed, then feeds both the same data: weights, optimiser state,
+/// normaliser, generator and counters must stay bit-identical.
+fn resumes_exactly(config: AlgorithmConfig, envs: usize, chunk: usize, name: &str) {
+    tch::set_num_threads(1);
+    let network = small_network();
+    let mut original = build(config.clone(), &network, 3, 1, 11, Device::Cpu);
+    let mut actor = pendulum_actor(&config, envs, chunk, 12);
+    let mut updates = 0;
+    while updates < 3 {
+        for chunk in collect(original.as_ref(), &mut actor) {
+            original.ingest(&chunk);
+        }
+        while original.ready() {
+            original.update();
+            updates += 1;
+        }
+    }
+    // Some data past the last update, so pending batch / normaliser state is checkpointed too.
+    let extra = collect(original.as_ref(), &mut actor).remove(0);
+    original.ingest(&extra);
+    let dir = scratch(name);
+    let saved = dir.join("saved");
+    std::fs::create_dir(&saved).unwrap();
+    original.save(&saved, true).unwrap();
+    let mut resumed = build(config, &network, 3, 1, 99, Device::Cpu);
+    assert_ne!(resumed.policy(), original.policy());
+    resumed.load(&saved).unwrap();
+    assert_eq!(resumed.policy(), original.policy());
+    assert_eq!(resumed.counters(), original.counters());
+    for _ in 0..2 {
+        let chunks = collect(original.as_ref(), &mut actor);
+        for chunk in &chunks {
+            assert_eq!(original.ingest(chunk), resumed.ingest(chunk));
+        }
+        while original.ready() {
+            assert!(resumed.ready());
+            let (a, b) = (original.update(), resumed.update());
+            assert_eq!(
+                (a.version, a.samples, &a.losses),
+                (b.version, b.samples, &b.losses)
+            );
+        }
+        assert!(!resumed.ready());
+    }
+    assert!(original.version() > 3);
+    assert_eq!(resumed.policy(), original.policy());
+    let (a, b) = (dir.join("a"), dir.join("b"));
+    std::fs::create_dir(&a).unwrap();
+    std::fs::create_dir(&b).unwrap();
+    original.save(&a, true).unwrap();
+    resumed.save(&b, true).unwrap();
+    assert_same_checkpoints(&a, &b);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn ppo_resumes_exactly_from_a_checkpoint() {
+    resumes_exactly(small_ppo(), 4, 16, "ppo");
+}
+
+#[test]
+fn ddpg_resumes_exactly_from_a_checkpoint() {
+    // A 100-transition replay overflows during the run, so the ring position matters.
+    resumes_exactly(small_ddpg(), 1, 24, "ddpg");
+}
+
+#[test]
+fn checkpoint_errors_name_the_file_and_the_problem() {
+    tch::set_num_threads(1);
+    let dir = scratch("errors");
+    let ddpg = build(small_ddpg(), &small_network(), 3, 1, 1, Device::Cpu);
+    ddpg.save(&dir, false).unwrap();
+    assert!(!dir.join("replay.safetensors").exists());
+    // Saved without its replay: loads with an empty buffer, waiting for learning_starts again.
+    let mut other = build(small_ddpg(), &small_network(), 3, 1, 2, Device::Cpu);
+    other.load(&dir).unwrap();
+    assert!(!other.ready());
+    // Another network width.
+    let wider = NetworkConfig {
+        hidden: vec![16, 32],
+        ..small_network()
+    };
+    let mut other = build(small_ddpg(), &wider, 3, 1, 2, Device::Cpu);
+    let message = other.load(&dir).unwrap_err().to_string();
+    assert!(
+        message.contains("state.json") && message.contains("hidden"),
+        "{message}"
+    );
+    // Another algorithm.
+    let mut other = build(small_ppo(), &small_network(), 3, 1, 2, Device::Cpu);
+    let message = other.load(&dir).unwrap_err().to_string();
+    assert!(message.contains("algorithm"), "{message}");
+    // A missing file.
+    std::fs::remove_file(dir.join("critic.safetensors")).unwrap();
+    let mut other = build(small_ddpg(), &small_network(), 3, 1, 2, Device::Cpu);
+    let message = other.load(&dir).unwrap_err().to_string();
+    assert!(
+        message.contains("critic.safetensors") && message.contains("missing"),
+        "{message}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Mean return of 100 deterministic Pendulum-v1 episodes of the algorithm's current policy.
+fn evaluate_pendulum(algorithm: &dyn Algorithm) -> f64 {
+    let policy = PolicyNetwork::new(&algorithm.architecture(), &algorithm.policy()).unwrap();
+    let returns = local::evaluate(&mut Pendulum::new(), &policy, 100, 1_000_000);
+    returns.iter().sum::<f64>() / returns.len() as f64
+}
+
+/// Trains on Pendulum-v1, printing the learning curve (training episodes' mean return per
+/// update, and every tenth of the run the 100-episode deterministic evaluation); returns the
+/// final evaluation.
+fn learn_pendulum(
+    config: AlgorithmConfig,
+    network: NetworkConfig,
+    envs: usize,
+    chunk_steps: usize,
+    env_steps: u64,
+) -> f64 {
+    tch::set_num_threads(1);
+    let mut algorithm = build(config.clone(), &network, 3, 1, 1, Device::Cpu);
+    let mut actor = pendulum_actor(&config, envs, chunk_steps, 2);
+    let start = std::time::Instant::now();
+    let (report_every, evaluate_every) = (env_steps / 40, env_steps / 10);
+    let (mut next_report, mut next_evaluation) = (0, evaluate_every);
+    local::train(
+        algorithm.as_mut(),
+        &mut actor,
+        env_steps,
+        |progress, algorithm| {
+            if progress.env_steps >= next_report {
+                next_report = (progress.env_steps / report_every + 1) * report_every;
+                let metrics: Vec<String> = progress
+                    .update
+                    .metrics()
+                    .iter()
+                    .skip(4)
+                    .map(|(k, v)| format!("{k} {v:.3}"))
+                    .collect();
+                eprintln!(
+                    "{:>8} steps {:>7.1} s  training return {:>8.1}  {}",
+                    progress.env_steps,
+                    progress.elapsed_s,
+                    progress.mean_return.unwrap_or(f64::NAN),
+                    metrics.join("  ")
+                );
+            }
+            if progress.env_steps >= next_evaluation {
+                next_evaluation = (progress.env_steps / evaluate_every + 1) * evaluate_every;
+                eprintln!(
+                    "{:>8} steps {:>7.1} s  EVALUATION mean return {:.1}",
+                    progress.env_steps,
+                    progress.elapsed_s,
+                    evaluate_pendulum(algorithm)
+                );
+            }
+        },
+    );
+    let mean = evaluate_pendulum(algorithm.as_ref());
+    eprintln!(
+        "{env_steps} steps in {:.1} s; evaluation over 100 episodes: mean return {mean:.1}",
+        start.elapsed().as_secs_f64()
+    );
+    mean
+}
+
+// The learning checks' hyper-parameters are the ones `configs/pendulum_ppo.toml` and
+// `configs/pendulum_ddpg.toml` use for the distributed runs.
+
+#[test]
+#[ignore = "learning check, about a minute in release: cargo test --release -- --ignored"]
+fn ppo_learns_pendulum() {
+    // Stable-Baselines3 zoo's Pendulum-v1 PPO (4 envs × 1024 steps, 10 epochs, λ 0.95, clip
+    // 0.2, no entropy bonus) without its state-dependent exploration, for which γ 0.95 (zoo
+    // 0.9), lr 3e-4 (zoo 1e-3) and minibatches of 64 learn most steadily: −200 by about 100k
+    // steps, about −178 from 150k on (seeds 1–3).
+    let config = AlgorithmConfig::Ppo(PpoConfig {
+        gamma: 0.95,
+        gae_lambda: 0.95,
+        clip: 0.2,
+        policy_lr: 3e-4,
+        value_lr: 1e-3,
+        epochs: 10,
+        minibatch_size: 64,
+        batch_steps: 4096,
+        entropy_coef: 0.0,
+        initial_log_std: 0.0,
+        ..PpoConfig::default()
+    });
+    let network = NetworkConfig {
+        hidden: vec![64, 64],
+        activation: Activation::Tanh,
+    };
+    let mean = learn_pendulum(config, network, 4, 1024, 300_000);
+    assert!(mean >= -200.0, "mean return {mean}");
+}
+
+#[test]
+#[ignore = "learning check, minutes in release: cargo test --release -- --ignored"]
+fn ddpg_learns_pendulum() {
+    // Stable-Baselines3 zoo's Pendulum-v1 DDPG (γ 0.98, lr 1e-3, [400, 300] ReLU,
+    // learning_starts 10,000, one gradient step per environment step) with SB3's default τ
+    // 0.005 and Ornstein–Uhlenbeck noise σ 0.1 in place of the zoo's Gaussian 0.1.
+    let config = AlgorithmConfig::Ddpg(DdpgConfig {
+        gamma: 0.98,
+        actor_lr: 1e-3,
+        critic_lr: 1e-3,
+        tau: 0.005,
+        batch_size: 128,
+        replay_capacity: 50_000,
+        learning_starts: 10_000,
+        updates_per_step: 1.0,
+        ou_theta: 0.15,
+        ou_sigma: 0.1,
+        random_steps: 0,
+        ..DdpgConfig::default()
+    });
+    let network = NetworkConfig {
+        hidden: vec![400, 300],
+        activation: Activation::Relu,
+    };
+    let mean = learn_pendulum(config, network, 1, 10, 30_000);
+    assert!(mean >= -200.0, "mean return {mean}");
+}

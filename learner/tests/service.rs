@@ -1,0 +1,1145 @@
+//! The learner service end to end over gRPC, with raw tonic clients: registration, the policy
+//! stream, honest and malformed chunks (while an honest actor keeps streaming and the learner
+//! keeps updating), health and reflection, evaluation, back-pressure, the end of a run, and a
+//! kill −9 of the learner binary followed by a resume.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
+use std::time::{Duration, Instant};
+
+use gait_learner::checkpoint_store::{CheckpointStore, read_policy};
+use gait_learner::metrics::Metrics;
+use gait_learner::service::{self, LearnerService, ServeOptions, ServiceConfig};
+use gait_learner::session::{Session, StartOptions};
+use gait_learner::training::StopReason;
+use gait_learner::validate::ChunkShape;
+use gait_proto::v1::learner_client::LearnerClient;
+use gait_proto::v1::{
+    EpisodeStats, EvaluateRequest, ExperimentSpec, PolicyArchitecture, PolicyUpdate,
+    RegisterRequest, StatusRequest, StreamSummary, TrajectoryChunk, WatchPolicyRequest,
+};
+use gait_proto::{MAX_MESSAGE_BYTES, PROTOCOL_VERSION};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use sim_core::task::{Environment, EpisodeStatus, ScenarioConfig, TaskEnv, VectorEnv};
+use tonic::codec::CompressionEncoding;
+use tonic::service::interceptor::InterceptedService;
+use tonic::transport::Channel;
+use tonic::{Code, Request, Status};
+
+const TOKEN: &str = "test-token";
+
+/// A fresh empty directory for one test.
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("gait-learner-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// A tiny pendulum PPO experiment (2 × 16 network, 256-step batches) on a free port.
+fn tiny_config(dir: &Path, extra_experiment: &str) -> PathBuf {
+    let path = dir.join("tiny.toml");
+    std::fs::write(
+        &path,
+        format!(
+            "[experiment]\nscenario = \"pendulum\"\nalgorithm = \"ppo\"\nenvs_per_actor = 4\n\
+             chunk_steps = 32\nlisten = \"127.0.0.1:0\"\ndevice = \"cpu\"\ntoken = \"{TOKEN}\"\n\
+             progress_interval_s = 0.25\ncheckpoint_every_seconds = 0.0\n{extra_experiment}\n\
+             [network]\nhidden = [16, 16]\n\n[ppo]\nbatch_steps = 256\nminibatch_size = 64\n\
+             epochs = 2\nmax_policy_lag = 8\n"
+        ),
+    )
+    .unwrap();
+    path
+}
+
+fn options(config: &Path, dir: &Path) -> StartOptions {
+    StartOptions {
+        run_dir: Some(dir.join("run")),
+        print_progress: false,
+        ..StartOptions::new(config)
+    }
+}
+
+/// Adds `authorization: Bearer <token>` when it has a token.
+#[derive(Clone)]
+struct Bearer(Option<String>);
+
+impl tonic::service::Interceptor for Bearer {
+    fn call(&mut self, mut request: Request<()>) -> Result<Request<()>, Status> {
+        if let Some(token) = &self.0 {
+            request
+                .metadata_mut()
+                .insert("authorization", format!("Bearer {token}").parse().unwrap());
+        }
+        Ok(request)
+    }
+}
+
+type Client = LearnerClient<InterceptedService<Channel, Bearer>>;
+
+async fn channel(address: std::net::SocketAddr) -> Channel {
+    Channel::from_shared(format!("http://{address}"))
+        .unwrap()
+        .connect()
+        .await
+        .unwrap()
+}
+
+async fn client(address: std::net::SocketAddr, token: Option<&str>) -> Client {
+    LearnerClient::with_interceptor(channel(address).await, Bearer(token.map(String::from)))
+        .max_decoding_message_size(MAX_MESSAGE_BYTES)
+        .max_encoding_message_size(usize::MAX)
+        .send_compressed(CompressionEncoding::Gzip)
+        .accept_compressed(CompressionEncoding::Gzip)
+}
+
+async fn register(client: &mut Client, name: &str) -> ExperimentSpec {
+    client
+        .register(RegisterRequest {
+            actor_name: name.into(),
+            requested_envs: 0,
+            protocol_version: PROTOCOL_VERSION,
+        })
+        .await
+        .unwrap()
+        .into_inner()
+}
+
+/// The environments of a spec, stepped with uniform random actions into honest chunks.
+struct Rollout {
+    envs: VectorEnv<TaskEnv>,
+    actor_id: u64,
+    chunk_steps: usize,
+    log_probs: bool,
+    run_ids: Vec<u64>,
+    sequences: Vec<u64>,
+    term_sums: Vec<Vec<f64>>,
+    rng: ChaCha8Rng,
+}
+
+impl Rollout {
+    fn new(spec: &ExperimentSpec) -> Self {
+        let scenario = ScenarioConfig::parse(&spec.scenario_toml, "spec").unwrap();
+        let batch = TaskEnv::batch(&scenario, spec.envs as usize).unwrap();
+        let terms = batch[0].reward_terms().len();
+        let envs = VectorEnv::new(batch, spec.experiment_seed, spec.actor_id);
+        let mut rng = ChaCha8Rng::seed_from_u64(spec.actor_id);
+        let n = spec.envs as usize;
+        Self {
+            run_ids: (0..n).map(|_| rng.random()).collect(),
+            sequences: vec![0; n],
+            term_sums: vec![vec![0.0; terms]; n],
+            actor_id: spec.actor_id,
+            chunk_steps: spec.chunk_steps as usize,
+            log_probs: spec.algorithm == gait_proto::v1::Algorithm::Ppo as i32,
+            envs,
+            rng,
+        }
+    }
+
+    /// One chunk per environment, T steps each, stamped with `version`.
+    fn chunks(&mut self, version: u64) -> Vec<TrajectoryChunk> {
+        let n = self.envs.len();
+        let (obs, act) = (self.envs.observation_size(), self.envs.action_size());
+        let terms = self.term_sums[0].len();
+        let mut chunks: Vec<TrajectoryChunk> = (0..n)
+            .map(|i| TrajectoryChunk {
+                actor_id: self.actor_id,
+                run_id: self.run_ids[i],
+                env_index: i as u32,
+                sequence: self.sequences[i],
+                policy_version: version,
+                steps: self.chunk_steps as u32,
+                observations: self.envs.observations[i * obs..(i + 1) * obs]
+                    .iter()
+                    .map(|&v| v as f32)
+                    .collect(),
+                ..TrajectoryChunk::default()
+            })
+            .collect();
+        let space = self.envs.envs()[0].action_space().clone();
+        let mut actions = vec![0.0; n * act];
+        for _ in 0..self.chunk_steps {
+            for (i, chunk) in chunks.iter_mut().enumerate() {
+                let mut log_prob = 0.0f32;
+                for j in 0..act {
+                    let a: f64 = self.rng.random_range(-1.0..1.0);
+                    chunk.actions.push(a as f32);
+                    actions[i * act + j] =
+                        space.low[j] + (a + 1.0) / 2.0 * (space.high[j] - space.low[j]);
+                    let z = a / 0.6;
+                    log_prob += (-0.5 * z * z - 0.6f64.ln() - 0.918_938_5) as f32;
+                }
+                if self.log_probs {
+                    chunk.log_probs.push(log_prob);
+                }
+            }
+            self.envs.step(&actions);
+            for (i, chunk) in chunks.iter_mut().enumerate() {
+                let step = self.envs.steps[i];
+                let row = &self.envs.reward_terms[i * terms..(i + 1) * terms];
+                chunk.rewards.push(step.result.reward as f32);
+                chunk.reward_terms.extend(row.iter().map(|&v| v as f32));
+                for (sum, v) in self.term_sums[i].iter_mut().zip(row) {
+                    *sum += v;
+                }
+                let (terminated, truncated) = match step.result.status {
+                    EpisodeStatus::Running => (false, false),
+                    EpisodeStatus::Truncated => (false, true),
+                    EpisodeStatus::Terminated(_) => (true, false),
+                };
+                chunk.terminated.push(terminated);
+                chunk.truncated.push(truncated);
+                if truncated {
+                    chunk.truncated_observations.extend(
+                        self.envs.final_observations[i * obs..(i + 1) * obs]
+                            .iter()
+                            .map(|&v| v as f32),
+                    );
+                }
+                if let Some(total_return) = step.finished_return {
+                    chunk.episodes.push(EpisodeStats {
+                        total_return,
+                        length: step.finished_length as u32,
+                        term_returns: std::mem::replace(&mut self.term_sums[i], vec![0.0; terms]),
+                        end: if truncated { "truncated" } else { "terminated" }.into(),
+                    });
+                }
+                chunk.observations.extend(
+                    self.envs.observations[i * obs..(i + 1) * obs]
+                        .iter()
+                        .map(|&v| v as f32),
+                );
+            }
+        }
+        for s in &mut self.sequences {
+            *s += 1;
+        }
+        chunks
+    }
+}
+
+/// What an honest actor saw.
+struct HonestReport {
+    summary: Result<StreamSummary, Status>,
+    versions_seen: u64,
+    watch_ended_ok: bool,
+}
+
+/// Registers, follows the policy and streams honest chunks until `stop` or the learner ends
+/// the stream.
+async fn honest_actor(address: std::net::SocketAddr, stop: Arc<AtomicBool>) -> HonestReport {
+    let mut client = client(address, Some(TOKEN)).await;
+    let spec = register(&mut client, "honest").await;
+    let version = Arc::new(AtomicU64::new(0));
+    let seen = Arc::new(AtomicU64::new(0));
+    let mut watch = client
+        .watch_policy(WatchPolicyRequest {
+            actor_id: spec.actor_id,
+        })
+        .await
+        .unwrap()
+        .into_inner();
+    let (v, s) = (Arc::clone(&version), Arc::clone(&seen));
+    let watcher = tokio::spawn(async move {
+        loop {
+            match watch.message().await {
+                Ok(Some(update)) => {
+                    v.store(update.version, Ordering::Relaxed);
+                    s.fetch_add(1, Ordering::Relaxed);
+                }
+                Ok(None) => return true,
+                Err(_) => return false,
+            }
+        }
+    });
+    let (tx, rx) = tokio::sync::mpsc::channel(4);
+    let mut uploader = client.clone();
+    let call = tokio::spawn(async move {
+        uploader
+            .stream_trajectories(tokio_stream::wrappers::ReceiverStream::new(rx))
+            .await
+            .map(|r| r.into_inner())
+    });
+    let mut rollout = Rollout::new(&spec);
+    'outer: while !stop.load(Ordering::Relaxed) {
+        for chunk in rollout.chunks(version.load(Ordering::Relaxed)) {
+            if tx.send(chunk).await.is_err() {
+                break 'outer;
+            }
+        }
+        tokio::task::yield_now().await;
+    }
+    drop(tx);
+    let summary = call.await.unwrap();
+    let watch_ended_ok = if stop.load(Ordering::Relaxed) {
+        watcher.abort();
+        false
+    } else {
+        tokio::time::timeout(Duration::from_secs(20), watcher)
+            .await
+            .map(|r| r.unwrap_or(false))
+            .unwrap_or(false)
+    };
+    HonestReport {
+        summary,
+        versions_seen: seen.load(Ordering::Relaxed),
+        watch_ended_ok,
+    }
+}
+
+async fn status(client: &mut Client) -> gait_proto::v1::Status {
+    client
+        .get_status(StatusRequest {})
+        .await
+        .unwrap()
+        .into_inner()
+}
+
+/// Polls the status until `done` holds (panics after `timeout`).
+async fn wait_for(
+    client: &mut Client,
+    timeout: Duration,
+    what: &str,
+    done: impl Fn(&gait_proto::v1::Status) -> bool,
+) -> gait_proto::v1::Status {
+    let start = Instant::now();
+    loop {
+        let s = status(client).await;
+        if done(&s) {
+            return s;
+        }
+        assert!(
+            start.elapsed() < timeout,
+            "timed out waiting for {what}: {s:?}"
+        );
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+}
+
+/// Sends one chunk on a new stream and returns the status it ended with.
+async fn send_one(client: &mut Client, chunk: TrajectoryChunk) -> Status {
+    match client
+        .stream_trajectories(tokio_stream::iter(vec![chunk]))
+        .await
+    {
+        Ok(summary) => panic!("accepted: {:?}", summary.into_inner()),
+        Err(status) => status,
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn register_returns_a_spec_that_builds_and_the_policy_starts_at_version_zero() {
+    let dir = scratch("register");
+    let config = tiny_config(&dir, "");
+    let session = Session::start(options(&config, &dir)).await.unwrap();
+    let mut client = client(session.address(), Some(TOKEN)).await;
+    let spec = register(&mut client, "first").await;
+    assert_eq!(spec.protocol_version, PROTOCOL_VERSION);
+    assert_eq!(spec.run_name, "run");
+    assert_eq!((spec.envs, spec.chunk_steps), (4, 32));
+    assert_eq!(spec.algorithm, gait_proto::v1::Algorithm::Ppo as i32);
+    assert!(matches!(
+        spec.exploration.and_then(|e| e.noise),
+        Some(gait_proto::v1::exploration::Noise::Gaussian(_))
+    ));
+    let architecture = spec.policy.clone().unwrap();
+    assert_eq!(
+        (
+            architecture.observation_size,
+            architecture.action_size,
+            architecture.hidden.clone()
+        ),
+        (3, 1, vec![16, 16])
+    );
+    let scenario = ScenarioConfig::parse(&spec.scenario_toml, "spec").unwrap();
+    let env = TaskEnv::new(&scenario).unwrap();
+    assert_eq!(env.observation_size(), 3);
+    let second = register(&mut client, "second").await;
+    assert_ne!(
+        second.actor_id, spec.actor_id,
+        "every registration gets its own id"
+    );
+    let asked = client
+        .register(RegisterRequest {
+            actor_name: "big".into(),
+            requested_envs: 7,
+            protocol_version: PROTOCOL_VERSION,
+        })
+        .await
+        .unwrap()
+        .into_inner();
+    assert_eq!(asked.envs, 7);
+
+    let mut watch = client
+        .watch_policy(WatchPolicyRequest {
+            actor_id: spec.actor_id,
+        })
+        .await
+        .unwrap()
+        .into_inner();
+    let first = watch.message().await.unwrap().unwrap();
+    assert_eq!(first.version, 0);
+    gait_actor::policy::PolicyNetwork::from_update(&architecture, &first).unwrap();
+
+    // A protocol version other than ours is refused, naming both.
+    let refused = client
+        .register(RegisterRequest {
+            actor_name: "old".into(),
+            requested_envs: 0,
+            protocol_version: PROTOCOL_VERSION + 1,
+        })
+        .await
+        .unwrap_err();
+    assert_eq!(refused.code(), Code::FailedPrecondition);
+    assert!(refused.message().contains(&PROTOCOL_VERSION.to_string()));
+    assert!(
+        refused
+            .message()
+            .contains(&(PROTOCOL_VERSION + 1).to_string())
+    );
+    // Watching for an id this learner never handed out is refused.
+    let unknown = client
+        .watch_policy(WatchPolicyRequest { actor_id: 12345 })
+        .await
+        .unwrap_err();
+    assert_eq!(unknown.code(), Code::FailedPrecondition);
+
+    session.stopper().store(true, Ordering::Relaxed);
+    let outcome = session.wait().await.unwrap();
+    assert_eq!(outcome.reason, StopReason::Requested);
+    assert!(outcome.checkpoint.is_dir());
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn malformed_chunks_are_rejected_while_an_honest_actor_keeps_training() {
+    let dir = scratch("malformed");
+    let config = tiny_config(&dir, "metrics_listen = \"127.0.0.1:0\"\n");
+    let session = Session::start(options(&config, &dir)).await.unwrap();
+    let address = session.address();
+    let stop = Arc::new(AtomicBool::new(false));
+    let honest = tokio::spawn(honest_actor(address, Arc::clone(&stop)));
+    let mut client = client(address, Some(TOKEN)).await;
+    let before = wait_for(
+        &mut client,
+        Duration::from_secs(60),
+        "a first update",
+        |s| s.updates >= 1,
+    )
+    .await;
+
+    // A second actor whose chunks go wrong in one way each.
+    let spec = register(&mut client, "raw").await;
+    let mut rollout = Rollout::new(&spec);
+    let template = rollout.chunks(0).remove(0);
+    let oversized_len = MAX_MESSAGE_BYTES / 4 + 1024;
+    type Corrupt = Box<dyn Fn(&mut TrajectoryChunk)>;
+    let cases: Vec<(&str, Corrupt, Code, &str)> = vec![
+        (
+            "NaN observation",
+            Box::new(|c| c.observations[4] = f32::NAN),
+            Code::InvalidArgument,
+            "observations[4]: expected a finite number, got NaN",
+        ),
+        (
+            "wrong dimensions",
+            Box::new(|c| {
+                c.actions.pop();
+            }),
+            Code::InvalidArgument,
+            "actions: expected 32 values",
+        ),
+        (
+            "unknown actor",
+            Box::new(|c| c.actor_id = 987_654_321),
+            Code::FailedPrecondition,
+            "actor_id",
+        ),
+        (
+            "unknown run",
+            Box::new(|c| c.sequence = 5),
+            Code::FailedPrecondition,
+            "unknown in this stream",
+        ),
+        (
+            "future policy version",
+            Box::new(|c| c.policy_version = 1_000_000),
+            Code::FailedPrecondition,
+            "policy_version: expected at most the learner's current version",
+        ),
+        (
+            "too many steps",
+            Box::new(|c| c.steps = 33),
+            Code::InvalidArgument,
+            "steps: expected 1..=32, got 33",
+        ),
+    ];
+    let count = cases.len();
+    for (name, corrupt, code, needle) in cases {
+        let mut chunk = template.clone();
+        corrupt(&mut chunk);
+        let status = send_one(&mut client, chunk).await;
+        assert_eq!(status.code(), code, "{name}: {status:?}");
+        assert!(
+            status.message().contains(needle),
+            "{name}: {}",
+            status.message()
+        );
+    }
+    // Larger than MAX_MESSAGE_BYTES: refused by tonic's limit before it is decoded.
+    let mut huge = template.clone();
+    huge.observations = vec![0.5; oversized_len];
+    let status = send_one(&mut client, huge).await;
+    assert!(
+        matches!(status.code(), Code::OutOfRange | Code::ResourceExhausted),
+        "oversized: {status:?}"
+    );
+    // Wrong or missing token.
+    for token in [Some("wrong"), None] {
+        let mut stranger = self::client(address, token).await;
+        let status = send_one(&mut stranger, template.clone()).await;
+        assert_eq!(
+            status.code(),
+            Code::Unauthenticated,
+            "{token:?}: {status:?}"
+        );
+        assert!(status.message().contains("token") || status.message().contains("authorization"));
+        let status = stranger.get_status(StatusRequest {}).await.unwrap_err();
+        assert_eq!(status.code(), Code::Unauthenticated);
+    }
+    // The template itself is fine (and its run is new on a new stream).
+    let accepted = client
+        .stream_trajectories(tokio_stream::iter(vec![template.clone()]))
+        .await
+        .unwrap()
+        .into_inner();
+    assert_eq!(accepted.accepted_chunks, 1);
+
+    // The honest actor went on streaming and the learner on updating.
+    let after = wait_for(&mut client, Duration::from_secs(60), "more updates", |s| {
+        s.updates >= before.updates + 2 && s.env_steps > before.env_steps + 512 && s.episodes > 0
+    })
+    .await;
+    assert_eq!(after.rejected_chunks, count as u64 + 1);
+    assert!(after.episodes > 0 && after.mean_return.is_finite());
+    assert_eq!(after.reward_terms, ["angle", "speed", "torque"]);
+    stop.store(true, Ordering::Relaxed);
+    let report = honest.await.unwrap();
+    let summary = report.summary.unwrap();
+    assert!(summary.accepted_chunks > 16, "{summary:?}");
+    assert!(
+        report.versions_seen >= 2,
+        "the policy stream sent new versions"
+    );
+
+    // Prometheus counts the rejections by reason.
+    let metrics = http_get(session.metrics_address().unwrap(), "/metrics").await;
+    for line in [
+        "gait_rejected_chunks_total{reason=\"non_finite\"} 1",
+        "gait_rejected_chunks_total{reason=\"shape\"} 1",
+        "gait_rejected_chunks_total{reason=\"unknown_actor\"} 1",
+        "gait_rejected_chunks_total{reason=\"unknown_run\"} 1",
+        "gait_rejected_chunks_total{reason=\"future_version\"} 1",
+        "gait_rejected_chunks_total{reason=\"steps\"} 1",
+        "gait_rejected_chunks_total{reason=\"decode\"} 1",
+        "gait_unauthenticated_calls_total 4",
+    ] {
+        assert!(metrics.contains(line), "{line} in\n{metrics}");
+    }
+    for name in [
+        "gait_env_steps_total",
+        "gait_updates_total",
+        "gait_policy_version",
+        "gait_episodes_total",
+        "gait_mean_return",
+        "gait_steps_per_second",
+        "gait_queue_depth",
+        "gait_stale_chunks_total",
+    ] {
+        assert!(
+            metrics.contains(&format!("\n{name} ")),
+            "{name} in\n{metrics}"
+        );
+    }
+    assert!(
+        http_get(session.metrics_address().unwrap(), "/other")
+            .await
+            .starts_with("HTTP/1.1 404")
+    );
+
+    session.stopper().store(true, Ordering::Relaxed);
+    session.wait().await.unwrap();
+    let csv = std::fs::read_to_string(dir.join("run/metrics.csv")).unwrap();
+    assert!(csv.starts_with("time_s,env_steps,"), "{csv}");
+    assert!(csv.lines().count() >= 2);
+    let jsonl = std::fs::read_to_string(dir.join("run/metrics.jsonl")).unwrap();
+    let last: serde_json::Value = serde_json::from_str(jsonl.lines().last().unwrap()).unwrap();
+    assert!(last["env_steps"].as_u64().unwrap() > 0);
+    assert!(last["losses"]["policy_loss"].is_number(), "{last}");
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+/// A plain HTTP/1.1 GET; the whole response.
+async fn http_get(address: std::net::SocketAddr, path: &str) -> String {
+    use tokio::io::{AsyncReadExt, AsyncWriteExt};
+    let mut socket = tokio::net::TcpStream::connect(address).await.unwrap();
+    socket
+        .write_all(format!("GET {path} HTTP/1.1\r\nHost: x\r\n\r\n").as_bytes())
+        .await
+        .unwrap();
+    let mut response = String::new();
+    socket.read_to_string(&mut response).await.unwrap();
+    response
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn health_serves_and_reflection_lists_the_learner_without_a_token() {
+    use tonic_health::pb::health_check_response::ServingStatus;
+    use tonic_health::pb::{HealthCheckRequest, health_client::HealthClient};
+    use tonic_reflection::pb::v1::ServerReflectionRequest;
+    use tonic_reflection::pb::v1::server_reflection_client::ServerReflectionClient;
+    use tonic_reflection::pb::v1::server_reflection_request::MessageRequest;
+    use tonic_reflection::pb::v1::server_reflection_response::MessageResponse;
+
+    let dir = scratch("health");
+    let config = tiny_config(&dir, "");
+    let session = Session::start(options(&config, &dir)).await.unwrap();
+    let channel = channel(session.address()).await;
+    let health = HealthClient::new(channel.clone())
+        .check(HealthCheckRequest {
+            service: "gait.v1.Learner".into(),
+        })
+        .await
+        .unwrap()
+        .into_inner();
+    assert_eq!(health.status(), ServingStatus::Serving);
+
+    let mut reflection = ServerReflectionClient::new(channel);
+    let request = ServerReflectionRequest {
+        host: String::new(),
+        message_request: Some(MessageRequest::ListServices(String::new())),
+    };
+    let mut responses = reflection
+        .server_reflection_info(tokio_stream::iter(vec![request]))
+        .await
+        .unwrap()
+        .into_inner();
+    let response = responses.message().await.unwrap().unwrap();
+    let Some(MessageResponse::ListServicesResponse(list)) = response.message_response else {
+        panic!("{response:?}");
+    };
+    let names: Vec<&str> = list.service.iter().map(|s| s.name.as_str()).collect();
+    assert!(names.contains(&"gait.v1.Learner"), "{names:?}");
+    assert!(names.contains(&"grpc.health.v1.Health"), "{names:?}");
+
+    session.stopper().store(true, Ordering::Relaxed);
+    session.wait().await.unwrap();
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn evaluate_runs_deterministic_episodes_of_the_current_policy() {
+    let dir = scratch("evaluate");
+    let config = tiny_config(&dir, "");
+    let session = Session::start(options(&config, &dir)).await.unwrap();
+    let mut client = client(session.address(), Some(TOKEN)).await;
+    let request = EvaluateRequest {
+        episodes: 2,
+        duration_s: 5.0,
+        seed: 3,
+        trajectory: true,
+    };
+    let response = client.evaluate(request).await.unwrap().into_inner();
+    assert_eq!(response.policy_version, 0);
+    assert_eq!(response.reward_terms, ["angle", "speed", "torque"]);
+    assert_eq!(response.episodes.len(), 2);
+    for e in &response.episodes {
+        assert_eq!(
+            (e.length, e.end.as_str(), e.fell),
+            (100, "truncated", false)
+        );
+        assert!((e.duration_s - 5.0).abs() < 1e-9);
+        assert!(e.total_return < 0.0 && e.total_return.is_finite());
+        let sum: f64 = e.term_returns.iter().sum();
+        assert!(sum.is_finite());
+    }
+    assert_ne!(
+        response.episodes[0].total_return, response.episodes[1].total_return,
+        "episodes start from their own seeds"
+    );
+    let again = client.evaluate(request).await.unwrap().into_inner();
+    assert_eq!(again.episodes, response.episodes, "deterministic");
+    let trajectory = response.trajectory.unwrap();
+    assert_eq!(trajectory.columns, ["time", "theta", "theta_dot"]);
+    assert_eq!(trajectory.values.len(), 101 * 3);
+    let refused = client
+        .evaluate(EvaluateRequest {
+            episodes: 100_000,
+            ..request
+        })
+        .await
+        .unwrap_err();
+    assert_eq!(refused.code(), Code::InvalidArgument);
+    session.stopper().store(true, Ordering::Relaxed);
+    session.wait().await.unwrap();
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn gait_measures_of_a_walking_scenario() {
+    use gait_actor::evaluate::{EvaluateOptions, evaluate_policy};
+    let scenario = sim_core::task::load_scenario("walk_torque").unwrap();
+    let env = TaskEnv::new(&scenario).unwrap();
+    let (obs, act) = (env.observation_size(), env.action_space().len());
+    // A zero network: every action is the middle of its range.
+    let architecture = PolicyArchitecture {
+        observation_size: obs as u32,
+        action_size: act as u32,
+        hidden: vec![4],
+        activation: gait_proto::v1::Activation::Tanh as i32,
+        tanh_output: false,
+    };
+    let tensor = |name: &str, shape: Vec<u32>| gait_proto::v1::Tensor {
+        name: name.into(),
+        data: vec![0.0; shape.iter().product::<u32>() as usize],
+        shape,
+    };
+    let update = PolicyUpdate {
+        version: 7,
+        weights: vec![
+            tensor("layers.0.weight", vec![4, obs as u32]),
+            tensor("layers.0.bias", vec![4]),
+            tensor("layers.1.weight", vec![act as u32, 4]),
+            tensor("layers.1.bias", vec![act as u32]),
+        ],
+        normalizer: None,
+    };
+    let mut policy =
+        gait_actor::policy::PolicyNetwork::from_update(&architecture, &update).unwrap();
+    let options = EvaluateOptions {
+        episodes: 1,
+        duration_s: 0.5,
+        seed: 0,
+        trajectory: true,
+    };
+    let response = evaluate_policy(&scenario, &mut policy, &options).unwrap();
+    assert_eq!(response.policy_version, 7);
+    let e = &response.episodes[0];
+    assert!(e.length >= 1 && e.length <= 50, "{e:?}");
+    assert_eq!(e.fell, e.end != "truncated", "{e:?}");
+    let names: Vec<&str> = e.joint_rmse.iter().map(|c| c.coordinate.as_str()).collect();
+    for name in ["hip_flexion_r", "knee_angle_r", "ankle_angle_l"] {
+        assert!(names.contains(&name), "{names:?}");
+    }
+    assert!(
+        !names.contains(&"pelvis_tx"),
+        "translations are not joint angles"
+    );
+    for c in &e.joint_rmse {
+        assert!(c.rmse_deg.is_finite() && c.rmse_deg >= 0.0, "{c:?}");
+    }
+    for v in [
+        e.center_of_mass_rmse_m,
+        e.cost_of_transport,
+        e.distance_m,
+        e.cadence_steps_per_min,
+        e.step_length_m,
+    ] {
+        assert!(v.is_finite(), "{e:?}");
+    }
+    assert_eq!(e.mean_metabolic_rate_w, 0.0, "no muscles");
+    let trajectory = response.trajectory.as_ref().unwrap();
+    assert_eq!(trajectory.columns[0], "time");
+    assert_eq!(
+        trajectory.values.len(),
+        (e.length as usize + 1) * trajectory.columns.len()
+    );
+    // The reference pose at phase 0 starts the episode: the first row matches it exactly.
+    let env = match TaskEnv::new(&scenario).unwrap() {
+        TaskEnv::Imitation(env) => env,
+        _ => unreachable!(),
+    };
+    let frame = env.reference().frame(0);
+    let hip = env.model().state_index("hip_flexion_r").unwrap();
+    let column = trajectory
+        .columns
+        .iter()
+        .position(|c| c == "hip_flexion_r")
+        .unwrap();
+    assert!((trajectory.values[column] - frame.q[hip]).abs() < 1e-9);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_full_queue_stops_the_service_reading_instead_of_growing_memory() {
+    let metrics = Arc::new(Metrics::new(
+        vec!["angle".into(), "speed".into(), "torque".into()],
+        0,
+    ));
+    let shape = ChunkShape {
+        observation_size: 3,
+        action_size: 1,
+        reward_terms: 3,
+        chunk_steps: 512,
+        log_probs: true,
+    };
+    let config = ServiceConfig {
+        run_name: "backpressure".into(),
+        experiment_seed: 0,
+        envs_per_actor: 1,
+        scenario_toml: sim_core::task::scenario::builtin_scenario_text("pendulum")
+            .unwrap()
+            .into(),
+        scenario_files: Vec::new(),
+        scenario: sim_core::task::load_scenario("pendulum").unwrap(),
+        architecture: PolicyArchitecture {
+            observation_size: 3,
+            action_size: 1,
+            hidden: vec![16],
+            activation: gait_proto::v1::Activation::Tanh as i32,
+            tanh_output: false,
+        },
+        algorithm: gait_proto::v1::Algorithm::Ppo,
+        exploration: gait_proto::v1::Exploration::default(),
+        shape,
+        actor_epoch: 1,
+    };
+    // A queue of one chunk and no training loop reading it: a stalled learner.
+    let (service, mut channels) =
+        LearnerService::new(config, PolicyUpdate::default(), 1, Arc::clone(&metrics));
+    let (listener, address) = service::bind("127.0.0.1:0".parse().unwrap()).await.unwrap();
+    let (_reporter, health) = tonic_health::server::health_reporter();
+    let (stop_tx, stop_rx) = tokio::sync::oneshot::channel::<()>();
+    let server = tokio::spawn(service::serve(
+        listener,
+        service,
+        health,
+        ServeOptions::default(),
+        async {
+            let _ = stop_rx.await;
+        },
+    ));
+    let mut client = client(address, None).await;
+    let spec = register(&mut client, "flood").await;
+    let template = Rollout::new(&spec).chunks(0).remove(0);
+    let bytes = prost::Message::encoded_len(&template);
+    let pulled = Arc::new(AtomicUsize::new(0));
+    let counter = Arc::clone(&pulled);
+    const OFFERED: usize = 2000;
+    let flood = tokio_stream::StreamExt::map(tokio_stream::iter(0..OFFERED), move |k| {
+        counter.fetch_add(1, Ordering::Relaxed);
+        let mut chunk = template.clone();
+        chunk.sequence = k as u64;
+        chunk
+    });
+    let mut uploader = client.clone();
+    let call = tokio::spawn(async move { uploader.stream_trajectories(flood).await });
+    tokio::time::sleep(Duration::from_millis(1500)).await;
+    let stalled = pulled.load(Ordering::Relaxed);
+    tokio::time::sleep(Duration::from_millis(1000)).await;
+    assert_eq!(
+        pulled.load(Ordering::Relaxed),
+        stalled,
+        "the client is held back"
+    );
+    // What is in flight is bounded by the queue and the HTTP/2 flow-control windows.
+    assert!(
+        stalled * bytes < 8 * 1024 * 1024 && stalled < OFFERED / 4,
+        "{stalled} chunks of {bytes} bytes taken"
+    );
+    assert_eq!(channels.chunks.len(), 1, "the queue holds its one chunk");
+    // Reading the queue lets the stream move on.
+    for _ in 0..20 {
+        channels.chunks.recv().await.unwrap();
+    }
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    assert!(pulled.load(Ordering::Relaxed) > stalled);
+    call.abort();
+    let _ = stop_tx.send(());
+    let _ = tokio::time::timeout(Duration::from_secs(5), server).await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn reaching_the_budget_checkpoints_and_ends_the_actors_streams_cleanly() {
+    let dir = scratch("budget");
+    let config = tiny_config(&dir, "budget_env_steps = 1500\n");
+    let session = Session::start(options(&config, &dir)).await.unwrap();
+    let report = honest_actor(session.address(), Arc::new(AtomicBool::new(false))).await;
+    let outcome = session.wait().await.unwrap();
+    assert_eq!(outcome.reason, StopReason::StepBudget);
+    assert!(outcome.state.env_steps >= 1500);
+    let summary = report.summary.expect("the upload ends with OK");
+    assert!(summary.accepted_steps >= 1500);
+    assert!(report.watch_ended_ok, "the policy stream ends with OK");
+    let store = CheckpointStore::new(dir.join("run/checkpoints"), 3);
+    let newest = store.complete().unwrap().remove(0);
+    assert_eq!(newest.path, outcome.checkpoint);
+    assert_eq!(newest.state.env_steps, outcome.state.env_steps);
+    assert_eq!(newest.state.version, outcome.state.version);
+    assert!(outcome.state.version >= 5, "{:?}", outcome.state);
+
+    // Resuming a finished run: restored, and over at once (the budget is spent).
+    let resume = StartOptions {
+        print_progress: false,
+        ..StartOptions::new(dir.join("run"))
+    };
+    let session = Session::start(resume.clone()).await.unwrap();
+    assert_eq!(session.resumed_from(), Some(newest.path.as_path()));
+    let again = session.wait().await.unwrap();
+    assert_eq!(again.reason, StopReason::StepBudget);
+    assert_eq!(again.state.version, outcome.state.version);
+    assert_eq!(again.state.env_steps, outcome.state.env_steps);
+    // A config that no longer fits the checkpoints refuses to start and leaves them alone.
+    let config = dir.join("run/config.toml");
+    let text = std::fs::read_to_string(&config).unwrap();
+    std::fs::write(
+        &config,
+        text.replace("hidden = [16, 16]", "hidden = [8, 8]"),
+    )
+    .unwrap();
+    let error = Session::start(resume).await.err().unwrap().to_string();
+    assert!(error.contains("no checkpoint of this run loads"), "{error}");
+    assert_eq!(store.complete().unwrap().len(), 1);
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+/// The learner binary on a config or run directory, its address read from `learner.addr`.
+fn spawn_learner(
+    args: &[&std::ffi::OsStr],
+    run: &Path,
+) -> (std::process::Child, std::net::SocketAddr) {
+    let _ = std::fs::remove_file(run.join("learner.addr"));
+    let log = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(run.with_extension("log"))
+        .unwrap();
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_gait-learner"))
+        .args(args)
+        .arg("--quiet")
+        .stdout(std::process::Stdio::null())
+        .stderr(log)
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    loop {
+        if let Ok(text) = std::fs::read_to_string(run.join("learner.addr"))
+            && let Ok(address) = text.trim().parse()
+        {
+            return (child, address);
+        }
+        if start.elapsed() > Duration::from_secs(60) || child.try_wait().unwrap().is_some() {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!(
+                "the learner did not start: see {}",
+                run.with_extension("log").display()
+            );
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_killed_learner_resumes_from_its_newest_complete_checkpoint() {
+    let dir = scratch("resume");
+    let config = tiny_config(&dir, "checkpoint_every_updates = 1\nkeep_checkpoints = 3\n");
+    let run = dir.join("run");
+    let (mut child, address) = spawn_learner(
+        &[config.as_os_str(), "--run-dir".as_ref(), run.as_os_str()],
+        &run,
+    );
+    let stop = Arc::new(AtomicBool::new(false));
+    let honest = tokio::spawn(honest_actor(address, Arc::clone(&stop)));
+    let mut client = client(address, Some(TOKEN)).await;
+    wait_for(&mut client, Duration::from_secs(60), "four updates", |s| {
+        s.updates >= 4
+    })
+    .await;
+    stop.store(true, Ordering::Relaxed);
+    let _ = honest.await;
+    // kill −9: no final checkpoint.
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let store = CheckpointStore::new(run.join("checkpoints"), 3);
+    let complete = store.complete().unwrap();
+    assert!(complete.len() >= 2, "{complete:?}");
+    // The newest is damaged: resuming must skip it and take the one before.
+    let (newest, previous) = (&complete[0], complete[1].clone());
+    std::fs::remove_file(newest.path.join("policy.safetensors")).unwrap();
+
+    let (child, address) = spawn_learner(&[run.as_os_str()], &run);
+    let mut client = self::client(address, Some(TOKEN)).await;
+    let resumed = status(&mut client).await;
+    assert_eq!(resumed.policy_version, previous.state.version);
+    assert_eq!(resumed.env_steps, previous.state.env_steps);
+    assert_eq!(resumed.updates, previous.state.updates);
+    assert_eq!(resumed.episodes, previous.state.episodes);
+    assert!(
+        run.join("checkpoints")
+            .join(format!(
+                ".corrupt-{}",
+                newest.path.file_name().unwrap().to_string_lossy()
+            ))
+            .is_dir()
+    );
+    // The same weights as the checkpoint (and a new id space for actors).
+    let spec = register(&mut client, "after").await;
+    assert_eq!(spec.actor_id >> 32, 2, "second start of the run directory");
+    let first = client
+        .watch_policy(WatchPolicyRequest {
+            actor_id: spec.actor_id,
+        })
+        .await
+        .unwrap()
+        .into_inner()
+        .message()
+        .await
+        .unwrap()
+        .unwrap();
+    let (_, saved) = read_policy(&previous.path).unwrap();
+    assert_eq!(first, saved);
+
+    // SIGTERM: a final checkpoint and a clean exit.
+    let killed = std::process::Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    let mut child = child;
+    let exit = child.wait().unwrap();
+    assert!(exit.success(), "{exit:?}");
+    let last = store.complete().unwrap().remove(0);
+    assert_eq!(last.state.version, previous.state.version);
+    assert!(last.state.wall_time_s > previous.state.wall_time_s);
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+/// A CA and a certificate for localhost/127.0.0.1 signed by it, made with the `openssl`
+/// command; None when it is not installed.
+fn certificates(dir: &Path) -> Option<(PathBuf, PathBuf, PathBuf)> {
+    let openssl = |args: &[&str]| {
+        std::process::Command::new("openssl")
+            .args(args)
+            .current_dir(dir)
+            .stderr(std::process::Stdio::null())
+            .status()
+            .map(|s| s.success())
+            .unwrap_or(false)
+    };
+    let ec = [
+        "-newkey",
+        "ec",
+        "-pkeyopt",
+        "ec_paramgen_curve:prime256v1",
+        "-nodes",
+    ];
+    let mut ca = vec!["req", "-x509"];
+    ca.extend(ec);
+    ca.extend([
+        "-keyout",
+        "ca.key",
+        "-out",
+        "ca.pem",
+        "-days",
+        "2",
+        "-subj",
+        "/CN=gait-test-ca",
+    ]);
+    let mut leaf = vec!["req"];
+    leaf.extend(ec);
+    leaf.extend([
+        "-keyout",
+        "key.pem",
+        "-out",
+        "leaf.csr",
+        "-subj",
+        "/CN=localhost",
+    ]);
+    std::fs::write(
+        dir.join("ext.cnf"),
+        "subjectAltName=DNS:localhost,IP:127.0.0.1\nbasicConstraints=CA:FALSE\n",
+    )
+    .ok()?;
+    let sign = [
+        "x509",
+        "-req",
+        "-in",
+        "leaf.csr",
+        "-CA",
+        "ca.pem",
+        "-CAkey",
+        "ca.key",
+        "-CAcreateserial",
+        "-out",
+        "cert.pem",
+        "-days",
+        "2",
+        "-extfile",
+        "ext.cnf",
+    ];
+    (openssl(&ca) && openssl(&leaf) && openssl(&sign)).then(|| {
+        (
+            dir.join("ca.pem"),
+            dir.join("cert.pem"),
+            dir.join("key.pem"),
+        )
+    })
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn with_a_certificate_the_service_speaks_tls() {
+    let dir = scratch("tls");
+    let Some((ca, cert, key)) = certificates(&dir) else {
+        eprintln!("skipped: no openssl command to make certificates");
+        return;
+    };
+    let config = tiny_config(
+        &dir,
+        &format!(
+            "tls_cert = \"{}\"\ntls_key = \"{}\"\n",
+            cert.display(),
+            key.display()
+        ),
+    );
+    let session = Session::start(options(&config, &dir)).await.unwrap();
+    let port = session.address().port();
+    let tls = tonic::transport::ClientTlsConfig::new()
+        .ca_certificate(tonic::transport::Certificate::from_pem(
+            std::fs::read(&ca).unwrap(),
+        ))
+        .domain_name("localhost");
+    let channel = Channel::from_shared(format!("https://localhost:{port}"))
+        .unwrap()
+        .tls_config(tls)
+        .unwrap()
+        .connect()
+        .await
+        .unwrap();
+    let mut secure = LearnerClient::with_interceptor(channel, Bearer(Some(TOKEN.into())));
+    let spec = secure
+        .register(RegisterRequest {
+            actor_name: "tls".into(),
+            requested_envs: 0,
+            protocol_version: PROTOCOL_VERSION,
+        })
+        .await
+        .unwrap()
+        .into_inner();
+    assert_eq!(spec.envs, 4);
+    // Plain text gets nowhere.
+    let plain = Channel::from_shared(format!("http://127.0.0.1:{port}"))
+        .unwrap()
+        .connect()
+        .await;
+    if let Ok(plain) = plain {
+        let mut plain = LearnerClient::with_interceptor(plain, Bearer(Some(TOKEN.into())));
+        assert!(plain.get_status(StatusRequest {}).await.is_err());
+    }
+    session.stopper().store(true, Ordering::Relaxed);
+    session.wait().await.unwrap();
+    std::fs::remove_dir_all(dir).unwrap();
+}
