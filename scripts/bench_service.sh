@@ -42,7 +42,6 @@ chunk_steps = 128
 stale_share = stale * chunk_steps / steps if steps else 0.0
 ratio = rate / base if base else 1.0
 print(f"{actors:<7} {rate:14.0f} {ratio:10.2f} {stale_share:14.2f} {bottleneck:>22} {per_update:16.0f}")
-print(rate, file=sys.stderr)
 PY
   cat "$work/row"
   if [ -z "$base" ]; then

@@ -24,7 +24,7 @@ use super::optimizer::Adam;
 use super::random::{self, RngState};
 use super::replay::ReplayBuffer;
 use super::{
-    AlgoError, Algorithm, CommonState, Counters, Ingest, Losses, UpdateStats, hidden_u32,
+    AlgoError, Algorithm, CommonState, Counters, Ingest, Losses, UpdateStats, wire_architecture,
     next_observation, step_observations, to_proto_tensors,
 };
 use gait_proto::v1::{PolicyArchitecture, PolicyUpdate, TrajectoryChunk};
@@ -272,13 +272,12 @@ impl Algorithm for Ddpg {
     }
 
     fn architecture(&self) -> PolicyArchitecture {
-        PolicyArchitecture {
-            observation_size: self.observation_size as u32,
-            action_size: self.action_size as u32,
-            hidden: hidden_u32(&self.network.hidden),
-            activation: self.network.activation.to_proto() as i32,
-            tanh_output: true,
-        }
+        wire_architecture(
+            self.observation_size,
+            self.action_size,
+            &self.network,
+            true,
+        )
     }
 
     fn save(&self, dir: &Path, include_replay: bool) -> Result<(), AlgoError> {

@@ -315,9 +315,21 @@ fn step_observations(chunk: &TrajectoryChunk, observation_size: usize) -> &[f32]
     &chunk.observations[..chunk.steps as usize * observation_size]
 }
 
-/// Hidden widths of a network on the wire.
-fn hidden_u32(hidden: &[usize]) -> Vec<u32> {
-    hidden.iter().map(|&h| h as u32).collect()
+/// The policy architecture actors are told: sizes, hidden widths and activation of `network`,
+/// with a tanh output (DDPG) or a linear Gaussian mean (PPO).
+fn wire_architecture(
+    observation_size: usize,
+    action_size: usize,
+    network: &NetworkConfig,
+    tanh_output: bool,
+) -> PolicyArchitecture {
+    PolicyArchitecture {
+        observation_size: observation_size as u32,
+        action_size: action_size as u32,
+        hidden: network.hidden.iter().map(|&h| h as u32).collect(),
+        activation: network.activation.to_proto() as i32,
+        tanh_output,
+    }
 }
 
 /// The fields every algorithm's `state.json` has.

@@ -25,7 +25,7 @@ use super::normalizer::ObservationNormalizer;
 use super::optimizer::Adam;
 use super::random::{self, RngState};
 use super::{
-    AlgoError, Algorithm, CommonState, Counters, Ingest, Losses, UpdateStats, hidden_u32, matrix,
+    AlgoError, Algorithm, CommonState, Counters, Ingest, Losses, UpdateStats, wire_architecture, matrix,
     step_observations, to_proto_tensors, to_vec_f32,
 };
 use gait_proto::v1::{PolicyArchitecture, PolicyUpdate, TrajectoryChunk};
@@ -428,13 +428,12 @@ impl Algorithm for Ppo {
     }
 
     fn architecture(&self) -> PolicyArchitecture {
-        PolicyArchitecture {
-            observation_size: self.observation_size as u32,
-            action_size: self.action_size as u32,
-            hidden: hidden_u32(&self.network.hidden),
-            activation: self.network.activation.to_proto() as i32,
-            tanh_output: false,
-        }
+        wire_architecture(
+            self.observation_size,
+            self.action_size,
+            &self.network,
+            false,
+        )
     }
 
     fn save(&self, dir: &Path, _include_replay: bool) -> Result<(), AlgoError> {
