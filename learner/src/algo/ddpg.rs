@@ -24,8 +24,8 @@ use super::optimizer::Adam;
 use super::random::{self, RngState};
 use super::replay::ReplayBuffer;
 use super::{
-    AlgoError, Algorithm, CommonState, Counters, Ingest, Losses, UpdateStats, wire_architecture,
-    next_observation, step_observations, to_proto_tensors,
+    AlgoError, Algorithm, CommonState, Counters, Ingest, Losses, UpdateStats, next_observation,
+    step_observations, to_proto_tensors, wire_architecture,
 };
 use gait_proto::v1::{PolicyArchitecture, PolicyUpdate, TrajectoryChunk};
 
@@ -272,12 +272,7 @@ impl Algorithm for Ddpg {
     }
 
     fn architecture(&self) -> PolicyArchitecture {
-        wire_architecture(
-            self.observation_size,
-            self.action_size,
-            &self.network,
-            true,
-        )
+        wire_architecture(self.observation_size, self.action_size, &self.network, true)
     }
 
     fn save(&self, dir: &Path, include_replay: bool) -> Result<(), AlgoError> {

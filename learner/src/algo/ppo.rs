@@ -25,8 +25,8 @@ use super::normalizer::ObservationNormalizer;
 use super::optimizer::Adam;
 use super::random::{self, RngState};
 use super::{
-    AlgoError, Algorithm, CommonState, Counters, Ingest, Losses, UpdateStats, wire_architecture, matrix,
-    step_observations, to_proto_tensors, to_vec_f32,
+    AlgoError, Algorithm, CommonState, Counters, Ingest, Losses, UpdateStats, matrix,
+    step_observations, to_proto_tensors, to_vec_f32, wire_architecture,
 };
 use gait_proto::v1::{PolicyArchitecture, PolicyUpdate, TrajectoryChunk};
 
