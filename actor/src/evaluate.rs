@@ -15,8 +15,9 @@
 //!   without the basal rate) per body weight × distance; 0 when the body did not advance;
 //! - mean metabolic rate: muscle metabolic energy per second, W (0 without muscles);
 //! - cadence and step length from heel strikes: a foot's total contact force rising above 10 %
-//!   of body weight after it fell below 2 %; cadence = steps per minute between the first and
-//!   the last strike, step length = centre-of-mass travel between them per step.
+//!   of body weight after it fell below 2 % for at least 0.1 s (shorter lifts are chatter);
+//!   cadence = steps per minute between the first and the last strike, step length =
+//!   centre-of-mass travel between them per step.
 
 use std::sync::Arc;
 
@@ -32,6 +33,9 @@ use sim_core::{Model, Simulator, State};
 const STRIKE_ON: f64 = 0.10;
 /// Foot contact force below which a foot is in the air again, share of body weight.
 const STRIKE_OFF: f64 = 0.02;
+/// Shortest time in the air that makes the next touch-down a step, s: contact chatter and
+/// bounces of a two-sphere foot last milliseconds, a swing of walking or running about 0.4 s.
+const MIN_SWING_S: f64 = 0.1;
 
 /// Why an evaluation could not run.
 #[derive(Debug, thiserror::Error)]
@@ -224,6 +228,8 @@ struct GaitMeasures {
     /// Contact pairs of each foot (grouped by contact force).
     feet: Vec<Vec<usize>>,
     on_ground: Vec<bool>,
+    /// When each foot last left the ground, s.
+    lifted_at: Vec<f64>,
     weight_n: f64,
     start_x: Option<f64>,
     last_x: f64,
@@ -257,6 +263,7 @@ impl GaitMeasures {
             com_squared_error: 0.0,
             compared: 0,
             on_ground: vec![true; feet.len()],
+            lifted_at: vec![f64::NEG_INFINITY; feet.len()],
             feet,
             weight_n: model.total_mass_kg() * model.gravity().norm(),
             start_x: None,
@@ -284,9 +291,12 @@ impl GaitMeasures {
                 self.on_ground[f] = force > STRIKE_OFF * self.weight_n;
             } else if !self.on_ground[f] && force > STRIKE_ON * self.weight_n {
                 self.on_ground[f] = true;
-                self.strikes.push((time_s, com.x));
+                if time_s - self.lifted_at[f] >= MIN_SWING_S {
+                    self.strikes.push((time_s, com.x));
+                }
             } else if self.on_ground[f] && force < STRIKE_OFF * self.weight_n {
                 self.on_ground[f] = false;
+                self.lifted_at[f] = time_s;
             }
         }
         if let Some(reference) = reference {
