@@ -13,7 +13,8 @@ use super::environment::{ActionSpace, Environment, EpisodeStatus, StepResult, Te
 use super::observation::{ObservationInput, ObservationLayout};
 use super::reference::ReferenceMotion;
 use super::reward::{
-    REWARD_TERMS, RewardConfig, RewardTerms, landing_balance, point_reward, pose_reward,
+    REWARD_TERMS, RewardConfig, RewardTerms, landing_balance, metabolic_power_w, motor_work_j,
+    point_reward, pose_reward,
 };
 use super::termination::TerminationConfig;
 use crate::model::{Model, Motion};
@@ -344,24 +345,8 @@ impl ImitationEnv {
             *p = (kinematics.body_point(model, b, Vector3::zeros()).position - pelvis).xy();
         }
         let com = kinematics.center_of_mass(model).position.xy();
-        let motor_work_j: f64 = model
-            .actuators()
-            .iter()
-            .zip(&dynamics.actuator_torques)
-            .map(|(a, tau)| {
-                (tau * (self.state.q[a.coordinate] - self.previous_q[a.coordinate])).abs()
-            })
-            .sum();
-        let metabolic_power_w: f64 = model
-            .muscles()
-            .iter()
-            .zip(&dynamics.muscles)
-            .map(|(m, s)| {
-                m.metabolics
-                    .rate(s.excitation, s.activation, &s.contraction)
-                    .total_w()
-            })
-            .sum();
+        let motor_work_j = motor_work_j(model, dynamics, &self.state.q, &self.previous_q);
+        let metabolic_power_w = metabolic_power_w(model, dynamics);
         let muscles = model.muscles().len();
         let excitation = if muscles == 0 {
             0.0

@@ -94,7 +94,7 @@ use super::config::ScenarioConfig;
 use super::environment::{ActionSpace, Environment, EpisodeStatus, StepResult, Termination};
 use super::imitation::{ScenarioError, load_model};
 use super::observation::{ObservationGroup, ObservationInput, ObservationLayout};
-use super::reward::RewardConfig;
+use super::reward::{RewardConfig, metabolic_power_w, motor_work_j};
 use super::termination::TerminationConfig;
 use crate::contact::PairMaterial;
 use crate::dynamics::ExternalLoad;
@@ -859,24 +859,8 @@ impl KickEnv {
         let dt = self.control_interval_s;
         let dynamics = self.simulator.evaluate(&self.state, &self.controls)?;
         let model = &self.model;
-        let motor_work_j: f64 = model
-            .actuators()
-            .iter()
-            .zip(&dynamics.actuator_torques)
-            .map(|(a, tau)| {
-                (tau * (self.state.q[a.coordinate] - self.previous_q[a.coordinate])).abs()
-            })
-            .sum();
-        let metabolic_power_w: f64 = model
-            .muscles()
-            .iter()
-            .zip(&dynamics.muscles)
-            .map(|(m, s)| {
-                m.metabolics
-                    .rate(s.excitation, s.activation, &s.contraction)
-                    .total_w()
-            })
-            .sum();
+        let motor_work_j = motor_work_j(model, dynamics, &self.state.q, &self.previous_q);
+        let metabolic_power_w = metabolic_power_w(model, dynamics);
         self.last_terms = KickTerms {
             task: 0.0,
             on_target: 0.0,

@@ -13,6 +13,9 @@
 use nalgebra::Vector2;
 use serde::Deserialize;
 
+use crate::dynamics::Dynamics;
+use crate::model::Model;
+
 /// Weights and widths of the reward terms; every one is a config key.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -125,6 +128,31 @@ impl RewardTerms {
             self.landing_balance,
         ]);
     }
+}
+
+/// Motor work of a control step, J: Σ_i |τ_i · Δθ_i| over the PD actuators, with the torques
+/// of `dynamics` (evaluated at the step's end) and the coordinate change `previous_q` → `q`.
+pub fn motor_work_j(model: &Model, dynamics: &Dynamics, q: &[f64], previous_q: &[f64]) -> f64 {
+    model
+        .actuators()
+        .iter()
+        .zip(&dynamics.actuator_torques)
+        .map(|(a, tau)| (tau * (q[a.coordinate] - previous_q[a.coordinate])).abs())
+        .sum()
+}
+
+/// Wang et al. 2012 metabolic power of all muscles at the evaluated state, W (basal excluded).
+pub fn metabolic_power_w(model: &Model, dynamics: &Dynamics) -> f64 {
+    model
+        .muscles()
+        .iter()
+        .zip(&dynamics.muscles)
+        .map(|(m, s)| {
+            m.metabolics
+                .rate(s.excitation, s.activation, &s.contraction)
+                .total_w()
+        })
+        .sum()
 }
 
 /// r_q = exp(−σ Σ (q̂ − q)²) over `coordinates` (state indices).
