@@ -24,7 +24,7 @@ export GAIT_SHARED_DIR
 #                     (PyPI torch==2.15.0, installed by setup.sh); the learner binary finds its
 #                     libraries through an rpath set by learner/build.rs
 if [ -z "${LIBTORCH:-}" ]; then
-  LIBTORCH="$(ls -d "$GAIT_CACHE_DIR"/venv/lib/python3*/site-packages/torch 2>/dev/null | head -1)"
+  LIBTORCH="$(ls -d "$GAIT_CACHE_DIR"/venv/lib/python3*/site-packages/torch 2>/dev/null | head -1 || true)"
 fi
 if [ -n "${LIBTORCH:-}" ]; then
   export LIBTORCH

@@ -7,6 +7,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 source scripts/env.sh
 scripts/setup.sh
+source scripts/env.sh  # again: LIBTORCH exists once setup has installed torch
 cargo build --release -p gait-cli -p gait-learner -p gait-actor
 if [ "$#" -eq 0 ]; then
   set -- configs/walk_torque_ppo.toml --actors 2

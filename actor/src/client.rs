@@ -50,9 +50,9 @@ const DRAIN_TIMEOUT: Duration = Duration::from_secs(10);
 const CONNECT_TIMEOUT: Duration = Duration::from_secs(5);
 /// How long Register may take (the streams have no deadline; keep-alive pings watch them).
 const REGISTER_TIMEOUT: Duration = Duration::from_secs(30);
-/// HTTP/2 ping interval and timeout: a silent network loss ends the session within ~30 s.
-const KEEP_ALIVE_INTERVAL: Duration = Duration::from_secs(10);
-const KEEP_ALIVE_TIMEOUT: Duration = Duration::from_secs(20);
+/// HTTP/2 ping interval and timeout: a silent network loss ends the session within ~15 s.
+const KEEP_ALIVE_INTERVAL: Duration = Duration::from_secs(5);
+const KEEP_ALIVE_TIMEOUT: Duration = Duration::from_secs(10);
 
 /// What the actor is told on its command line; everything else comes from the learner.
 #[derive(Debug, Clone)]

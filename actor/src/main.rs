@@ -15,13 +15,13 @@ use tracing::info;
 #[command(name = "gait-actor", version, about)]
 struct Args {
     /// The learner's URL: http://host:port, or https://host:port with --ca-cert.
-    #[arg(long)]
+    #[arg(long, env = "GAIT_LEARNER")]
     learner: String,
     /// Environments to run (0 or absent: the learner's default).
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, env = "GAIT_ENVS", default_value_t = 0)]
     envs: u32,
-    /// Bearer token for the learner (default: the GAIT_TOKEN environment variable).
-    #[arg(long)]
+    /// Bearer token for the learner.
+    #[arg(long, env = "GAIT_TOKEN", hide_env_values = true)]
     token: Option<String>,
     /// PEM file of the CA that signed the learner's certificate (https).
     #[arg(long)]
@@ -42,10 +42,7 @@ async fn main() -> anyhow::Result<()> {
     let args = Args::parse();
     let mut options = ActorOptions::new(args.learner);
     options.envs = args.envs;
-    options.token = args
-        .token
-        .or_else(|| std::env::var("GAIT_TOKEN").ok())
-        .filter(|t| !t.is_empty());
+    options.token = args.token.filter(|t| !t.is_empty());
     if let Some(path) = &args.ca_cert {
         options.ca_certificate = Some(
             std::fs::read(path).with_context(|| format!("CA certificate {}", path.display()))?,

@@ -7,7 +7,6 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, bail};
 use gait_actor::PolicyNetwork;
 use gait_actor::evaluate::{EvaluateOptions, evaluate_policy};
-use gait_proto::v1::learner_client::LearnerClient;
 use gait_proto::v1::{EvaluateRequest, EvaluateResponse, PolicyArchitecture, PolicyUpdate};
 use prost::Message;
 use sim_core::Table;
@@ -45,28 +44,16 @@ fn remote(args: &EvalArgs, url: &str) -> anyhow::Result<EvaluateResponse> {
         .enable_all()
         .build()?;
     runtime.block_on(async {
-        let mut client = LearnerClient::connect(url.to_string())
-            .await
-            .with_context(|| format!("connecting to the learner at {url}"))?
-            .max_decoding_message_size(gait_proto::MAX_MESSAGE_BYTES);
-        let mut request = tonic::Request::new(EvaluateRequest {
-            episodes: args.episodes,
-            duration_s: args.duration,
-            seed: args.seed,
-            trajectory: args.out.is_some(),
-        });
-        let token = args
-            .token
-            .clone()
-            .or_else(|| std::env::var("GAIT_TOKEN").ok());
-        if let Some(token) = token {
-            request.metadata_mut().insert(
-                "authorization",
-                format!("Bearer {token}")
-                    .parse()
-                    .context("the token is not valid header text")?,
-            );
-        }
+        let mut client = crate::remote::learner(crate::remote::connect(url).await?);
+        let request = crate::remote::authorized(
+            EvaluateRequest {
+                episodes: args.episodes,
+                duration_s: args.duration,
+                seed: args.seed,
+                trajectory: args.out.is_some(),
+            },
+            args.token.as_deref(),
+        )?;
         let response = client.evaluate(request).await.map_err(|status| {
             anyhow::anyhow!("Evaluate: {}: {}", status.code(), status.message())
         })?;

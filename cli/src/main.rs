@@ -11,8 +11,10 @@ mod energy;
 mod eval;
 mod inspect;
 mod reference;
+mod remote;
 mod scenario;
 mod simulate;
+mod status;
 mod train;
 mod view;
 
@@ -56,6 +58,10 @@ enum Command {
     /// falls, returns per reward term, joint-angle RMSE, cost of transport, cadence and step
     /// length; `--out` writes the motion as OpenSim .mot and CSV.
     Eval(EvalArgs),
+    /// A running learner's health and progress: policy version, env steps, actors, returns,
+    /// rejected / stale / broken uploads; `--watch` repeats, `--health` is a probe (exit 0 when
+    /// SERVING), `--json` prints one object per line.
+    Status(StatusArgs),
     /// Task scenarios (the study's gaits, the kick, the pendulum check): list them, or show one's
     /// configuration, observation layout, actions and reward terms.
     #[command(subcommand)]
@@ -87,6 +93,26 @@ struct EvalArgs {
     /// Write the first episode's motion to FILE.mot and FILE.csv.
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Token of the learner (default: GAIT_TOKEN).
+    #[arg(long)]
+    token: Option<String>,
+}
+
+/// `gait status`.
+#[derive(Args)]
+struct StatusArgs {
+    /// The learner, e.g. http://127.0.0.1:50051.
+    #[arg(long, env = "GAIT_LEARNER")]
+    learner: String,
+    /// Only the gRPC health check: exit 0 when the learner is SERVING (no token needed).
+    #[arg(long, conflicts_with_all = ["watch", "json"])]
+    health: bool,
+    /// Print again every SECONDS until interrupted.
+    #[arg(long, value_name = "SECONDS")]
+    watch: Option<f64>,
+    /// One JSON object per line instead of text.
+    #[arg(long)]
+    json: bool,
     /// Token of the learner (default: GAIT_TOKEN).
     #[arg(long)]
     token: Option<String>,
@@ -438,6 +464,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Train(_) => unreachable!("handled above"),
         Command::Eval(args) => eval::run(&args),
+        Command::Status(args) => status::run(&args),
         Command::Model(ModelCommand::Inspect { model }) => inspect::run(&model),
         Command::Model(ModelCommand::List) => {
             inspect::list();

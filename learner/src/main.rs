@@ -1,8 +1,8 @@
 //! `gait-learner CONFIG | RUN_DIR`: trains an experiment, serving the `gait.v1.Learner` gRPC
 //! service that actors connect to. A config file starts a new run in
 //! `runs/<name>-<timestamp>/` (or `--run-dir`); a run directory resumes from its newest
-//! complete checkpoint. SIGTERM or SIGINT writes a checkpoint and exits cleanly; so does
-//! reaching the budget.
+//! complete checkpoint, and so does a config whose `--run-dir` already holds its run. SIGTERM
+//! or SIGINT writes a checkpoint and exits cleanly; so does reaching the budget.
 
 use std::net::SocketAddr;
 use std::path::PathBuf;
@@ -18,7 +18,9 @@ use gait_learner::session::{Session, StartOptions};
 struct Cli {
     /// An experiment config (.toml) to start a new run, or a run directory to resume.
     target: PathBuf,
-    /// Directory of the new run (default: RUNS/<name>-<UTC timestamp>).
+    /// Directory of the new run (default: RUNS/<name>-<UTC timestamp>). When it already holds
+    /// a run of the same experiment, that run resumes: one command starts and restarts a
+    /// learner in a container.
     #[arg(long, value_name = "DIR")]
     run_dir: Option<PathBuf>,
     /// Parent directory of new runs.

@@ -90,6 +90,10 @@ pub struct Metrics {
     pub unauthenticated: AtomicU64,
     /// Open trajectory streams.
     pub actors: AtomicU32,
+    /// Actor registrations since this learner started.
+    pub registrations: AtomicU64,
+    /// Trajectory streams that ended with a transport error (their chunk in flight dropped).
+    pub broken_streams: AtomicU64,
     /// Chunks waiting for the training loop.
     pub queue_depth: AtomicU64,
     /// Environment steps per second over the last progress interval.
@@ -114,6 +118,8 @@ impl Metrics {
             stale_chunks: AtomicU64::new(0),
             unauthenticated: AtomicU64::new(0),
             actors: AtomicU32::new(0),
+            registrations: AtomicU64::new(0),
+            broken_streams: AtomicU64::new(0),
             queue_depth: AtomicU64::new(0),
             steps_per_second: Gauge::default(),
             mean_policy_lag: Gauge::default(),
@@ -247,6 +253,18 @@ impl Metrics {
             "gauge",
             "Open trajectory streams.",
             self.actors.load(Ordering::Relaxed) as f64,
+        );
+        metric(
+            "registrations_total",
+            "counter",
+            "Actor registrations since this learner started.",
+            load(&self.registrations) as f64,
+        );
+        metric(
+            "broken_streams_total",
+            "counter",
+            "Trajectory streams ended by a transport error; their chunk in flight was dropped.",
+            load(&self.broken_streams) as f64,
         );
         let _ = writeln!(
             out,

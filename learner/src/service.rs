@@ -13,7 +13,7 @@
 use std::collections::HashMap;
 use std::net::SocketAddr;
 use std::pin::Pin;
-use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 
 use gait_proto::v1::learner_server::{Learner, LearnerServer};
@@ -39,6 +39,11 @@ use gait_actor::evaluate::{EvaluateOptions, evaluate_policy};
 
 /// HTTP/2 flow-control window of each trajectory stream and connection, bytes.
 const TRANSPORT_WINDOW_BYTES: u32 = 64 * 1024;
+
+/// HTTP/2 ping interval and timeout: a stream whose actor vanished silently (network cut,
+/// powered-off node) is dropped and counted within ~20 s.
+const KEEP_ALIVE_INTERVAL: std::time::Duration = std::time::Duration::from_secs(10);
+const KEEP_ALIVE_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(10);
 
 /// The fully qualified name of the service (its health-check name).
 pub const SERVICE_NAME: &str = "gait.v1.Learner";
@@ -176,19 +181,49 @@ fn lock<T>(mutex: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
         .unwrap_or_else(|poisoned| poisoned.into_inner())
 }
 
-/// Counts an open stream for as long as it lives.
-struct OpenStream<'a>(&'a AtomicU32);
+/// Watches one trajectory upload: counts it among the open streams while it lives, and as
+/// broken when it ends without a clean end (the actor's end of stream, a rejection, the run's
+/// end): a transport error (a connection cut or timed out by keep-alive), or a connection that
+/// died under it, when tonic drops the call unfinished. Either way the chunk in flight is lost
+/// and the chunks accepted before it stay. (A call the actor cancels reads as an end of stream:
+/// hyper treats an HTTP/2 CANCEL like END_STREAM.)
+struct UploadWatch<'a> {
+    metrics: &'a Metrics,
+    actor: Option<u64>,
+    accepted_chunks: u64,
+    clean: bool,
+}
 
-impl<'a> OpenStream<'a> {
-    fn new(counter: &'a AtomicU32) -> Self {
-        counter.fetch_add(1, Ordering::Relaxed);
-        Self(counter)
+impl<'a> UploadWatch<'a> {
+    fn new(metrics: &'a Metrics) -> Self {
+        metrics.actors.fetch_add(1, Ordering::Relaxed);
+        Self {
+            metrics,
+            actor: None,
+            accepted_chunks: 0,
+            clean: false,
+        }
+    }
+
+    /// `result`, after marking the upload as ended cleanly.
+    fn finish<T>(&mut self, result: T) -> T {
+        self.clean = true;
+        result
     }
 }
 
-impl Drop for OpenStream<'_> {
+impl Drop for UploadWatch<'_> {
     fn drop(&mut self) {
-        self.0.fetch_sub(1, Ordering::Relaxed);
+        self.metrics.actors.fetch_sub(1, Ordering::Relaxed);
+        if !self.clean {
+            self.metrics.broken_streams.fetch_add(1, Ordering::Relaxed);
+            tracing::warn!(
+                "the trajectory stream of actor {} broke after {} accepted chunks: the chunk in \
+                 flight is dropped",
+                self.actor.map_or("?".into(), |id| id.to_string()),
+                self.accepted_chunks
+            );
+        }
     }
 }
 
@@ -227,6 +262,10 @@ impl Learner for LearnerService {
         let serial = self.inner.next_actor.fetch_add(1, Ordering::Relaxed);
         let actor_id = (config.actor_epoch << 32) | (serial & 0xFFFF_FFFF);
         lock(&self.inner.actors).insert(actor_id, Registered { envs });
+        self.inner
+            .metrics
+            .registrations
+            .fetch_add(1, Ordering::Relaxed);
         tracing::info!(
             "registered actor {actor_id} ('{}') with {envs} environments",
             request.actor_name
@@ -290,7 +329,7 @@ impl Learner for LearnerService {
         request: Request<Streaming<TrajectoryChunk>>,
     ) -> Result<Response<StreamSummary>, Status> {
         let metrics = &self.inner.metrics;
-        let _open = OpenStream::new(&metrics.actors);
+        let mut watch = UploadWatch::new(metrics);
         let mut stream = request.into_inner();
         let mut runs = StreamRuns::default();
         let mut summary = StreamSummary::default();
@@ -298,23 +337,21 @@ impl Learner for LearnerService {
         tokio::pin!(stop);
         loop {
             let next = tokio::select! {
-                _ = &mut stop => return Ok(Response::new(summary)),
+                _ = &mut stop => return watch.finish(Ok(Response::new(summary))),
                 next = stream.message() => next,
             };
             let chunk = match next {
                 Ok(Some(chunk)) => chunk,
-                Ok(None) => return Ok(Response::new(summary)),
-                Err(status) => {
-                    if matches!(
-                        status.code(),
-                        Code::OutOfRange | Code::ResourceExhausted | Code::Internal
-                    ) {
-                        metrics.reject(Reason::Decode);
-                        tracing::warn!("rejected a chunk: {}", status.message());
-                    }
-                    return Err(status);
+                Ok(None) => return watch.finish(Ok(Response::new(summary))),
+                Err(status) if is_decode_failure(&status) => {
+                    metrics.reject(Reason::Decode);
+                    tracing::warn!("rejected a chunk: {}", status.message());
+                    return watch.finish(Err(status));
                 }
+                // A broken transport: the watch counts it when dropped.
+                Err(status) => return Err(status),
             };
+            watch.actor = Some(chunk.actor_id);
             if let Err(rejection) = self.admit(&mut runs, &chunk) {
                 metrics.reject(rejection.reason);
                 tracing::warn!(
@@ -323,18 +360,19 @@ impl Learner for LearnerService {
                     rejection.reason.label(),
                     rejection.message
                 );
-                return Err(rejection.to_status());
+                return watch.finish(Err(rejection.to_status()));
             }
             let steps = u64::from(chunk.steps);
             // Back-pressure: with the queue full this waits, and the stream is not read on.
             tokio::select! {
-                _ = &mut stop => return Ok(Response::new(summary)),
+                _ = &mut stop => return watch.finish(Ok(Response::new(summary))),
                 sent = self.inner.chunks.send(chunk) => if sent.is_err() {
-                    return Err(Status::unavailable("the training loop has stopped"));
+                    return watch.finish(Err(Status::unavailable("the training loop has stopped")));
                 },
             }
             summary.accepted_chunks += 1;
             summary.accepted_steps += steps;
+            watch.accepted_chunks = summary.accepted_chunks;
         }
     }
 
@@ -405,7 +443,20 @@ impl Learner for LearnerService {
             stale_chunks: load(&m.stale_chunks),
             mean_policy_lag: m.mean_policy_lag.get(),
             budget_env_steps: m.budget_env_steps,
+            registrations: load(&m.registrations),
+            broken_streams: load(&m.broken_streams),
         }))
+    }
+}
+
+/// Whether a stream error is a message that failed to decode (oversized or malformed: the
+/// sender's fault, a rejection) rather than a broken transport (reset, keep-alive timeout).
+/// tonic builds decode errors without a source; transport errors carry the h2 or I/O error.
+fn is_decode_failure(status: &Status) -> bool {
+    match status.code() {
+        Code::OutOfRange | Code::ResourceExhausted => true,
+        Code::Internal => std::error::Error::source(status).is_none(),
+        _ => false,
     }
 }
 
@@ -448,8 +499,8 @@ where
     let mut builder = tonic::transport::Server::builder()
         .initial_stream_window_size(Some(TRANSPORT_WINDOW_BYTES))
         .initial_connection_window_size(Some(TRANSPORT_WINDOW_BYTES))
-        .http2_keepalive_interval(Some(std::time::Duration::from_secs(20)))
-        .http2_keepalive_timeout(Some(std::time::Duration::from_secs(20)));
+        .http2_keepalive_interval(Some(KEEP_ALIVE_INTERVAL))
+        .http2_keepalive_timeout(Some(KEEP_ALIVE_TIMEOUT));
     if let Some((cert, key)) = options.tls {
         let identity = tonic::transport::Identity::from_pem(cert, key);
         builder =

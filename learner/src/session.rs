@@ -384,6 +384,9 @@ fn open_or_create(options: &StartOptions) -> anyhow::Result<RunDir> {
         );
     }
     let config = ExperimentConfig::read(target)?;
+    if let Some(existing) = options.run_dir.as_deref().filter(|p| RunDir::is_run_dir(p)) {
+        return resume_started(existing, target, &config.experiment.name);
+    }
     let scenario = ResolvedScenario::load(&config.experiment.scenario)?;
     scenario.build()?;
     let path = match &options.run_dir {
@@ -401,6 +404,30 @@ fn open_or_create(options: &StartOptions) -> anyhow::Result<RunDir> {
         &scenario,
         &options.persisted(),
     )
+}
+
+/// `--run-dir DIR` with a config when DIR already holds a run: the same command restarts a
+/// learner in a container (Kubernetes, docker-compose) and resumes. The run keeps the config it
+/// started with; one naming another experiment is refused rather than mixed in.
+fn resume_started(path: &Path, config_path: &Path, name: &str) -> anyhow::Result<RunDir> {
+    let run = RunDir::open(path)?;
+    let started = ExperimentConfig::read(&run.config_path())?;
+    if started.experiment.name != name {
+        bail!(
+            "{}: a run of experiment '{}', but {} names experiment '{name}'; give another \
+             --run-dir for a new run",
+            path.display(),
+            started.experiment.name,
+            config_path.display()
+        );
+    }
+    tracing::info!(
+        "{} already holds run '{name}': resuming it with the config it started with ({} is not \
+         re-read)",
+        path.display(),
+        config_path.display()
+    );
+    Ok(run)
 }
 
 /// The algorithm restored from the newest checkpoint that loads, with its counters, or a fresh

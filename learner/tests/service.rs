@@ -547,6 +547,8 @@ async fn malformed_chunks_are_rejected_while_an_honest_actor_keeps_training() {
         "gait_rejected_chunks_total{reason=\"steps\"} 1",
         "gait_rejected_chunks_total{reason=\"decode\"} 1",
         "gait_unauthenticated_calls_total 4",
+        // Rejections end their streams cleanly; none of them broke.
+        "gait_broken_streams_total 0",
     ] {
         assert!(metrics.contains(line), "{line} in\n{metrics}");
     }
@@ -580,6 +582,69 @@ async fn malformed_chunks_are_rejected_while_an_honest_actor_keeps_training() {
     let last: serde_json::Value = serde_json::from_str(jsonl.lines().last().unwrap()).unwrap();
     assert!(last["env_steps"].as_u64().unwrap() > 0);
     assert!(last["losses"]["policy_loss"].is_number(), "{last}");
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+/// A TCP relay to `target` for one connection; aborting the task cuts both sockets, as a
+/// dead host or a torn-down network would (no HTTP/2 goodbye, no end of stream).
+async fn relay(
+    target: std::net::SocketAddr,
+) -> (std::net::SocketAddr, tokio::task::JoinHandle<()>) {
+    let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let address = listener.local_addr().unwrap();
+    let task = tokio::spawn(async move {
+        let (mut inbound, _) = listener.accept().await.unwrap();
+        let mut outbound = tokio::net::TcpStream::connect(target).await.unwrap();
+        let _ = tokio::io::copy_bidirectional(&mut inbound, &mut outbound).await;
+    });
+    (address, task)
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_upload_cut_mid_stream_counts_as_broken_and_keeps_its_accepted_chunks() {
+    let dir = scratch("broken");
+    let config = tiny_config(&dir, "");
+    let session = Session::start(options(&config, &dir)).await.unwrap();
+    let mut client = client(session.address(), Some(TOKEN)).await;
+    let spec = register(&mut client, "cut").await;
+    let mut rollout = Rollout::new(&spec);
+    let chunks = rollout.chunks(0);
+    let steps: u64 = chunks.iter().map(|c| u64::from(c.steps)).sum();
+    let (tx, rx) = tokio::sync::mpsc::channel(chunks.len());
+    for chunk in chunks {
+        tx.send(chunk).await.unwrap();
+    }
+    // The upload goes through the relay and stays open (its sender lives) until the relay is
+    // cut.
+    let (address, cut) = relay(session.address()).await;
+    let mut uploader = self::client(address, Some(TOKEN)).await;
+    let call = tokio::spawn(async move {
+        uploader
+            .stream_trajectories(tokio_stream::wrappers::ReceiverStream::new(rx))
+            .await
+    });
+    wait_for(
+        &mut client,
+        Duration::from_secs(20),
+        "the chunks accepted",
+        |s| s.env_steps >= steps && s.actors == 1,
+    )
+    .await;
+    cut.abort();
+    let after = wait_for(
+        &mut client,
+        Duration::from_secs(20),
+        "the broken stream",
+        |s| s.broken_streams == 1 && s.actors == 0,
+    )
+    .await;
+    assert_eq!(after.env_steps, steps, "the accepted chunks stay");
+    assert_eq!(after.rejected_chunks, 0);
+    assert_eq!(after.registrations, 1);
+    assert!(call.await.unwrap().is_err(), "the actor's call fails too");
+    drop(tx);
+    session.stopper().store(true, Ordering::Relaxed);
+    session.wait().await.unwrap();
     std::fs::remove_dir_all(dir).unwrap();
 }
 
@@ -892,6 +957,25 @@ async fn reaching_the_budget_checkpoints_and_ends_the_actors_streams_cleanly() {
     assert_eq!(again.reason, StopReason::StepBudget);
     assert_eq!(again.state.version, outcome.state.version);
     assert_eq!(again.state.env_steps, outcome.state.env_steps);
+    // So does the command that started it (a container's fixed command line); a config of
+    // another experiment is refused on that directory.
+    let session = Session::start(options(&config, &dir)).await.unwrap();
+    assert_eq!(session.resumed_from(), Some(newest.path.as_path()));
+    assert_eq!(
+        session.wait().await.unwrap().state.version,
+        outcome.state.version
+    );
+    let other = dir.join("other.toml");
+    std::fs::copy(&config, &other).unwrap();
+    let error = Session::start(options(&other, &dir))
+        .await
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        error.contains("a run of experiment 'tiny'") && error.contains("'other'"),
+        "{error}"
+    );
     // A config that no longer fits the checkpoints refuses to start and leaves them alone.
     let config = dir.join("run/config.toml");
     let text = std::fs::read_to_string(&config).unwrap();

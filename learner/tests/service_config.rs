@@ -103,25 +103,15 @@ fn every_shipped_config_parses_and_its_scenario_builds() {
         }
     }
     names.sort();
-    for expected in [
-        "walk_torque_ppo",
-        "walk_muscle_ppo",
-        "run_torque_ppo",
-        "walk_torque_ddpg",
-        "walk_muscle_ddpg",
-        "high_jump_ppo",
-        "repeated_jumps_ppo",
-        "locked_knee_torque_ppo",
-        "locked_knee_muscle_ppo",
-        "transtibial_ppo",
-        "kick_ppo",
-        "pendulum_ppo",
-        "pendulum_ddpg",
-    ] {
-        assert!(
-            names.iter().any(|n| n == expected),
-            "configs/{expected}.toml"
-        );
+    // PPO and DDPG for every scenario the task defines.
+    for scenario in sim_core::task::builtin_scenarios() {
+        for algorithm in ["ppo", "ddpg"] {
+            let expected = format!("{scenario}_{algorithm}");
+            assert!(
+                names.contains(&expected),
+                "configs/{expected}.toml is missing"
+            );
+        }
     }
 }
 

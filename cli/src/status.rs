@@ -1,0 +1,139 @@
+//! `gait status`: a running learner's health (grpc.health.v1, as probes see it) and progress
+//! (`GetStatus`): policy version, env steps, actors, returns, rejected, stale and broken
+//! trajectory uploads; once, every few seconds (`--watch`), or as JSON for scripts.
+
+use std::time::Duration;
+
+use anyhow::bail;
+use gait_proto::v1::{Status, StatusRequest};
+use tonic_health::pb::HealthCheckRequest;
+use tonic_health::pb::health_check_response::ServingStatus;
+use tonic_health::pb::health_client::HealthClient;
+
+use crate::StatusArgs;
+
+/// The service name the learner reports health under.
+const LEARNER_SERVICE: &str = "gait.v1.Learner";
+
+/// Runs `gait status`.
+pub fn run(args: &StatusArgs) -> anyhow::Result<()> {
+    let runtime = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()?;
+    runtime.block_on(async {
+        let channel = crate::remote::connect(&args.learner).await?;
+        let health = health(channel.clone()).await?;
+        if args.health {
+            if health != ServingStatus::Serving {
+                bail!(
+                    "{LEARNER_SERVICE} at {} is {}",
+                    args.learner,
+                    health.as_str_name()
+                );
+            }
+            println!("{LEARNER_SERVICE} at {}: SERVING", args.learner);
+            return Ok(());
+        }
+        let mut client = crate::remote::learner(channel);
+        loop {
+            let request = crate::remote::authorized(StatusRequest {}, args.token.as_deref())?;
+            let status = client
+                .get_status(request)
+                .await
+                .map_err(|s| anyhow::anyhow!("GetStatus: {}: {}", s.code(), s.message()))?
+                .into_inner();
+            if args.json {
+                println!("{}", json(&status, health));
+            } else {
+                print!("{}", describe(&status, health));
+            }
+            match args.watch {
+                Some(seconds) if seconds > 0.0 => {
+                    tokio::time::sleep(Duration::from_secs_f64(seconds)).await
+                }
+                _ => return Ok(()),
+            }
+        }
+    })
+}
+
+/// The health of the `Learner` service (NOT_SERVING once the run is over).
+async fn health(channel: tonic::transport::Channel) -> anyhow::Result<ServingStatus> {
+    let response = HealthClient::new(channel)
+        .check(HealthCheckRequest {
+            service: LEARNER_SERVICE.into(),
+        })
+        .await
+        .map_err(|s| {
+            anyhow::anyhow!("grpc.health.v1.Health/Check: {}: {}", s.code(), s.message())
+        })?;
+    Ok(ServingStatus::try_from(response.into_inner().status).unwrap_or(ServingStatus::Unknown))
+}
+
+/// The status as a few lines for a person.
+fn describe(s: &Status, health: ServingStatus) -> String {
+    let budget = if s.budget_env_steps > 0 {
+        format!(
+            " of {} ({:.1} %)",
+            s.budget_env_steps,
+            100.0 * s.env_steps as f64 / s.budget_env_steps as f64
+        )
+    } else {
+        String::new()
+    };
+    let terms: Vec<String> = s
+        .reward_terms
+        .iter()
+        .zip(&s.mean_term_returns)
+        .map(|(name, value)| format!("{name} {value:.2}"))
+        .collect();
+    format!(
+        "{} [{}] policy version {}, {} env steps{budget}, {:.0} steps/s\n  \
+         updates {}, episodes {}, actors streaming {} (registrations {})\n  \
+         mean return {:.2} ({})\n  \
+         chunks rejected {}, stale {}, broken streams {}, mean policy lag {:.2}\n",
+        s.run_name,
+        health.as_str_name(),
+        s.policy_version,
+        s.env_steps,
+        s.env_steps_per_s,
+        s.updates,
+        s.episodes,
+        s.actors,
+        s.registrations,
+        s.mean_return,
+        terms.join(", "),
+        s.rejected_chunks,
+        s.stale_chunks,
+        s.broken_streams,
+        s.mean_policy_lag,
+    )
+}
+
+/// The status as one JSON object (one line) for scripts and tests.
+fn json(s: &Status, health: ServingStatus) -> serde_json::Value {
+    let terms: serde_json::Map<String, serde_json::Value> = s
+        .reward_terms
+        .iter()
+        .zip(&s.mean_term_returns)
+        .map(|(name, value)| (name.clone(), (*value).into()))
+        .collect();
+    serde_json::json!({
+        "health": health.as_str_name(),
+        "run_name": s.run_name,
+        "policy_version": s.policy_version,
+        "env_steps": s.env_steps,
+        "budget_env_steps": s.budget_env_steps,
+        "env_steps_per_s": s.env_steps_per_s,
+        "updates": s.updates,
+        "episodes": s.episodes,
+        "actors": s.actors,
+        "registrations": s.registrations,
+        "mean_return": s.mean_return,
+        "mean_term_returns": terms,
+        "rejected_chunks": s.rejected_chunks,
+        "stale_chunks": s.stale_chunks,
+        "broken_streams": s.broken_streams,
+        "mean_policy_lag": s.mean_policy_lag,
+    })
+}
