@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Throughput of the distributed service on this machine, in one run:
 #   1. env steps/s of one actor core with inference (walk_torque, 16 envs, 2×256 and 2×512 tanh);
-#   2. learner samples/s per PPO update (2×512, batch 4096, 10 epochs) from a short run;
+#   2. learner samples/s per PPO update (the default config: 2×256, batch 4096, 10 epochs);
 #   3. end-to-end env steps/s of `gait train configs/walk_torque_ppo.toml` with 1, 2 and 4
 #      actors (SECONDS each, default 40), each as a ratio to 1 actor, and which side the
 #      learner reports as the bottleneck.
@@ -15,7 +15,7 @@ cargo test -q -p gait-actor --release --test throughput -- --ignored --nocapture
 gait="$CARGO_TARGET_DIR/release/gait"
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
-echo "== 2, 3. end to end, walk_torque PPO 2×512, ${seconds} s per run"
+echo "== 2, 3. end to end, configs/walk_torque_ppo.toml (PPO 2×256), ${seconds} s per run"
 printf "%-7s %14s %10s %14s %22s %16s\n" actors env_steps/s ratio stale_share bottleneck learner_samples/s
 base=""
 for actors in 1 2 4; do

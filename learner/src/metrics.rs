@@ -176,96 +176,99 @@ impl Metrics {
     pub fn render(&self) -> String {
         let mut out = String::new();
         let load = |a: &AtomicU64| a.load(Ordering::Relaxed);
-        let mut metric = |name: &str, kind: &str, help: &str, value: f64| {
+        let (mean_return, terms) = self.mean_returns();
+        // (name, type, help, value) of each single-valued metric.
+        let samples = [
+            (
+                "env_steps_total",
+                "counter",
+                "Environment steps received in valid chunks.",
+                load(&self.env_steps) as f64,
+            ),
+            (
+                "updates_total",
+                "counter",
+                "Algorithm updates.",
+                load(&self.updates) as f64,
+            ),
+            (
+                "policy_version",
+                "gauge",
+                "Version of the published policy.",
+                load(&self.policy_version) as f64,
+            ),
+            (
+                "episodes_total",
+                "counter",
+                "Finished episodes reported by actors.",
+                load(&self.episodes) as f64,
+            ),
+            (
+                "accepted_chunks_total",
+                "counter",
+                "Valid chunks the algorithm used.",
+                load(&self.accepted_chunks) as f64,
+            ),
+            (
+                "stale_chunks_total",
+                "counter",
+                "Valid chunks dropped as older than the policy-lag limit.",
+                load(&self.stale_chunks) as f64,
+            ),
+            (
+                "unauthenticated_calls_total",
+                "counter",
+                "Calls refused for a missing or wrong token.",
+                load(&self.unauthenticated) as f64,
+            ),
+            (
+                "mean_return",
+                "gauge",
+                "Mean return of the last 100 finished episodes.",
+                mean_return,
+            ),
+            (
+                "steps_per_second",
+                "gauge",
+                "Environment steps per second over the last progress interval.",
+                self.steps_per_second.get(),
+            ),
+            (
+                "mean_policy_lag",
+                "gauge",
+                "Mean policy lag of recent chunks, versions.",
+                self.mean_policy_lag.get(),
+            ),
+            (
+                "queue_depth",
+                "gauge",
+                "Chunks waiting for the training loop.",
+                load(&self.queue_depth) as f64,
+            ),
+            (
+                "actors",
+                "gauge",
+                "Open trajectory streams.",
+                self.actors.load(Ordering::Relaxed) as f64,
+            ),
+            (
+                "registrations_total",
+                "counter",
+                "Actor registrations since this learner started.",
+                load(&self.registrations) as f64,
+            ),
+            (
+                "broken_streams_total",
+                "counter",
+                "Trajectory streams ended by a transport error; their chunk in flight was dropped.",
+                load(&self.broken_streams) as f64,
+            ),
+        ];
+        for (name, kind, help, value) in samples {
             let _ = writeln!(out, "# HELP gait_{name} {help}");
             let _ = writeln!(out, "# TYPE gait_{name} {kind}");
             let _ = writeln!(out, "gait_{name} {}", number(value));
-        };
-        metric(
-            "env_steps_total",
-            "counter",
-            "Environment steps received in valid chunks.",
-            load(&self.env_steps) as f64,
-        );
-        metric(
-            "updates_total",
-            "counter",
-            "Algorithm updates.",
-            load(&self.updates) as f64,
-        );
-        metric(
-            "policy_version",
-            "gauge",
-            "Version of the published policy.",
-            load(&self.policy_version) as f64,
-        );
-        metric(
-            "episodes_total",
-            "counter",
-            "Finished episodes reported by actors.",
-            load(&self.episodes) as f64,
-        );
-        metric(
-            "accepted_chunks_total",
-            "counter",
-            "Valid chunks the algorithm used.",
-            load(&self.accepted_chunks) as f64,
-        );
-        metric(
-            "stale_chunks_total",
-            "counter",
-            "Valid chunks dropped as older than the policy-lag limit.",
-            load(&self.stale_chunks) as f64,
-        );
-        metric(
-            "unauthenticated_calls_total",
-            "counter",
-            "Calls refused for a missing or wrong token.",
-            load(&self.unauthenticated) as f64,
-        );
-        let (mean_return, terms) = self.mean_returns();
-        metric(
-            "mean_return",
-            "gauge",
-            "Mean return of the last 100 finished episodes.",
-            mean_return,
-        );
-        metric(
-            "steps_per_second",
-            "gauge",
-            "Environment steps per second over the last progress interval.",
-            self.steps_per_second.get(),
-        );
-        metric(
-            "mean_policy_lag",
-            "gauge",
-            "Mean policy lag of recent chunks, versions.",
-            self.mean_policy_lag.get(),
-        );
-        metric(
-            "queue_depth",
-            "gauge",
-            "Chunks waiting for the training loop.",
-            load(&self.queue_depth) as f64,
-        );
-        metric(
-            "actors",
-            "gauge",
-            "Open trajectory streams.",
-            self.actors.load(Ordering::Relaxed) as f64,
-        );
-        metric(
-            "registrations_total",
-            "counter",
-            "Actor registrations since this learner started.",
-            load(&self.registrations) as f64,
-        );
-        metric(
-            "broken_streams_total",
-            "counter",
-            "Trajectory streams ended by a transport error; their chunk in flight was dropped.",
-            load(&self.broken_streams) as f64,
-        );
+        }
         let _ = writeln!(
             out,
             "# HELP gait_mean_term_return Mean return per reward term of the last 100 episodes."
