@@ -2,7 +2,8 @@
 # Installs what gait-rl needs and a fresh machine lacks. Idempotent: a second run only checks.
 #   * the Rust toolchain must exist (cargo); nothing can fetch another one here;
 #   * a Python virtual environment in $GAIT_CACHE_DIR/venv with scripts/requirements.txt
-#     (OpenSim 4.6 for the reference checks), reinstalled only when that file changes.
+#     (OpenSim 4.6 for the reference checks), reinstalled only when that file changes;
+#   * the published normative gait spreadsheet the tests compare with (scripts/normative_gait.py).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 source scripts/env.sh
@@ -31,4 +32,7 @@ if [ "$(cat "$stamp" 2>/dev/null || true)" != "$want" ]; then
   "$venv/bin/python" -m pip install --quiet -r scripts/requirements.txt
   echo "$want" > "$stamp"
 fi
+# Published normative gait data (Schwartz et al. 2008) for the walk and inverse-dynamics checks,
+# fetched once into $GAIT_CACHE_DIR/normative.
+"$venv/bin/python" scripts/normative_gait.py --fetch >/dev/null
 echo "setup: ok (Python: $GAIT_PYTHON, build cache: $CARGO_TARGET_DIR)"

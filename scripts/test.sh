@@ -11,9 +11,10 @@ cargo clippy --workspace --all-targets -- -D warnings
 RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --quiet
 cargo test --workspace --all-targets
 cargo test --workspace --doc
-# Again, printing the worst cases of the OpenSim agreement, the analyses, the Gymnasium pendulum
-# and the task's reference, replay and allocation checks (compiled and cached: seconds).
-for check in opensim_agreement opensim_muscles opensim_thelen opensim_muscle_curves default_muscles analysis pendulum; do
+# Again, printing the worst cases of the OpenSim agreement, the analyses, the Gymnasium pendulum,
+# the built-in walk against normative data and the task's reference, replay and allocation checks
+# (compiled and cached: seconds).
+for check in opensim_agreement opensim_muscles opensim_thelen opensim_muscle_curves default_muscles analysis normative_walk pendulum; do
   cargo test -p gait-integration-tests --test "$check" -- --show-output --test-threads 1
 done
 for check in reference_builtin task no_allocation kick; do

@@ -4,14 +4,14 @@ use std::path::Path;
 
 use anyhow::{Context, bail};
 use sim_core::analysis::{
-    ContactEstimate, InverseDynamicsOptions, InverseDynamicsResult, KinematicTrajectory,
-    StaticOptimizationOptions, TrajectoryOptions, ground_offset, inverse_dynamics,
-    static_optimization,
+    ContactEstimate, ForefootLoad, InverseDynamicsOptions, InverseDynamicsResult,
+    KinematicTrajectory, StaticOptimizationOptions, TrajectoryOptions, ground_offset,
+    inverse_dynamics, static_optimization,
 };
 use sim_core::model::Motion;
 use sim_core::{Model, Table};
 
-use crate::{AnalysisArgs, ContactArg, InverseDynamicsArgs, StaticOptimizationArgs};
+use crate::{AnalysisArgs, ContactArg, ForefootArg, InverseDynamicsArgs, StaticOptimizationArgs};
 
 /// The model, the trajectory read from `--motion` (filtered, on the model's ground) and its
 /// inverse dynamics.
@@ -64,7 +64,10 @@ fn analyse(args: &AnalysisArgs) -> anyhow::Result<Analysed> {
         trajectory.shift(ty, offset);
     }
     let contact = match args.contact {
-        ContactArg::WholeBody => ContactEstimate::default(),
+        ContactArg::WholeBody => ContactEstimate::whole_body(match args.forefoot {
+            ForefootArg::MetatarsalHeads => ForefootLoad::MetatarsalHeads,
+            ForefootArg::ToeSphere => ForefootLoad::ToeSphere,
+        }),
         ContactArg::ContactLaw => ContactEstimate::ContactLaw,
     };
     let moments = inverse_dynamics(&model, &trajectory, &InverseDynamicsOptions { contact })?;

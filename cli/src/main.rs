@@ -232,6 +232,18 @@ struct AnalysisArgs {
     /// Where the foot–ground forces come from.
     #[arg(long, value_enum, default_value_t = ContactArg::WholeBody)]
     contact: ContactArg,
+    /// With `--contact whole-body`: where a foot's forefoot load acts when its toes are welded
+    /// (a locked metatarsophalangeal joint).
+    #[arg(long, value_enum, default_value_t = ForefootArg::MetatarsalHeads)]
+    forefoot: ForefootArg,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum ForefootArg {
+    /// Below the metatarsophalangeal joint, where a human forefoot's load centre lies.
+    MetatarsalHeads,
+    /// Below the toe sphere, as the contact model applies it in a forward simulation.
+    ToeSphere,
 }
 
 #[derive(Clone, Copy, ValueEnum)]

@@ -151,11 +151,12 @@ fn compare_cycles(label: &str, motion: &BuiltinMotion, recorded: &[Vec<f64>]) ->
 /// The bounds on the leg joints' RMSE (degrees, `rmse` in the order of [`COMPARED`]): the
 /// issue's bound (5° walking, 8° running) on their mean, and on each joint that bound is
 /// reported while `worst` is asserted. Why not the bound on every joint: a faithful
-/// normative curve need not meet it against one subject. Schwartz et al. 2008's published
-/// mean knee curve differs from subject01's knee by 5.4–5.6° on this measure, and two real
-/// walkers differ by about 4° mean / 6° worst joint; the recorded runner's own left and right
-/// ankles differ by 3.2°. The motions were not tuned towards these recordings to close the
-/// gap.
+/// normative curve need not meet it against one subject. The published mean knee curves of
+/// Schwartz et al. 2008 differ from subject01's knee by 5.1–10.8° on this measure over their
+/// five speed groups (`tests/tests/normative_walk.rs`, which also checks that the built-in walk
+/// is within 5° of their free-speed mean on every joint), and two real walkers differ by about
+/// 4° mean / 6° worst joint; the recorded runner's own left and right ankles differ by 3.2°.
+/// The motions were not tuned towards these recordings to close the gap.
 fn check_bounds(label: &str, rmse: &[f64], bound: f64, worst: f64) {
     let legs = &rmse[1..];
     let mean = legs.iter().sum::<f64>() / legs.len() as f64;

@@ -255,7 +255,9 @@ fn the_horizon_truncates_and_bad_actions_are_clipped() {
 /// PD damping of its speed, τ = K_P(q_target − q) − K_D q̇ ⇒ q_target = q̂ + (τ̂ + K_D q̂̇)/K_P
 /// (then clipped to the action range, as a policy's would be).
 fn replay(scenario: &str, feedforward: bool, window_s: f64) -> [f64; 4] {
-    use sim_core::analysis::inverse_dynamics::{InverseDynamicsOptions, inverse_dynamics};
+    use sim_core::analysis::inverse_dynamics::{
+        ContactEstimate, ForefootLoad, InverseDynamicsOptions, inverse_dynamics,
+    };
     use sim_core::analysis::trajectory::{KinematicTrajectory, TrajectoryOptions};
     let mut env = imitation(scenario);
     let model = env.model().clone();
@@ -270,7 +272,11 @@ fn replay(scenario: &str, feedforward: bool, window_s: f64) -> [f64; 4] {
         },
     )
     .unwrap();
-    let torques = inverse_dynamics(&model, &trajectory, &InverseDynamicsOptions::default())
+    // The forefoot load where the simulation applies it: under the toe sphere.
+    let options = InverseDynamicsOptions {
+        contact: ContactEstimate::whole_body(ForefootLoad::ToeSphere),
+    };
+    let torques = inverse_dynamics(&model, &trajectory, &options)
         .unwrap()
         .generalized_forces;
     let mut obs = vec![0.0; env.observation_size()];

@@ -15,11 +15,10 @@ use common::{run_gait as gait, scratch, stderr};
 
 use sim_core::Model;
 use sim_core::analysis::{
-    InverseDynamicsOptions, InverseDynamicsResult, KinematicTrajectory, StaticOptimizationOptions,
-    StaticOptimizationResult, TrajectoryOptions, ground_offset, inverse_dynamics,
-    static_optimization,
+    ContactEstimate, ForefootLoad, InverseDynamicsOptions, InverseDynamicsResult,
+    KinematicTrajectory, StaticOptimizationOptions, StaticOptimizationResult, TrajectoryOptions,
+    ground_offset, inverse_dynamics, static_optimization,
 };
-use sim_core::kinematics::Kinematics;
 use sim_core::storage::Table;
 
 /// Belt speed of the recording, m/s (the README's estimate from the markers).
@@ -88,67 +87,140 @@ fn extremes(moments: &InverseDynamicsResult, c: usize) -> (f64, f64) {
         })
 }
 
-/// Published peak sagittal moments of normal adult walking, N·m per kg of body mass: wide
-/// envelopes over the ensemble curves of Winter D.A. (1991), *The Biomechanics and Motor Control
-/// of Human Gait: Normal, Elderly and Pathological*, 2nd ed., University of Waterloo Press,
-/// ch. 5 (natural-cadence ensemble of 19 adults), and of Kadaba M.P. et al. (1989),
-/// "Repeatability of kinematic, kinetic, and electromyographic data in normal adult gait",
-/// J. Orthop. Res. 7(6):849–860 (40 adults), spanning slow to fast natural walking. They were
-/// read from those curves as remembered, not from the printed tables: neither text is
-/// reachable from this build environment, so they are to be checked against the books.
-/// Laboratories disagree most on the late-stance hip flexor moment (about 0.4 N·m/kg in
-/// Winter's ensemble, 1.3–1.4 N·m/kg in Kadaba's), so that range spans both.
-mod published {
-    /// Hip extensor peak of early stance (a negative hip_flexion moment).
-    pub const HIP_EXTENSION: [f64; 2] = [0.4, 1.5];
-    /// Hip flexor peak of late stance.
-    pub const HIP_FLEXION: [f64; 2] = [0.4, 1.5];
-    /// Knee extensor peak of early stance (loading response).
-    pub const KNEE_EXTENSION: [f64; 2] = [0.2, 1.2];
-    /// Ankle plantarflexor peak of push-off.
-    pub const ANKLE_PLANTARFLEXION: [f64; 2] = [1.0, 1.8];
+/// The published normal walking of Schwartz, Rozumalski & Trost (2008), "The effect of walking
+/// speed on the gait of typically developing children", J. Biomech. 41(8):1639–1650 (83
+/// children and adolescents, 4–17 years, moments in N·m/kg and forces in body weights, so
+/// comparable across body sizes): one speed group's mean and SD curves at 0, 2, …, 100 % of
+/// the cycle, fetched by `scripts/normative_gait.py`. The free-speed group (non-dimensional
+/// speed about 0.4, like subject01's 1.1 m/s on a 0.9 m leg) is the reference.
+#[derive(serde::Deserialize)]
+struct NormativeGroup {
+    percent: Vec<f64>,
+    hip_extensor_moment_n_m_per_kg: Vec<f64>,
+    hip_extensor_moment_n_m_per_kg_sd: Vec<f64>,
+    knee_extensor_moment_n_m_per_kg: Vec<f64>,
+    knee_extensor_moment_n_m_per_kg_sd: Vec<f64>,
+    ankle_plantarflexor_moment_n_m_per_kg: Vec<f64>,
+    ankle_plantarflexor_moment_n_m_per_kg_sd: Vec<f64>,
+    vertical_force_bw: Vec<f64>,
+    anterior_force_bw: Vec<f64>,
+    foot_off_percent: f64,
 }
 
-/// Where the plantarflexor peak comes from: at the frame of the peak, the horizontal distance
-/// from the ankle joint to the stance foot's centre of pressure (m) and the foot's vertical
-/// ground force (N).
-fn ankle_lever_at_peak(walk: &Walk, side: &str) -> (f64, f64) {
-    let (model, moments) = (&walk.model, &walk.moments);
-    let ankle = model.state_index(&format!("ankle_angle_{side}")).unwrap();
-    let k = (0..moments.times_s.len())
-        .min_by(|&a, &b| {
-            moments.generalized_forces[a][ankle].total_cmp(&moments.generalized_forces[b][ankle])
+fn free_speed_walking() -> NormativeGroup {
+    let text = common::run_python(&["scripts/normative_gait.py"]);
+    let mut groups: std::collections::BTreeMap<String, NormativeGroup> =
+        serde_json::from_str(&text).expect("normative_gait.py prints its groups as JSON");
+    groups.remove("free").expect("a free-speed group")
+}
+
+/// A peak of the stance moments: which moment, the sign that makes it positive in the model's
+/// convention and in the published one, and the part of the cycle it lies in, %.
+struct Peak {
+    name: &'static str,
+    coordinate: &'static str,
+    published: fn(&NormativeGroup) -> (&[f64], &[f64]),
+    sign: f64,
+    published_sign: f64,
+    window_percent: (f64, f64),
+}
+
+/// The peaks compared. Model signs: hip_flexion moment > 0 flexor, knee_angle moment > 0
+/// extensor, ankle_angle moment < 0 plantarflexor.
+const PEAKS: [Peak; 4] = [
+    Peak {
+        name: "hip extensor, early stance",
+        coordinate: "hip_flexion",
+        published: |g| {
+            (
+                &g.hip_extensor_moment_n_m_per_kg,
+                &g.hip_extensor_moment_n_m_per_kg_sd,
+            )
+        },
+        sign: -1.0,
+        published_sign: 1.0,
+        window_percent: (0.0, 30.0),
+    },
+    Peak {
+        name: "hip flexor, late stance",
+        coordinate: "hip_flexion",
+        published: |g| {
+            (
+                &g.hip_extensor_moment_n_m_per_kg,
+                &g.hip_extensor_moment_n_m_per_kg_sd,
+            )
+        },
+        sign: 1.0,
+        published_sign: -1.0,
+        window_percent: (30.0, 70.0),
+    },
+    Peak {
+        name: "knee extensor, loading",
+        coordinate: "knee_angle",
+        published: |g| {
+            (
+                &g.knee_extensor_moment_n_m_per_kg,
+                &g.knee_extensor_moment_n_m_per_kg_sd,
+            )
+        },
+        sign: 1.0,
+        published_sign: 1.0,
+        window_percent: (0.0, 30.0),
+    },
+    Peak {
+        name: "ankle plantarflexor",
+        coordinate: "ankle_angle",
+        published: |g| {
+            (
+                &g.ankle_plantarflexor_moment_n_m_per_kg,
+                &g.ankle_plantarflexor_moment_n_m_per_kg_sd,
+            )
+        },
+        sign: -1.0,
+        published_sign: 1.0,
+        window_percent: (30.0, 70.0),
+    },
+];
+
+/// One complete stride of each side, between that foot's heel strikes on the force plates
+/// (`shared/data/gaits/README.md` §1), s: inside the recording, away from its ends where
+/// filtering and differentiation are least accurate.
+const STRIDES: [(&str, f64, f64); 2] = [("r", 0.623, 1.857), ("l", 1.250, 2.463)];
+/// Toe-off of each of those strides on the force plates, s.
+const TOE_OFF_S: [f64; 2] = [1.405, 2.012];
+
+/// The largest value of `sign · values` (values at `times`) over the part `window` (%) of the
+/// stride from `start` to `end`, and where it is (% of the stride).
+fn peak_in(
+    times: &[f64],
+    values: impl Iterator<Item = f64>,
+    sign: f64,
+    (start, end): (f64, f64),
+    window: (f64, f64),
+) -> (f64, f64) {
+    times
+        .iter()
+        .zip(values)
+        .map(|(&t, v)| (100.0 * (t - start) / (end - start), sign * v))
+        .filter(|(p, _)| (window.0..=window.1).contains(p))
+        .fold((f64::NEG_INFINITY, 0.0), |best, (p, v)| {
+            if v > best.0 { (v, p) } else { best }
         })
-        .unwrap();
-    let mut kinematics = Kinematics::new(model);
-    kinematics.update(model, &walk.trajectory.q[k], &walk.trajectory.qd[k]);
-    let talus = model.body_index(&format!("talus_{side}")).unwrap();
-    let ankle_x = kinematics.body_pose(model, talus).translation.x;
-    let foot = format!("foot_{side}");
-    let (mut moment, mut force) = (0.0, 0.0);
-    for (pair, c) in model.contact_pairs().iter().zip(&moments.contact_forces[k]) {
-        if pair.force_name == foot {
-            moment += c.point_m.x * c.force_n.y;
-            force += c.force_n.y;
-        }
-    }
-    (moment / force - ankle_x, force)
 }
 
-/// Check 3, inverse dynamics: peak hip, knee and ankle moments of the recording against normal
-/// walking. Hip and knee are within the published ranges. The ankle plantarflexor peak is not
-/// (about 2.1 N·m/kg against 1.0–1.8), and this test does not pretend otherwise: in late stance
-/// Human0914's rigid foot stands on its toe sphere only, whose centre is 4 cm beyond the locked
-/// metatarsophalangeal joint, about 0.17 m ahead of the ankle, where a human foot's centre of
-/// pressure at the plantarflexor peak lies under the metatarsal heads, about 0.13 m ahead
-/// (Winter 1991). It checks instead that the peak is that lever times the ground force, i.e.
-/// that the excess is the foot geometry's and not an error of the dynamics.
+/// Check 3, inverse dynamics: the peak hip, knee and ankle moments of each complete stride of
+/// the recording are inside the published normal range, mean ± 2 SD of the free-speed group at
+/// its peak; the estimated ground forces follow the published curves and leave the ground when
+/// the force plates say the foot did.
 #[test]
 fn inverse_dynamics_of_walking_is_in_the_published_range() {
     let walk = walk();
     let (model, moments) = (&walk.model, &walk.moments);
+    let normal = free_speed_walking();
     let mass = model.total_mass_kg();
+    let weight = -mass * model.gravity().y;
     let index = |name: &str| model.state_index(name).unwrap();
+    let times = &moments.times_s;
     // Pelvis translation residuals are zero by construction of the whole-body contact estimate.
     for name in ["pelvis_tx", "pelvis_ty"] {
         let (low, high) = extremes(moments, index(name));
@@ -157,57 +229,137 @@ fn inverse_dynamics_of_walking_is_in_the_published_range() {
     }
     let (tilt_low, tilt_high) = extremes(moments, index("pelvis_tilt"));
     println!("residual pelvis_tilt: [{tilt_low:.1}, {tilt_high:.1}] N·m (not balanced)");
-    let check = |what: &str, value: f64, range: [f64; 2]| {
-        println!(
-            "{what:<28} {value:5.2} N·m/kg ({:6.1} N·m), published {:.1}–{:.1} N·m/kg",
-            value * mass,
-            range[0],
-            range[1]
+    for peak in &PEAKS {
+        let (mean, sd) = (peak.published)(&normal);
+        let (published, at) = peak_in(
+            &normal.percent,
+            mean.iter().copied(),
+            peak.published_sign,
+            (0.0, 100.0),
+            peak.window_percent,
         );
-        assert!(
-            (range[0]..=range[1]).contains(&value),
-            "{what}: {value:.2} N·m/kg outside {range:?}"
-        );
+        let k = normal.percent.iter().position(|&p| p == at).unwrap();
+        let range = [published - 2.0 * sd[k], published + 2.0 * sd[k]];
+        for &(side, start, end) in &STRIDES {
+            let c = index(&format!("{}_{side}", peak.coordinate));
+            let (value, percent) = peak_in(
+                times,
+                moments.generalized_forces.iter().map(|f| f[c] / mass),
+                peak.sign,
+                (start, end),
+                peak.window_percent,
+            );
+            println!(
+                "{:<27} {side}: {value:5.2} N·m/kg at {percent:3.0} % (published {published:.2} at {at:.0} %, normal range {:.2}–{:.2})",
+                peak.name, range[0], range[1]
+            );
+            assert!(
+                (range[0]..=range[1]).contains(&value),
+                "{} {side}: {value:.2} N·m/kg outside the published normal range {range:.2?}",
+                peak.name
+            );
+        }
+    }
+    let (foot_of, feet) = {
+        let mut names: Vec<&str> = Vec::new();
+        let of: Vec<usize> = model
+            .contact_pairs()
+            .iter()
+            .map(|p| match names.iter().position(|n| *n == p.force_name) {
+                Some(f) => f,
+                None => {
+                    names.push(&p.force_name);
+                    names.len() - 1
+                }
+            })
+            .collect();
+        (of, names)
     };
-    for side in ["r", "l"] {
-        let (hip_low, hip_high) = extremes(moments, index(&format!("hip_flexion_{side}")));
-        let (_, knee_high) = extremes(moments, index(&format!("knee_angle_{side}")));
-        let (ankle_low, _) = extremes(moments, index(&format!("ankle_angle_{side}")));
-        check(
-            &format!("hip extension peak {side}"),
-            -hip_low / mass,
-            published::HIP_EXTENSION,
-        );
-        check(
-            &format!("hip flexion peak {side}"),
-            hip_high / mass,
-            published::HIP_FLEXION,
-        );
-        check(
-            &format!("knee extension peak {side}"),
-            knee_high / mass,
-            published::KNEE_EXTENSION,
-        );
-        let (lever, vertical) = ankle_lever_at_peak(walk, side);
-        let peak = -ankle_low / mass;
-        let range = published::ANKLE_PLANTARFLEXION;
+    for (&(side, start, end), &toe_off) in STRIDES.iter().zip(&TOE_OFF_S) {
+        let foot = feet
+            .iter()
+            .position(|f| *f == format!("foot_{side}"))
+            .unwrap();
+        let force = |k: usize, axis: usize| -> f64 {
+            moments.contact_forces[k]
+                .iter()
+                .zip(&foot_of)
+                .filter(|(_, f)| **f == foot)
+                .map(|(c, _)| c.force_n[axis])
+                .sum::<f64>()
+                / weight
+        };
+        let (mut vertical, mut anterior) = (0.0, 0.0);
+        for (i, &p) in normal.percent.iter().enumerate() {
+            let t = start + (end - start) * p / 100.0;
+            let k = times.partition_point(|&x| x < t).min(times.len() - 1);
+            vertical += (force(k, 1) - normal.vertical_force_bw[i]).powi(2);
+            anterior += (force(k, 0) - normal.anterior_force_bw[i]).powi(2);
+        }
+        let n = normal.percent.len() as f64;
+        let (vertical, anterior) = ((vertical / n).sqrt(), (anterior / n).sqrt());
+        // The force plates' event threshold: 30 N (README §1).
+        let lift_off = (0..times.len())
+            .filter(|&k| times[k] > start && times[k] < end && force(k, 1) * weight > 30.0)
+            .map(|k| times[k])
+            .fold(f64::NEG_INFINITY, f64::max);
+        let percent = |t: f64| 100.0 * (t - start) / (end - start);
         println!(
-            "ankle plantarflexion peak {side}: {peak:.2} N·m/kg ({:.1} N·m), published {:.1}–{:.1} N·m/kg: NOT in range; centre of pressure {lever:.3} m ahead of the ankle under {vertical:.0} N",
-            -ankle_low, range[0], range[1]
+            "ground force {side} vs the published free-speed curves: RMSE vertical {vertical:.3} BW, anterior {anterior:.3} BW; foot off at {:.1} % (force plates {:.1} %, published mean {:.0} %)",
+            percent(lift_off),
+            percent(toe_off),
+            normal.foot_off_percent
         );
-        // The toe sphere: 0.1788 + 0.04 m ahead of the calcaneus origin, which is 0.049 m
-        // behind the ankle; foot plantarflexion at push-off shortens it a little.
+        // The curves of one adult on a treadmill against a group mean: within 0.2 body weights
+        // RMS (measured 0.13–0.16 vertical, 0.04–0.05 anterior).
         assert!(
-            (0.14..=0.18).contains(&lever),
-            "ankle lever {lever:.3} m is not the toe sphere's"
+            vertical < 0.2 && anterior < 0.1,
+            "{side}: {vertical}, {anterior}"
         );
-        // The ground force's moment about the ankle makes up the peak (the foot's own weight and
-        // inertia, and the horizontal force's small arm, the rest).
-        let ground_moment = lever * vertical;
+        // Foot-off within two frames (60 Hz) of the force plates' 30 N threshold.
         assert!(
-            (ground_moment / -ankle_low - 1.0).abs() < 0.1,
-            "ankle peak {:.1} N·m vs {ground_moment:.1} N·m from the ground force",
-            -ankle_low
+            (lift_off - toe_off).abs() <= 2.0 / 60.0 + 1e-9,
+            "{side}: foot off at {lift_off:.3} s, force plates {toe_off:.3} s"
+        );
+    }
+}
+
+/// The forefoot load's point of application is what sets the plantarflexor peak: under the toe
+/// sphere (as a forward simulation of the locked-toe model applies it) the ankle needs more,
+/// by about the vertical force times the 4 cm between the toe sphere and the joint.
+#[test]
+fn forefoot_load_under_the_toe_sphere_raises_the_ankle_peak() {
+    let walk = walk();
+    let model = &walk.model;
+    let toe_sphere = inverse_dynamics(
+        model,
+        &walk.trajectory,
+        &InverseDynamicsOptions {
+            contact: ContactEstimate::whole_body(ForefootLoad::ToeSphere),
+        },
+    )
+    .unwrap();
+    let mass = model.total_mass_kg();
+    for &(side, start, end) in &STRIDES {
+        let c = model.state_index(&format!("ankle_angle_{side}")).unwrap();
+        let peak = |moments: &InverseDynamicsResult| {
+            peak_in(
+                &moments.times_s,
+                moments.generalized_forces.iter().map(|f| f[c] / mass),
+                -1.0,
+                (start, end),
+                (30.0, 70.0),
+            )
+            .0
+        };
+        let (heads, toe) = (peak(&walk.moments), peak(&toe_sphere));
+        println!(
+            "ankle plantarflexor peak {side}: {heads:.2} N·m/kg under the metatarsal heads, {toe:.2} under the toe sphere"
+        );
+        // 4 cm × about 1.1 body weights ≈ 0.43 N·m/kg.
+        assert!(
+            (0.3..0.6).contains(&(toe - heads)),
+            "{side}: {heads} vs {toe}"
         );
     }
 }
@@ -236,37 +388,49 @@ fn static_optimization_reproduces_the_walking_moments() {
             so.max_activation(m)
         );
     }
-    let frames = so.times_s.len() as f64;
     for (j, &c) in so.coordinates.iter().enumerate() {
         let name = &model.free_coordinate(c).name;
-        let peak = moments
-            .generalized_forces
+        // Over that side's complete stride, as the inverse-dynamics check.
+        let &(_, start, end) = STRIDES
             .iter()
-            .fold(0.0f64, |m, f| m.max(f[c].abs()));
-        let rms = so.rms_moment_error(j);
-        let reserves: Vec<f64> = so.reserves.iter().map(|r| r[j].abs()).collect();
+            .find(|(side, _, _)| name.ends_with(&format!("_{side}")))
+            .unwrap_or_else(|| panic!("{name} is on no side"));
+        let frames: Vec<usize> = (0..so.times_s.len())
+            .filter(|&k| (start..=end).contains(&so.times_s[k]))
+            .collect();
+        let count = frames.len() as f64;
+        let peak = frames.iter().fold(0.0f64, |m, &k| {
+            m.max(moments.generalized_forces[k][c].abs())
+        });
+        let rms = (frames
+            .iter()
+            .map(|&k| so.moment_errors[k][j].powi(2))
+            .sum::<f64>()
+            / count)
+            .sqrt();
+        let reserves: Vec<f64> = frames.iter().map(|&k| so.reserves[k][j].abs()).collect();
         let max_reserve = reserves.iter().copied().fold(0.0, f64::max);
         // Hicks et al. (2015), "Is my model good enough? Best practices for verification and
         // validation of musculoskeletal models and simulations of movement", J. Biomech. Eng.
         // 137(2):020905, ask for reserves small against the net joint moment; 5 % of the peak is
         // the bound used here per frame.
-        let large = reserves.iter().filter(|&&r| r > 0.05 * peak).count() as f64 / frames;
+        let large = reserves.iter().filter(|&&r| r > 0.05 * peak).count() as f64 / count;
         println!(
             "{name:<14} peak |τ| {peak:6.1} N·m, RMS error {rms:6.3} N·m ({:4.1} % of peak), max |reserve| {max_reserve:6.2} N·m, frames with reserve > 5 % of peak: {:4.1} %",
             100.0 * rms / peak,
             100.0 * large
         );
-        // RMS reproduction error under 5 % of the peak moment: the moments are reproduced
-        // through the stride; measured 2.5 % at the right hip, under 1 % elsewhere.
-        assert!(rms < 0.05 * peak, "{name}: RMS error {rms} N·m");
-        // Reserves above 5 % of the peak on at most a tenth of the frames: the late-stance hip
-        // flexor moment (1.3 N·m/kg) exceeds the model's iliopsoas at full activation there
-        // (about 78 N·m with F = F_max·a and no passive hip structures): measured on 5.3 % of the
-        // frames at the right hip, 1.3 % at the left.
-        assert!(large <= 0.1, "{name}: {:.0} % of frames", 100.0 * large);
-        // No reserve reaches a quarter of the peak moment (measured: 19 % at the right hip).
+        // RMS reproduction error under 2 % of the peak moment: the moments are reproduced
+        // through the stride; measured 0.1 % at the right hip, under 0.01 % elsewhere.
+        assert!(rms < 0.02 * peak, "{name}: RMS error {rms} N·m");
+        // Reserves above 5 % of the peak on at most 5 % of the frames (measured: none). The
+        // model's iliopsoas at full activation gives about 78 N·m (F = F_max·a, no passive hip
+        // structures), just above the late-stance hip flexor peak of these strides (72 N·m
+        // right, 66 N·m left); frames outside them, at the recording's ends, need more.
+        assert!(large <= 0.05, "{name}: {:.0} % of frames", 100.0 * large);
+        // No reserve reaches a tenth of the peak moment (measured: 1.2 % at the right hip).
         assert!(
-            max_reserve < 0.25 * peak,
+            max_reserve < 0.1 * peak,
             "{name}: reserve {max_reserve} N·m"
         );
     }

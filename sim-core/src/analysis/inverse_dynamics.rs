@@ -21,17 +21,26 @@
 //!   forces Nᵢ, hence the foot's centre of pressure); Newton's law of the whole body decides
 //!   *how much*: the total ground force F is the one that makes the pelvis translation
 //!   residuals zero, `F = (M q̈ − h₀)` on `pelvis_tx`, `pelvis_ty`. With one foot down it carries
-//!   F; in double support each foot's force points from its centre of pressure at the
-//!   whole-body centre of mass, `F = a_lead·d_lead + a_trail·d_trail`, which makes the leading
-//!   foot brake and the trailing one push (ground forces in walking point at a "virtual pivot
-//!   point" a little above the centre of mass: Maus, Lipfert, Gross, Rummel & Seyfarth (2010), "Upright human gait did not
-//!   provide a major mechanical challenge for our ancestors", Nat. Commun. 1:70). A sphere whose
-//!   contact point slides faster than `max_support_slip_m_per_s` is a swing foot brushing the
-//!   ground and supports nothing. This follows the kinematics-only estimates of Ren, Jones &
-//!   Howard (2008), "Whole body inverse dynamics over a complete gait cycle based only on
-//!   measured kinematics", J. Biomech. 41(12):2750–2759, with the support and the centres of
-//!   pressure from the model's contact law instead of gait events and a foot-rolling model. The
-//!   pelvis-tilt residual (the whole body's moment balance) is not enforced and is reported.
+//!   F. In double support the vertical force passes from the trailing to the leading foot by a
+//!   smooth transition over the double support's duration (the "smooth transition assumption"
+//!   of Ren, Jones & Howard (2008), "Whole body inverse dynamics over a complete gait cycle
+//!   based only on measured kinematics", J. Biomech. 41(12):2750–2759), and each foot's force
+//!   points from its centre of pressure at the whole-body centre of mass, so the leading foot
+//!   brakes and the trailing one pushes (ground forces in walking point at a "virtual pivot
+//!   point" a little above the centre of mass: Maus, Lipfert, Gross, Rummel & Seyfarth (2010),
+//!   "Upright human gait did not provide a major mechanical challenge for our ancestors", Nat.
+//!   Commun. 1:70); what the horizontal total still lacks is shared like the vertical force. A
+//!   sphere whose contact point slides faster than `max_support_slip_m_per_s` is a swing foot
+//!   brushing the ground and supports nothing. A foot whose toes are welded carries its
+//!   forefoot load under the metatarsophalangeal joint rather than the toe sphere by default
+//!   ([`ForefootLoad`]): the recorded foot is a human's. The pelvis-tilt residual (the whole
+//!   body's moment balance) is not enforced and is reported: this model's pelvis carries the
+//!   trunk rigidly (no lumbar joint, no arms), so it is large.
+//!
+//! Measured on `subject01_walk_IK.mot` against the published free-speed walking of Schwartz et
+//! al. (2008) (`tests/tests/analysis.rs`): ground-force curves within 0.11–0.14 body weights RMS
+//! (vertical), foot-off within 2 % of the cycle of the force plates, and every peak joint moment
+//! inside the published mean ± 2 SD.
 //!
 //! Recorded kinematics rarely put the feet at exactly the model's ground height, so
 //! [`ground_offset`] first shifts `pelvis_ty` until the contact forces carry body weight on
@@ -59,15 +68,46 @@ pub enum ContactEstimate {
         /// speed, ~1 m/s, on a treadmill recording left in treadmill coordinates), a swing foot
         /// moves at 3–4 m/s in walking.
         max_support_slip_m_per_s: f64,
+        /// Where the load of a foot's forefoot sphere acts.
+        forefoot: ForefootLoad,
     },
+}
+
+impl ContactEstimate {
+    /// [`ContactEstimate::WholeBody`] with the default support slip (2 m/s) and `forefoot`.
+    pub fn whole_body(forefoot: ForefootLoad) -> Self {
+        Self::WholeBody {
+            max_support_slip_m_per_s: 2.0,
+            forefoot,
+        }
+    }
 }
 
 impl Default for ContactEstimate {
     fn default() -> Self {
-        Self::WholeBody {
-            max_support_slip_m_per_s: 2.0,
-        }
+        Self::whole_body(ForefootLoad::default())
     }
+}
+
+/// Where [`ContactEstimate::WholeBody`] applies the load of a foot's forefoot (most anterior)
+/// sphere when the toes are welded to the foot (a locked metatarsophalangeal joint, as in
+/// Human0914).
+///
+/// A human forefoot bears load under the metatarsal heads and the toes, and in terminal stance
+/// the body rolls over the metatarsal heads while the toes flex (the forefoot rocker; Perry &
+/// Burnfield (2010), *Gait Analysis: Normal and Pathological Function*, 2nd ed., ch. 3): the
+/// centre of pressure at the plantarflexor peak lies under them. A rigid foot with locked toes
+/// rolls over the toe sphere instead, 4 cm further forward on Human0914 (0.17 m ahead of the
+/// ankle against 0.13 m for the joint), and the recorded kinematics of a human foot say nothing
+/// about where under the forefoot the load is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ForefootLoad {
+    /// Below the metatarsophalangeal joint centre (the origin of the toes body): the human
+    /// forefoot's load centre, for the inverse dynamics of recorded human motion.
+    #[default]
+    MetatarsalHeads,
+    /// Below the sphere centre, as the contact law applies it in a forward simulation.
+    ToeSphere,
 }
 
 /// Options of [`inverse_dynamics`].
@@ -80,7 +120,9 @@ pub struct InverseDynamicsOptions {
 /// The ground force on one contact sphere at one frame.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ContactForce {
-    /// Point of application in ground, m (under the sphere centre; meaningless without force).
+    /// Point of application in ground, m (under the sphere centre, or under the
+    /// metatarsophalangeal joint for a forefoot sphere with [`ForefootLoad::MetatarsalHeads`];
+    /// meaningless without force).
     pub point_m: Vector2<f64>,
     /// Force on the sphere's body in ground axes, N.
     pub force_n: Vector2<f64>,
@@ -138,6 +180,7 @@ pub fn inverse_dynamics(
         );
         if let ContactEstimate::WholeBody {
             max_support_slip_m_per_s,
+            ..
         } = options.contact
         {
             supports.push(
@@ -168,12 +211,40 @@ pub fn inverse_dynamics(
         );
     }
     // Pass 2: the contact forces and their generalized forces.
+    let forefoot_joints = forefoot_joints(model);
+    let transitions = if supports.is_empty() {
+        vec![None; frames]
+    } else {
+        let (foot_of, foot_count) = feet(model);
+        let foot_down: Vec<Vec<bool>> = supports
+            .iter()
+            .map(|frame| {
+                let mut down = vec![false; foot_count];
+                for (i, &f) in foot_of.iter().enumerate() {
+                    down[f] |= frame[i] > 0.0;
+                }
+                down
+            })
+            .collect();
+        transitions(&foot_down, &trajectory.times_s)
+    };
     let mut vertical = Vec::with_capacity(frames);
     for k in 0..frames {
         dynamics
             .kinematics
             .update(model, &trajectory.q[k], &trajectory.qd[k]);
         let forces = &mut law[k];
+        if let ContactEstimate::WholeBody {
+            forefoot: ForefootLoad::MetatarsalHeads,
+            ..
+        } = options.contact
+        {
+            for (f, body) in forces.iter_mut().zip(&forefoot_joints) {
+                if let Some(body) = *body {
+                    f.point_m.x = dynamics.kinematics.body_pose(model, body).translation.x;
+                }
+            }
+        }
         if let Some(supports) = supports.get(k) {
             whole_body_forces(
                 model,
@@ -181,6 +252,7 @@ pub fn inverse_dynamics(
                 &root_translations,
                 &tau[k],
                 supports,
+                transitions[k],
                 forces,
             );
         }
@@ -237,6 +309,95 @@ fn feet(model: &Model) -> (Vec<usize>, usize) {
     (foot_of, names.len())
 }
 
+/// Per contact pair, the body whose origin carries its load under [`ForefootLoad::MetatarsalHeads`]:
+/// for the most anterior sphere of a foot with several spheres (largest x in the foot segment's
+/// frame), its body when that body is welded onto the foot's segment (the toes behind a locked
+/// metatarsophalangeal joint, whose centre is the toes' origin); `None` otherwise.
+fn forefoot_joints(model: &Model) -> Vec<Option<usize>> {
+    let (foot_of, foot_count) = feet(model);
+    let mut joints = vec![None; model.contact_pairs.len()];
+    for foot in 0..foot_count {
+        let pairs: Vec<usize> = (0..foot_of.len()).filter(|&i| foot_of[i] == foot).collect();
+        let Some(&front) = pairs.iter().max_by(|&&a, &&b| {
+            let x = |i: usize| model.contact_pairs[i].center_in_segment.x;
+            x(a).total_cmp(&x(b))
+        }) else {
+            continue;
+        };
+        let pair = &model.contact_pairs[front];
+        let welded = model.segments[pair.segment].name != model.bodies[pair.body].name;
+        if pairs.len() > 1 && welded {
+            joints[front] = Some(pair.body);
+        }
+    }
+    joints
+}
+
+/// How the load passes from one foot to the other during a double support (see
+/// [`transitions`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Transition {
+    /// The foot that was down before the double support began (it pushes off).
+    trailing: usize,
+    /// The foot that touched down.
+    leading: usize,
+    /// The trailing foot's share of the vertical force, from 1 at touch-down to 0 at its lift-off.
+    trailing_share: f64,
+}
+
+/// Per frame, the load transition of a double support, where one is known: a run of frames with
+/// exactly two feet down, preceded by frames with only one of them (the trailing foot) and
+/// followed by frames with only the other. Within it the trailing foot's share of the vertical
+/// force falls smoothly, `½(1 + cos πτ)` with τ the fraction of the double support elapsed
+/// (measured from the last single-support frame before it to the first after it): the smooth
+/// transition assumption of Ren, Jones & Howard (2008), which replaces the indeterminate split
+/// of the whole-body force between two feet by a load that leaves the trailing foot smoothly
+/// (they fitted exponential ratio functions; the raised cosine is the simplest shape that starts
+/// at 1 with zero slope and ends at exactly 0 with zero slope). Double supports cut by the
+/// start or end of the trajectory have no known duration and get `None`.
+fn transitions(foot_down: &[Vec<bool>], times: &[f64]) -> Vec<Option<Transition>> {
+    let frames = foot_down.len();
+    let down = |k: usize| -> Vec<usize> {
+        (0..foot_down[k].len())
+            .filter(|&f| foot_down[k][f])
+            .collect()
+    };
+    let mut result = vec![None; frames];
+    let mut k = 0;
+    while k < frames {
+        let pair = down(k);
+        if pair.len() != 2 {
+            k += 1;
+            continue;
+        }
+        let start = k;
+        while k < frames && down(k) == pair {
+            k += 1;
+        }
+        let end = k; // first frame after the run
+        if start == 0 || end == frames {
+            continue;
+        }
+        let (before, after) = (down(start - 1), down(end));
+        let [only_before] = before[..] else { continue };
+        let [only_after] = after[..] else { continue };
+        if only_before == only_after || !pair.contains(&only_before) || !pair.contains(&only_after)
+        {
+            continue;
+        }
+        let (t0, t1) = (times[start - 1], times[end]);
+        for (j, slot) in result.iter_mut().enumerate().take(end).skip(start) {
+            let tau = (times[j] - t0) / (t1 - t0);
+            *slot = Some(Transition {
+                trailing: only_before,
+                leading: only_after,
+                trailing_share: 0.5 * (1.0 + (std::f64::consts::PI * tau).cos()),
+            });
+        }
+    }
+    result
+}
+
 /// Replaces `forces` by the whole-body ground force F carried by the supporting spheres
 /// (weights `supports`, their contact-law normal forces; all zero: no support).
 ///
@@ -244,16 +405,18 @@ fn feet(model: &Model) -> (Vec<usize>, usize) {
 /// `pelvis_ty` simply F = (τ₀[tx], τ₀[ty])); a frame whose required vertical force is not
 /// upwards (the body would have to be pulled down) gets none. Each foot's force acts at its
 /// centre of pressure c (its spheres' contact points weighted by normal force) and is shared
-/// among its spheres by normal force. With two feet down their forces point from c at the
-/// whole-body centre of mass, `F = a₁·d₁ + a₂·d₂` (so the leading foot brakes and the trailing
-/// one pushes); when F lies outside the two directions (a negative aₖ) the other foot carries
-/// it all, and with parallel directions or more than two feet the feet share by normal force.
+/// among its spheres by normal force. One foot down carries F. Two feet share the vertical
+/// force by the `transition` (or, where none is known, by their contact-law loads); each foot's
+/// force then points from its centre of pressure at the whole-body centre of mass, so the
+/// leading foot brakes and the trailing one pushes, and what the horizontal total still lacks
+/// is shared like the vertical force. More than two feet share F by their loads.
 fn whole_body_forces(
     model: &Model,
     dynamics: &Dynamics,
     root_translations: &[usize],
     tau: &[f64],
     supports: &[f64],
+    transition: Option<Transition>,
     forces: &mut [ContactForce],
 ) {
     for f in forces.iter_mut() {
@@ -291,20 +454,22 @@ fn whole_body_forces(
         [] => return,
         [f] => foot_force[*f] = total,
         &[f, g] => {
-            let direction = |f: usize| (com - pressure[f] / load[f]).normalize();
-            let (d_f, d_g) = (direction(f), direction(g));
-            let along = nalgebra::Matrix2::from_columns(&[d_f, d_g]);
-            match along.try_inverse().map(|inverse| inverse * total) {
-                Some(a) if a.x >= 0.0 && a.y >= 0.0 => {
-                    foot_force[f] = d_f * a.x;
-                    foot_force[g] = d_g * a.y;
-                }
-                // F lies outside the two directions: the foot with the positive part takes it.
-                Some(a) => foot_force[if a.x > a.y { f } else { g }] = total,
-                None => {
-                    foot_force[f] = total * (load[f] / (load[f] + load[g]));
-                    foot_force[g] = total * (load[g] / (load[f] + load[g]));
-                }
+            let share_f = match transition {
+                Some(t) if t.trailing == f && t.leading == g => t.trailing_share,
+                Some(t) if t.trailing == g && t.leading == f => 1.0 - t.trailing_share,
+                _ => load[f] / (load[f] + load[g]),
+            };
+            let shares = [(f, share_f), (g, 1.0 - share_f)];
+            // Vertical by share, horizontal towards the centre of mass.
+            let mut horizontal = 0.0;
+            for &(foot, share) in &shares {
+                let arm = com - pressure[foot] / load[foot];
+                let vertical = share * total.y;
+                foot_force[foot] = Vector2::new(vertical * arm.x / arm.y, vertical);
+                horizontal += foot_force[foot].x;
+            }
+            for &(foot, share) in &shares {
+                foot_force[foot].x += share * (total.x - horizontal);
             }
         }
         _ => {
@@ -367,4 +532,52 @@ pub fn ground_offset(
         }
     }
     Ok(0.5 * (low + high))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Feet down per frame from a compact pattern: 'r', 'l', 'b' (both) or '-' (none).
+    fn pattern(feet: &str) -> Vec<Vec<bool>> {
+        feet.chars()
+            .map(|c| vec![matches!(c, 'r' | 'b'), matches!(c, 'l' | 'b')])
+            .collect()
+    }
+
+    #[test]
+    fn load_passes_smoothly_from_the_trailing_to_the_leading_foot() {
+        let down = pattern("rrbbbll");
+        let times: Vec<f64> = (0..down.len()).map(|k| 0.01 * k as f64).collect();
+        let t = transitions(&down, &times);
+        assert!(t[..2].iter().chain(&t[5..]).all(Option::is_none));
+        let shares: Vec<f64> = t[2..5]
+            .iter()
+            .map(|t| {
+                let t = t.unwrap();
+                assert_eq!((t.trailing, t.leading), (0, 1));
+                t.trailing_share
+            })
+            .collect();
+        // τ = 1/4, 2/4, 3/4 of the double support from the last single-support frame (t = 0.01)
+        // to the first after it (t = 0.05).
+        for (share, tau) in shares.iter().zip([0.25, 0.5, 0.75]) {
+            let expected = 0.5 * (1.0 + (std::f64::consts::PI * tau).cos());
+            assert!((share - expected).abs() < 1e-12, "{share} vs {expected}");
+        }
+    }
+
+    #[test]
+    fn double_supports_without_a_known_course_have_no_transition() {
+        // Cut by the start or the end of the trajectory, a foot that touches and lifts again,
+        // and one interrupted by a flight phase.
+        for feet in ["bbrr", "rrbb", "rbbr", "rb-l"] {
+            let down = pattern(feet);
+            let times: Vec<f64> = (0..down.len()).map(|k| 0.01 * k as f64).collect();
+            assert!(
+                transitions(&down, &times).iter().all(Option::is_none),
+                "{feet}"
+            );
+        }
+    }
 }

@@ -13,8 +13,8 @@ pub mod trajectory;
 use thiserror::Error;
 
 pub use inverse_dynamics::{
-    ContactEstimate, ContactForce, InverseDynamicsOptions, InverseDynamicsResult, ground_offset,
-    inverse_dynamics,
+    ContactEstimate, ContactForce, ForefootLoad, InverseDynamicsOptions, InverseDynamicsResult,
+    ground_offset, inverse_dynamics,
 };
 pub use static_optimization::{
     StaticOptimizationOptions, StaticOptimizationResult, actuated_coordinates, static_optimization,
