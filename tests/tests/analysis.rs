@@ -91,8 +91,8 @@ fn extremes(moments: &InverseDynamicsResult, c: usize) -> (f64, f64) {
 /// speed on the gait of typically developing children", J. Biomech. 41(8):1639–1650 (83
 /// children and adolescents, 4–17 years, moments in N·m/kg and forces in body weights, so
 /// comparable across body sizes): one speed group's mean and SD curves at 0, 2, …, 100 % of
-/// the cycle, fetched by `scripts/normative_gait.py`. The free-speed group (non-dimensional
-/// speed about 0.4, like subject01's 1.1 m/s on a 0.9 m leg) is the reference.
+/// the cycle, fetched by `scripts/normative_gait.py`. The free-speed (self-selected) group is
+/// the reference, as subject01 walks at a comfortable 1.1 m/s.
 #[derive(serde::Deserialize)]
 struct NormativeGroup {
     percent: Vec<f64>,
