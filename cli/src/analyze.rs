@@ -33,6 +33,17 @@ fn analyse(args: &AnalysisArgs) -> anyhow::Result<Analysed> {
     {
         bail!("--treadmill-speed must be a number of m/s, got {v}");
     }
+    let window = (args.start.is_some() || args.end.is_some()).then(|| {
+        (
+            args.start.unwrap_or(f64::NEG_INFINITY),
+            args.end.unwrap_or(f64::INFINITY),
+        )
+    });
+    if let Some((start, end)) = window
+        && start.partial_cmp(&end) != Some(std::cmp::Ordering::Less)
+    {
+        bail!("--start {start} s must be before --end {end} s");
+    }
     let model = Model::load(&args.model)?;
     let path = &args.motion;
     if !path.exists() {
@@ -70,7 +81,13 @@ fn analyse(args: &AnalysisArgs) -> anyhow::Result<Analysed> {
         }),
         ContactArg::ContactLaw => ContactEstimate::ContactLaw,
     };
-    let moments = inverse_dynamics(&model, &trajectory, &InverseDynamicsOptions { contact })?;
+    let mut moments = inverse_dynamics(&model, &trajectory, &InverseDynamicsOptions { contact })?;
+    if let Some((start, end)) = window {
+        trajectory
+            .keep_window(start, end)
+            .with_context(|| format!("{}: --start/--end", path.display()))?;
+        moments.keep_window(start, end);
+    }
     let duration = trajectory.times_s[trajectory.len() - 1] - trajectory.times_s[0];
     eprintln!(
         "{}: {} frames, {:.3} s; pelvis_ty shifted by {:+.4} m to carry body weight on average",

@@ -229,6 +229,14 @@ struct AnalysisArgs {
     /// Treadmill belt speed, m/s: adds v·t to pelvis_tx so the stance feet stand still.
     #[arg(long)]
     treadmill_speed: Option<f64>,
+    /// First time analysed, s (default: the motion's first). The whole motion is filtered and
+    /// differentiated first, so a window of complete gait cycles (heel strike to heel strike)
+    /// avoids the recording's less accurate ends.
+    #[arg(long)]
+    start: Option<f64>,
+    /// Last time analysed, s (default: the motion's last).
+    #[arg(long)]
+    end: Option<f64>,
     /// Where the foot–ground forces come from.
     #[arg(long, value_enum, default_value_t = ContactArg::WholeBody)]
     contact: ContactArg,

@@ -484,6 +484,33 @@ fn cli_inverse_dynamics_writes_moments() {
     for (row, f) in table.rows.iter().zip(&walk.moments.generalized_forces) {
         assert!((row[column] - f[ankle]).abs() < 1e-6 * (1.0 + f[ankle].abs()));
     }
+    // A window (the right stride) reports the same frames of the whole motion's analysis.
+    let (_, start, end) = STRIDES[0];
+    let windowed = dir.join("stride.sto");
+    let output = gait(&[
+        "analyze",
+        "inverse-dynamics",
+        "--motion",
+        path_str(&motion),
+        "--out",
+        path_str(&windowed),
+        "--treadmill-speed",
+        "1.1",
+        "--start",
+        &start.to_string(),
+        "--end",
+        &end.to_string(),
+    ]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let table = Table::read(&windowed).unwrap();
+    let inside: Vec<usize> = (0..walk.moments.times_s.len())
+        .filter(|&k| (start..=end).contains(&walk.moments.times_s[k]))
+        .collect();
+    assert_eq!(table.rows.len(), inside.len());
+    for (row, &k) in table.rows.iter().zip(&inside) {
+        let f = walk.moments.generalized_forces[k][ankle];
+        assert!((row[column] - f).abs() < 1e-6 * (1.0 + f.abs()));
+    }
 }
 
 /// `gait analyze static-optimization` writes activations per muscle (and forces, reserves).
@@ -535,6 +562,25 @@ fn cli_analysis_errors_name_the_file_and_the_problem() {
             path_str(&out),
         ])
     };
+    let output = gait(&[
+        "analyze",
+        "inverse-dynamics",
+        "--motion",
+        path_str(&recording()),
+        "--out",
+        path_str(&out),
+        "--start",
+        "3",
+        "--end",
+        "4",
+    ]);
+    assert!(!output.status.success());
+    assert!(
+        stderr(&output).contains("subject01_walk_IK.mot: --start/--end")
+            && stderr(&output).contains("keeps 0 frames of the motion's 0–2.5 s"),
+        "{}",
+        stderr(&output)
+    );
     let missing = dir.join("missing.mot");
     let output = run(&missing);
     assert!(!output.status.success());

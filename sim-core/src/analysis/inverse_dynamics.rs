@@ -141,6 +141,24 @@ pub struct InverseDynamicsResult {
     pub contact_forces: Vec<Vec<ContactForce>>,
 }
 
+impl InverseDynamicsResult {
+    /// Keeps only the frames from `start_s` to `end_s` (s, inclusive), as
+    /// [`KinematicTrajectory::keep_window`] does with the trajectory: analyse the whole motion
+    /// (the double supports at a window's edges need the frames around them), then report a
+    /// window of it.
+    pub fn keep_window(&mut self, start_s: f64, end_s: f64) {
+        let keep: Vec<bool> = self
+            .times_s
+            .iter()
+            .map(|t| (start_s..=end_s).contains(t))
+            .collect();
+        super::trajectory::retain_frames(&mut self.times_s, &keep);
+        super::trajectory::retain_frames(&mut self.generalized_forces, &keep);
+        super::trajectory::retain_frames(&mut self.vertical_contact_force_n, &keep);
+        super::trajectory::retain_frames(&mut self.contact_forces, &keep);
+    }
+}
+
 /// Inverse dynamics of `trajectory` with the contact forces chosen by `options`.
 pub fn inverse_dynamics(
     model: &Model,

@@ -42,6 +42,22 @@ pub enum AnalysisError {
         /// The time found, s.
         time_s: f64,
     },
+    /// A time window keeps too few frames.
+    #[error(
+        "the time window {start_s}–{end_s} s keeps {frames} frames of the motion's {first_s}–{last_s} s; at least 3 are needed"
+    )]
+    WindowTooShort {
+        /// Window start, s.
+        start_s: f64,
+        /// Window end, s.
+        end_s: f64,
+        /// Frames inside it.
+        frames: usize,
+        /// The motion's first time, s.
+        first_s: f64,
+        /// The motion's last time, s.
+        last_s: f64,
+    },
     /// The model has no `pelvis_ty` to calibrate the ground height with.
     #[error("the model has no free pelvis_ty coordinate to place the feet on the ground")]
     NoVerticalCoordinate,

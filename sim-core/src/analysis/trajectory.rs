@@ -118,12 +118,45 @@ impl KinematicTrajectory {
         self.times_s.is_empty()
     }
 
+    /// Keeps only the frames from `start_s` to `end_s` (s, inclusive), e.g. complete gait cycles
+    /// between heel strikes. Filtering and differentiation happened over the whole motion, so the
+    /// kept frames are free of the edge effects a shorter recording would have; inverse
+    /// dynamics is best computed before (see [`super::InverseDynamicsResult::keep_window`]).
+    pub fn keep_window(&mut self, start_s: f64, end_s: f64) -> Result<(), AnalysisError> {
+        let keep: Vec<bool> = self
+            .times_s
+            .iter()
+            .map(|t| (start_s..=end_s).contains(t))
+            .collect();
+        let frames = keep.iter().filter(|&&k| k).count();
+        if frames < 3 {
+            return Err(AnalysisError::WindowTooShort {
+                start_s,
+                end_s,
+                frames,
+                first_s: self.times_s.first().copied().unwrap_or(f64::NAN),
+                last_s: self.times_s.last().copied().unwrap_or(f64::NAN),
+            });
+        }
+        retain_frames(&mut self.times_s, &keep);
+        retain_frames(&mut self.q, &keep);
+        retain_frames(&mut self.qd, &keep);
+        retain_frames(&mut self.qdd, &keep);
+        Ok(())
+    }
+
     /// Adds `offset` (rad or m) to one free coordinate in every frame.
     pub fn shift(&mut self, state_index: usize, offset: f64) {
         for q in &mut self.q {
             q[state_index] += offset;
         }
     }
+}
+
+/// Keeps the elements of `values` whose frame `keep` marks.
+pub(crate) fn retain_frames<T>(values: &mut Vec<T>, keep: &[bool]) {
+    let mut k = keep.iter();
+    values.retain(|_| *k.next().unwrap_or(&false));
 }
 
 /// Whether a coordinate is an angle (for unit conversion and reporting).
