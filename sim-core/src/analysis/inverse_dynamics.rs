@@ -564,6 +564,22 @@ mod tests {
     }
 
     #[test]
+    fn forefoot_load_goes_to_the_welded_toes_origin_only() {
+        let model = Model::load("default").unwrap();
+        let joints = forefoot_joints(&model);
+        for (pair, joint) in model.contact_pairs.iter().zip(&joints) {
+            match pair.sphere_name.as_str() {
+                // Human0914: the toe spheres sit on the toes, welded to calcn by `mtp`.
+                "r_toe" | "l_toe" => {
+                    let body = joint.unwrap_or_else(|| panic!("{}", pair.sphere_name));
+                    assert!(model.bodies[body].name.starts_with("toes_"));
+                }
+                _ => assert_eq!(*joint, None, "{}", pair.sphere_name),
+            }
+        }
+    }
+
+    #[test]
     fn load_passes_smoothly_from_the_trailing_to_the_leading_foot() {
         let down = pattern("rrbbbll");
         let times: Vec<f64> = (0..down.len()).map(|k| 0.01 * k as f64).collect();
