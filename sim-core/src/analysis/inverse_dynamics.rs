@@ -483,7 +483,9 @@ fn whole_body_forces(
             for &(foot, share) in &shares {
                 let arm = com - pressure[foot] / load[foot];
                 let vertical = share * total.y;
-                foot_force[foot] = Vector2::new(vertical * arm.x / arm.y, vertical);
+                // A centre of mass at or below the foot (no gait) gives no direction.
+                let lean = if arm.y > 1e-3 { arm.x / arm.y } else { 0.0 };
+                foot_force[foot] = Vector2::new(vertical * lean, vertical);
                 horizontal += foot_force[foot].x;
             }
             for &(foot, share) in &shares {
