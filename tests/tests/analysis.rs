@@ -446,16 +446,21 @@ fn cli_inverse_dynamics_writes_moments() {
     let dir = scratch("id");
     let out = dir.join("id.sto");
     let motion = recording();
-    let output = gait(&[
-        "analyze",
-        "inverse-dynamics",
-        "--motion",
-        path_str(&motion),
-        "--out",
-        path_str(&out),
-        "--treadmill-speed",
-        "1.1",
-    ]);
+    let run_inverse_dynamics = |out: &Path, window: &[&str]| {
+        let mut args = vec![
+            "analyze",
+            "inverse-dynamics",
+            "--motion",
+            path_str(&motion),
+            "--out",
+            path_str(out),
+            "--treadmill-speed",
+            "1.1",
+        ];
+        args.extend(window);
+        gait(&args)
+    };
+    let output = run_inverse_dynamics(&out, &[]);
     let text = stderr(&output);
     println!("{text}");
     assert!(output.status.success(), "{text}");
@@ -487,20 +492,8 @@ fn cli_inverse_dynamics_writes_moments() {
     // A window (the right stride) reports the same frames of the whole motion's analysis.
     let (_, start, end) = STRIDES[0];
     let windowed = dir.join("stride.sto");
-    let output = gait(&[
-        "analyze",
-        "inverse-dynamics",
-        "--motion",
-        path_str(&motion),
-        "--out",
-        path_str(&windowed),
-        "--treadmill-speed",
-        "1.1",
-        "--start",
-        &start.to_string(),
-        "--end",
-        &end.to_string(),
-    ]);
+    let (start_s, end_s) = (start.to_string(), end.to_string());
+    let output = run_inverse_dynamics(&windowed, &["--start", &start_s, "--end", &end_s]);
     assert!(output.status.success(), "{}", stderr(&output));
     let table = Table::read(&windowed).unwrap();
     let inside: Vec<usize> = (0..walk.moments.times_s.len())
