@@ -5,7 +5,7 @@ use std::path::Path;
 use anyhow::{Context, bail};
 use sim_core::analysis::{
     ContactEstimate, ForefootLoad, InverseDynamicsOptions, InverseDynamicsResult,
-    KinematicTrajectory, StaticOptimizationOptions, TrajectoryOptions, ground_offset,
+    KinematicTrajectory, StaticOptimizationOptions, TrajectoryOptions, feet, ground_offset,
     inverse_dynamics, static_optimization,
 };
 use sim_core::model::Motion;
@@ -123,25 +123,6 @@ fn generalized_force_label(model: &Model, i: usize) -> String {
         Motion::Rotational => format!("{}_moment", c.name),
         Motion::Translational => format!("{}_force", c.name),
     }
-}
-
-/// The feet (Hunt–Crossley forces) and, per contact pair, its foot.
-fn feet(model: &Model) -> (Vec<String>, Vec<usize>) {
-    let mut names: Vec<String> = Vec::new();
-    let foot_of = model
-        .contact_pairs()
-        .iter()
-        .map(
-            |pair| match names.iter().position(|n| *n == pair.force_name) {
-                Some(f) => f,
-                None => {
-                    names.push(pair.force_name.clone());
-                    names.len() - 1
-                }
-            },
-        )
-        .collect();
-    (names, foot_of)
 }
 
 pub fn inverse_dynamics_command(args: &InverseDynamicsArgs) -> anyhow::Result<()> {

@@ -17,7 +17,7 @@ use sim_core::Model;
 use sim_core::analysis::{
     ContactEstimate, ForefootLoad, InverseDynamicsOptions, InverseDynamicsResult,
     KinematicTrajectory, StaticOptimizationOptions, StaticOptimizationResult, TrajectoryOptions,
-    ground_offset, inverse_dynamics, static_optimization,
+    feet, ground_offset, inverse_dynamics, static_optimization,
 };
 use sim_core::storage::Table;
 
@@ -260,21 +260,7 @@ fn inverse_dynamics_of_walking_is_in_the_published_range() {
             );
         }
     }
-    let (foot_of, feet) = {
-        let mut names: Vec<&str> = Vec::new();
-        let of: Vec<usize> = model
-            .contact_pairs()
-            .iter()
-            .map(|p| match names.iter().position(|n| *n == p.force_name) {
-                Some(f) => f,
-                None => {
-                    names.push(&p.force_name);
-                    names.len() - 1
-                }
-            })
-            .collect();
-        (of, names)
-    };
+    let (feet, foot_of) = feet(model);
     for (&(side, start, end), &toe_off) in STRIDES.iter().zip(&TOE_OFF_S) {
         let foot = feet
             .iter()

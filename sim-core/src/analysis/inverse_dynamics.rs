@@ -233,7 +233,8 @@ pub fn inverse_dynamics(
     let transitions = if supports.is_empty() {
         vec![None; frames]
     } else {
-        let (foot_of, foot_count) = feet(model);
+        let (names, foot_of) = feet(model);
+        let foot_count = names.len();
         let foot_down: Vec<Vec<bool>> = supports
             .iter()
             .map(|frame| {
@@ -307,9 +308,9 @@ fn root_translations(model: &Model) -> Vec<usize> {
         .unwrap_or_default()
 }
 
-/// Index of the foot (Hunt–Crossley force, e.g. `foot_r`) of each contact pair, and the number
-/// of feet.
-fn feet(model: &Model) -> (Vec<usize>, usize) {
+/// The model's feet (its Hunt–Crossley forces, e.g. `foot_r`, in order of first appearance)
+/// and, per contact pair ([`Model::contact_pairs`] order), the index of its foot.
+pub fn feet(model: &Model) -> (Vec<&str>, Vec<usize>) {
     let mut names: Vec<&str> = Vec::new();
     let foot_of = model
         .contact_pairs
@@ -324,7 +325,7 @@ fn feet(model: &Model) -> (Vec<usize>, usize) {
                 })
         })
         .collect();
-    (foot_of, names.len())
+    (names, foot_of)
 }
 
 /// Per contact pair, the body whose origin carries its load under [`ForefootLoad::MetatarsalHeads`]:
@@ -332,7 +333,8 @@ fn feet(model: &Model) -> (Vec<usize>, usize) {
 /// frame), its body when that body is welded onto the foot's segment (the toes behind a locked
 /// metatarsophalangeal joint, whose centre is the toes' origin); `None` otherwise.
 fn forefoot_joints(model: &Model) -> Vec<Option<usize>> {
-    let (foot_of, foot_count) = feet(model);
+    let (names, foot_of) = feet(model);
+    let foot_count = names.len();
     let mut joints = vec![None; model.contact_pairs.len()];
     for foot in 0..foot_count {
         let pairs: Vec<usize> = (0..foot_of.len()).filter(|&i| foot_of[i] == foot).collect();
@@ -459,7 +461,8 @@ fn whole_body_forces(
     else {
         return;
     };
-    let (foot_of, foot_count) = feet(model);
+    let (names, foot_of) = feet(model);
+    let foot_count = names.len();
     let mut load = vec![0.0; foot_count];
     let mut pressure = vec![Vector2::zeros(); foot_count];
     for (i, &f) in foot_of.iter().enumerate() {

@@ -14,7 +14,7 @@ use thiserror::Error;
 
 pub use inverse_dynamics::{
     ContactEstimate, ContactForce, ForefootLoad, InverseDynamicsOptions, InverseDynamicsResult,
-    ground_offset, inverse_dynamics,
+    feet, ground_offset, inverse_dynamics,
 };
 pub use static_optimization::{
     StaticOptimizationOptions, StaticOptimizationResult, actuated_coordinates, static_optimization,
