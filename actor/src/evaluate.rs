@@ -4,8 +4,9 @@
 //!
 //! Episodes start at phase 0 of the reference (no random phase) and run for the requested
 //! duration (the scenario's horizon when none is given); actions are the policy's mean
-//! (PPO) or its tanh output (DDPG), clipped to [−1, 1] and mapped to each component's bounds,
-//! `low + (a + 1)/2 · (high − low)`. Measures, per episode:
+//! (PPO) or its tanh output (DDPG), mapped to each component's bounds by the task's
+//! [`ActionSpace::from_normalized`](sim_core::task::ActionSpace::from_normalized). Measures,
+//! per episode:
 //! - `fell`: terminated by the pelvis height, a limit force, an acceleration bound or a
 //!   simulator failure (not by the horizon, nor by a task end such as the kick's ball);
 //! - joint-angle RMSE per tracked (rotational) coordinate against the reference, degrees, and
@@ -116,10 +117,7 @@ pub fn evaluate_policy(
     let mut normalised = vec![0.0f32; act];
     let mut action = vec![0.0; act];
     let mut step_terms = vec![0.0; terms.len()];
-    let (low, high) = (
-        env.action_space().low.clone(),
-        env.action_space().high.clone(),
-    );
+    let space = env.action_space().clone();
     for k in 0..options.episodes {
         env.reset(
             episode_seed(options.seed, 0, 0, u64::from(k)),
@@ -143,10 +141,7 @@ pub fn evaluate_policy(
                 *f = o as f32;
             }
             policy.forward(&observation_f32, 1, &mut normalised);
-            for i in 0..act {
-                let a = f64::from(normalised[i]).clamp(-1.0, 1.0);
-                action[i] = low[i] + (a + 1.0) / 2.0 * (high[i] - low[i]);
-            }
+            space.from_normalized(&normalised, &mut action);
             let step = env.step(&action, &mut observation, &mut step_terms);
             steps += 1;
             result.total_return += step.reward;

@@ -10,13 +10,15 @@
 
 use std::path::{Path, PathBuf};
 
+use gait_proto::chunk::{ChunkLayout, ChunkOrigin, ChunkWriter, StepEnd, StepRecord};
 use gait_proto::v1::exploration::Noise;
 use gait_proto::v1::{
     Algorithm, EpisodeStats, ExperimentSpec, PolicyArchitecture, TrajectoryChunk,
 };
 use rand::RngExt;
 use sim_core::task::{
-    ConfigError, Environment, EpisodeStatus, ScenarioConfig, ScenarioError, TaskEnv, VectorEnv,
+    ActionSpace, ConfigError, Environment, EpisodeStatus, ScenarioConfig, ScenarioError, TaskEnv,
+    VectorEnv,
 };
 
 use crate::exploration::{Exploration, ExplorationError};
@@ -185,10 +187,10 @@ struct Episode {
 
 /// One env's chunk in assembly.
 #[derive(Debug)]
-struct ChunkBuilder {
+struct EnvChunk {
     run_id: u64,
     sequence: u64,
-    chunk: TrajectoryChunk,
+    writer: ChunkWriter,
 }
 
 /// M environments, the policy acting in them and the chunks they produce.
@@ -199,8 +201,7 @@ pub struct Rollout {
     policy: PolicyNetwork,
     pending: Option<PolicyNetwork>,
     exploration: Exploration,
-    low: Vec<f64>,
-    high: Vec<f64>,
+    space: ActionSpace,
     terms: usize,
     /// Current observations as f32, M × observation size.
     observations: Vec<f32>,
@@ -211,8 +212,12 @@ pub struct Rollout {
     /// Actions in the environment's bounds, M × action size.
     env_actions: Vec<f64>,
     log_probs: Vec<Option<f32>>,
+    /// One step's reward terms as f32.
+    step_terms: Vec<f32>,
+    /// A truncated step's cut observation as f32.
+    cut_observation: Vec<f32>,
     episodes: Vec<Episode>,
-    chunks: Vec<ChunkBuilder>,
+    chunks: Vec<EnvChunk>,
     /// Steps of the chunk in progress.
     step: usize,
     /// Observation values that were not finite in f32 (recorded as 0).
@@ -268,19 +273,26 @@ impl Rollout {
         )?;
         let space = batch.envs()[0].action_space().clone();
         let terms = batch.envs()[0].reward_terms().len();
+        let layout = ChunkLayout {
+            observation_size: obs,
+            action_size: act,
+            reward_terms: terms,
+            log_probs: exploration.is_gaussian(),
+        };
         let mut rollout = Self {
             actor_id: spec.actor_id,
             chunk_steps: checked.chunk_steps,
             pending: None,
             exploration,
-            low: space.low,
-            high: space.high,
+            space,
             terms,
             observations: vec![0.0; envs * obs],
             outputs: vec![0.0; envs * act],
             actions: vec![0.0; envs * act],
             env_actions: vec![0.0; envs * act],
             log_probs: vec![None; envs],
+            step_terms: vec![0.0; terms],
+            cut_observation: vec![0.0; obs],
             episodes: vec![
                 Episode {
                     total_return: 0.0,
@@ -303,13 +315,13 @@ impl Rollout {
         );
         let mut rng = rand::rng();
         for i in 0..envs {
-            let mut builder = ChunkBuilder {
+            let mut writer = ChunkWriter::new(layout, rollout.chunk_steps);
+            writer.start(&rollout.observations[i * obs..(i + 1) * obs]);
+            rollout.chunks.push(EnvChunk {
                 run_id: rng.random(),
                 sequence: 0,
-                chunk: TrajectoryChunk::default(),
-            };
-            rollout.start_chunk(&mut builder, i);
-            rollout.chunks.push(builder);
+                writer,
+            });
         }
         Ok(rollout)
     }
@@ -357,27 +369,6 @@ impl Rollout {
         Ok(())
     }
 
-    /// Row 0 of env `i`'s next chunk: its current observation.
-    fn start_chunk(&self, builder: &mut ChunkBuilder, i: usize) {
-        let (t, obs, act) = (
-            self.chunk_steps,
-            self.batch.observation_size(),
-            self.batch.action_size(),
-        );
-        let c = &mut builder.chunk;
-        c.observations.reserve_exact((t + 1) * obs);
-        c.actions.reserve_exact(t * act);
-        if self.exploration.is_gaussian() {
-            c.log_probs.reserve_exact(t);
-        }
-        c.rewards.reserve_exact(t);
-        c.reward_terms.reserve_exact(t * self.terms);
-        c.terminated.reserve_exact(t);
-        c.truncated.reserve_exact(t);
-        c.observations
-            .extend_from_slice(&self.observations[i * obs..(i + 1) * obs]);
-    }
-
     /// One step of every env: the policy on the current observations, exploration, the batch
     /// step, and the records; after the chunk's last step, one chunk per env (env order) is
     /// appended to `out`.
@@ -387,16 +378,31 @@ impl Rollout {
         {
             self.policy = policy;
         }
-        let m = self.batch.len();
-        let (obs, act, terms) = (
-            self.batch.observation_size(),
-            self.batch.action_size(),
-            self.terms,
+        self.act();
+        self.batch.step(&self.env_actions);
+        to_f32(
+            &self.batch.observations,
+            &mut self.observations,
+            &mut self.non_finite,
         );
+        for i in 0..self.batch.len() {
+            self.record(i);
+        }
+        self.step += 1;
+        if self.step == self.chunk_steps {
+            self.step = 0;
+            self.finish_chunks(out);
+        }
+    }
+
+    /// The policy and exploration on the current observations: the sampled actions, their
+    /// log-probabilities and the actions in the environments' bounds.
+    fn act(&mut self) {
+        let act = self.batch.action_size();
         self.policy
-            .forward(&self.observations, m, &mut self.outputs);
+            .forward(&self.observations, self.batch.len(), &mut self.outputs);
         let log_std = self.policy.log_std().unwrap_or(&[]);
-        for i in 0..m {
+        for i in 0..self.batch.len() {
             let row = i * act..(i + 1) * act;
             self.log_probs[i] = self.exploration.sample(
                 i,
@@ -404,85 +410,85 @@ impl Rollout {
                 log_std,
                 &mut self.actions[row.clone()],
             );
-            for j in row {
-                let a = f64::from(self.actions[j].clamp(-1.0, 1.0));
-                let k = j % act;
-                self.env_actions[j] = self.low[k] + (a + 1.0) * 0.5 * (self.high[k] - self.low[k]);
-            }
+            self.space
+                .from_normalized(&self.actions[row.clone()], &mut self.env_actions[row]);
         }
-        self.batch.step(&self.env_actions);
-        to_f32(
-            &self.batch.observations,
-            &mut self.observations,
-            &mut self.non_finite,
+    }
+
+    /// Env `i`'s step into its chunk and its episode's sums; a finished episode's summary too.
+    fn record(&mut self, i: usize) {
+        let (obs, act, terms) = (
+            self.batch.observation_size(),
+            self.batch.action_size(),
+            self.terms,
         );
-        for i in 0..m {
-            let s = self.batch.steps[i];
-            let c = &mut self.chunks[i].chunk;
-            c.actions
-                .extend_from_slice(&self.actions[i * act..(i + 1) * act]);
-            if let Some(lp) = self.log_probs[i] {
-                c.log_probs.push(lp);
-            }
-            let reward = s.result.reward;
-            c.rewards.push(reward as f32);
-            let row_terms = &self.batch.reward_terms[i * terms..(i + 1) * terms];
-            c.reward_terms.extend(row_terms.iter().map(|&v| v as f32));
-            let episode = &mut self.episodes[i];
-            episode.total_return += reward;
-            episode.length += 1;
-            for (sum, &v) in episode.term_returns.iter_mut().zip(row_terms) {
-                *sum += v;
-            }
-            let (terminated, end) = match s.result.status {
-                EpisodeStatus::Running => (false, None),
-                EpisodeStatus::Truncated => (false, Some("truncated")),
-                EpisodeStatus::Terminated(reason) => (true, Some(reason.name())),
-            };
-            c.terminated.push(terminated);
-            c.truncated
-                .push(s.result.status == EpisodeStatus::Truncated);
-            if s.result.status == EpisodeStatus::Truncated {
-                let start = c.truncated_observations.len();
-                c.truncated_observations.resize(start + obs, 0.0);
+        let s = self.batch.steps[i];
+        let row_terms = &self.batch.reward_terms[i * terms..(i + 1) * terms];
+        for (f, &v) in self.step_terms.iter_mut().zip(row_terms) {
+            *f = v as f32;
+        }
+        let episode = &mut self.episodes[i];
+        episode.total_return += s.result.reward;
+        episode.length += 1;
+        for (sum, &v) in episode.term_returns.iter_mut().zip(row_terms) {
+            *sum += v;
+        }
+        let (end, ended) = match s.result.status {
+            EpisodeStatus::Running => (StepEnd::Running, None),
+            EpisodeStatus::Truncated => {
                 to_f32(
                     &self.batch.final_observations[i * obs..(i + 1) * obs],
-                    &mut c.truncated_observations[start..],
+                    &mut self.cut_observation,
                     &mut self.non_finite,
                 );
+                (
+                    StepEnd::Truncated {
+                        cut: &self.cut_observation,
+                    },
+                    Some("truncated"),
+                )
             }
-            if let Some(end) = end {
-                c.episodes.push(EpisodeStats {
-                    total_return: episode.total_return,
-                    length: episode.length,
-                    term_returns: episode.term_returns.clone(),
-                    end: end.to_string(),
-                });
-                episode.total_return = 0.0;
-                episode.length = 0;
-                episode.term_returns.fill(0.0);
-                self.exploration.reset(i);
-            }
-            c.observations
-                .extend_from_slice(&self.observations[i * obs..(i + 1) * obs]);
+            EpisodeStatus::Terminated(reason) => (StepEnd::Terminated, Some(reason.name())),
+        };
+        let summary = ended.map(|end| {
+            let summary = EpisodeStats {
+                total_return: episode.total_return,
+                length: episode.length,
+                term_returns: episode.term_returns.clone(),
+                end: end.to_string(),
+            };
+            episode.total_return = 0.0;
+            episode.length = 0;
+            episode.term_returns.fill(0.0);
+            summary
+        });
+        if summary.is_some() {
+            self.exploration.reset(i);
         }
-        self.step += 1;
-        if self.step == self.chunk_steps {
-            self.step = 0;
-            let mut chunks = std::mem::take(&mut self.chunks);
-            for (i, builder) in chunks.iter_mut().enumerate() {
-                let mut chunk = std::mem::take(&mut builder.chunk);
-                chunk.actor_id = self.actor_id;
-                chunk.run_id = builder.run_id;
-                chunk.env_index = i as u32;
-                chunk.sequence = builder.sequence;
-                chunk.policy_version = self.policy.version();
-                chunk.steps = self.chunk_steps as u32;
-                out.push(chunk);
-                builder.sequence += 1;
-                self.start_chunk(builder, i);
-            }
-            self.chunks = chunks;
+        let step = StepRecord {
+            action: &self.actions[i * act..(i + 1) * act],
+            log_prob: self.log_probs[i],
+            reward: s.result.reward as f32,
+            reward_terms: &self.step_terms,
+            end,
+            next_observation: &self.observations[i * obs..(i + 1) * obs],
+        };
+        self.chunks[i].writer.push_step(&step, summary);
+    }
+
+    /// Every env's chunk, stamped with its origin, onto `out`; the next chunks start.
+    fn finish_chunks(&mut self, out: &mut Vec<TrajectoryChunk>) {
+        let obs = self.batch.observation_size();
+        for (i, env) in self.chunks.iter_mut().enumerate() {
+            out.push(env.writer.finish(ChunkOrigin {
+                actor_id: self.actor_id,
+                run_id: env.run_id,
+                env_index: i as u32,
+                sequence: env.sequence,
+                policy_version: self.policy.version(),
+            }));
+            env.sequence += 1;
+            env.writer.start(&self.observations[i * obs..(i + 1) * obs]);
         }
     }
 }

@@ -8,6 +8,7 @@ use std::sync::atomic::Ordering;
 use tonic::{Request, Status};
 
 use crate::metrics::Metrics;
+use crate::wire::ServiceError;
 
 /// The interceptor of the `Learner` service.
 #[derive(Clone)]
@@ -29,9 +30,9 @@ impl TokenCheck {
         let Some(expected) = &self.expected else {
             return Ok(());
         };
-        let refuse = |message: &str| {
+        let refuse = |message: &'static str| {
             self.metrics.unauthenticated.fetch_add(1, Ordering::Relaxed);
-            Err(Status::unauthenticated(message.to_string()))
+            Err(ServiceError::Unauthenticated(message).into())
         };
         let Some(value) = request.metadata().get("authorization") else {
             return refuse(

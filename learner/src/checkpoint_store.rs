@@ -1,7 +1,7 @@
 //! Checkpoints on disk: `checkpoints/<version, 12 digits>/` holding the algorithm's files
 //! (weights as safetensors, optimiser, normaliser, RNG, optionally the replay buffer), the
 //! published policy (`policy_update.pb`, `policy_architecture.pb`: protobuf, readable without
-//! libtorch) and `learner_state.json` (the learner's counters and a manifest of every file with its
+//! libtorch; [`gait_proto::policy_file`]) and `learner_state.json` (the learner's counters and a manifest of every file with its
 //! size).
 //!
 //! A checkpoint is written into `checkpoints/.tmp-<version>`, every file and the directory are
@@ -14,19 +14,14 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, bail};
-use gait_proto::v1::{PolicyArchitecture, PolicyUpdate};
-use prost::Message as _;
 use serde::{Deserialize, Serialize};
 
-use crate::algo::Algorithm;
+use crate::algo::{Algorithm, Ingest};
 use crate::run_dir::sync_dir;
+use crate::wire;
 
 /// The learner's own state file in a checkpoint.
 pub const STATE_FILE: &str = "learner_state.json";
-/// The published policy weights (a `gait.v1.PolicyUpdate`).
-pub const POLICY_FILE: &str = "policy_update.pb";
-/// The policy's architecture (a `gait.v1.PolicyArchitecture`).
-pub const ARCHITECTURE_FILE: &str = "policy_architecture.pb";
 
 /// What the learner counts besides the algorithm's state, restored on resume.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
@@ -45,11 +40,46 @@ pub struct TrainingState {
     pub accepted_chunks: u64,
     /// Chunks dropped as stale.
     pub stale_chunks: u64,
+    /// Environment steps of the stale chunks.
+    #[serde(default)]
+    pub stale_steps: u64,
+    /// Σ policy lag of the accepted chunks, versions (the mean is
+    /// [`Self::mean_policy_lag`]).
+    #[serde(default)]
+    pub policy_lag_sum: u64,
     /// FNV-1a hash of the run's config and scenario text when the checkpoint was written.
     pub config_hash: String,
     /// Every other file of the checkpoint (relative path) with its size, bytes.
     #[serde(default)]
     pub files: BTreeMap<String, u64>,
+}
+
+impl TrainingState {
+    /// Counts what the algorithm did with one trajectory of `episodes` finished episodes.
+    pub fn count(&mut self, ingest: Ingest, episodes: usize) {
+        self.episodes += episodes as u64;
+        match ingest {
+            Ingest::Accepted { steps, lag } => {
+                self.env_steps += steps as u64;
+                self.accepted_chunks += 1;
+                self.policy_lag_sum += lag;
+            }
+            Ingest::Stale { steps, .. } => {
+                self.env_steps += steps as u64;
+                self.stale_chunks += 1;
+                self.stale_steps += steps as u64;
+            }
+        }
+    }
+
+    /// Mean policy lag of the accepted chunks, versions (0 before any).
+    pub fn mean_policy_lag(&self) -> f64 {
+        if self.accepted_chunks == 0 {
+            0.0
+        } else {
+            self.policy_lag_sum as f64 / self.accepted_chunks as f64
+        }
+    }
 }
 
 /// A complete checkpoint found on disk.
@@ -125,13 +155,10 @@ impl CheckpointStore {
         algorithm.save(&temporary, include_replay).map_err(|e| {
             anyhow::anyhow!("saving the algorithm into {}: {e}", temporary.display())
         })?;
-        std::fs::write(
-            temporary.join(POLICY_FILE),
-            algorithm.policy().encode_to_vec(),
-        )?;
-        std::fs::write(
-            temporary.join(ARCHITECTURE_FILE),
-            algorithm.architecture().encode_to_vec(),
+        gait_proto::policy_file::write_policy(
+            &temporary,
+            &wire::policy_architecture(&algorithm.architecture()),
+            &wire::policy_update(&algorithm.policy()),
         )?;
         let mut state = state.clone();
         state.files = BTreeMap::new();
@@ -270,19 +297,6 @@ fn sync_tree(dir: &Path) -> std::io::Result<()> {
         }
     }
     sync_dir(dir)
-}
-
-/// The policy a checkpoint holds, for evaluation without libtorch.
-pub fn read_policy(dir: &Path) -> anyhow::Result<(PolicyArchitecture, PolicyUpdate)> {
-    let read = |name: &str| {
-        std::fs::read(dir.join(name))
-            .with_context(|| format!("reading {}", dir.join(name).display()))
-    };
-    let architecture = PolicyArchitecture::decode(read(ARCHITECTURE_FILE)?.as_slice())
-        .with_context(|| format!("decoding {ARCHITECTURE_FILE}"))?;
-    let update = PolicyUpdate::decode(read(POLICY_FILE)?.as_slice())
-        .with_context(|| format!("decoding {POLICY_FILE}"))?;
-    Ok((architecture, update))
 }
 
 /// FNV-1a (64 bit) of some texts, as hex: a cheap fingerprint of a run's config.

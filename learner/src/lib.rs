@@ -5,22 +5,28 @@
 //! - [`config`]: the experiment TOML (`[experiment]`, `[network]`, `[ppo]`, `[ddpg]`);
 //! - [`run_dir`]: the run directory a run leaves and a resume reads;
 //! - [`service`]: the `gait.v1.Learner` gRPC service (with health and reflection), whose
-//!   [`validate`] checks every chunk and whose bounded queue feeds
-//! - [`training`]: the training loop on its own thread, driving an [`algo::Algorithm`], with
-//!   [`checkpoint_store`], [`metrics`] (Prometheus) and [`progress`] (stdout, CSV, JSONL);
+//!   [`wire`] boundary checks every chunk ([`wire::validate`]) and decodes it into a
+//!   [`trajectory::Trajectory`], and whose bounded queue feeds
+//! - [`training`]: the training loop on its own thread, the owner of the run's counters,
+//!   driving an [`algo::Algorithm`], with [`checkpoint_store`], [`metrics`] (Prometheus) and
+//!   [`progress`] (stdout, CSV, JSONL);
 //! - evaluation: deterministic episodes and gait measures, `gait_actor::evaluate` (no
 //!   libtorch, so `gait eval` shares it);
 //! - [`auth`]: the token check;
-//! - [`session`]: all of it started and stopped together, what the `gait-learner` binary runs.
+//! - [`session`]: all of it started and stopped together, what the `gait-learner` binary runs;
+//! - [`in_process`]: the actor's rollout and an algorithm in one process, without gRPC (the
+//!   learning checks and algorithm tests).
 
 pub mod algo;
 pub mod auth;
 pub mod checkpoint_store;
 pub mod config;
+pub mod in_process;
 pub mod metrics;
 pub mod progress;
 pub mod run_dir;
 pub mod service;
 pub mod session;
 pub mod training;
-pub mod validate;
+pub mod trajectory;
+pub mod wire;

@@ -6,12 +6,12 @@ use std::fmt::Write as _;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
 
-use gait_proto::v1::EpisodeStats;
+use crate::trajectory::EpisodeSummary;
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
 use tokio::net::TcpListener;
 
 use crate::checkpoint_store::TrainingState;
-use crate::validate::Reason;
+use crate::wire::Reason;
 
 /// Finished episodes the mean return is taken over.
 pub const RECENT_EPISODES: usize = 100;
@@ -40,7 +40,7 @@ pub struct RecentEpisodes {
 
 impl RecentEpisodes {
     /// Adds a finished episode.
-    pub fn push(&mut self, episode: &EpisodeStats) {
+    pub fn push(&mut self, episode: &EpisodeSummary) {
         if self.episodes.len() == RECENT_EPISODES {
             self.episodes.pop_front();
         }
@@ -157,7 +157,7 @@ impl Metrics {
 
     /// Adds finished episodes to the recent ones the mean returns are taken over (the
     /// `episodes` counter is the training loop's).
-    pub fn add_episodes(&self, episodes: &[EpisodeStats]) {
+    pub fn add_episodes(&self, episodes: &[EpisodeSummary]) {
         if episodes.is_empty() {
             return;
         }

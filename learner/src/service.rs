@@ -18,8 +18,8 @@ use std::sync::{Arc, Mutex};
 
 use gait_proto::v1::learner_server::{Learner, LearnerServer};
 use gait_proto::v1::{
-    Algorithm as AlgorithmKind, EvaluateRequest, EvaluateResponse, ExperimentSpec, Exploration,
-    FileContents, PolicyArchitecture, PolicyUpdate, RegisterRequest, StatusRequest, StreamSummary,
+    EvaluateRequest, EvaluateResponse, ExperimentSpec, Exploration, FileContents,
+    PolicyArchitecture, PolicyUpdate, RegisterRequest, StatusRequest, StreamSummary,
     TrajectoryChunk, WatchPolicyRequest,
 };
 use gait_proto::{MAX_MESSAGE_BYTES, PROTOCOL_VERSION};
@@ -34,7 +34,8 @@ use tonic::{Code, Request, Response, Status, Streaming};
 use crate::auth::TokenCheck;
 use crate::config::MAX_ENVS_PER_ACTOR;
 use crate::metrics::Metrics;
-use crate::validate::{self, ChunkShape, Reason, StreamRuns};
+use crate::trajectory::Trajectory;
+use crate::wire::{self, ChunkShape, Reason, ServiceError, StreamRuns, validate};
 use gait_actor::evaluate::{EvaluateOptions, evaluate_policy};
 
 /// HTTP/2 flow-control window of each trajectory stream and connection, bytes.
@@ -71,8 +72,8 @@ pub struct ServiceConfig {
     pub scenario: ScenarioConfig,
     /// The policy network's shape.
     pub architecture: PolicyArchitecture,
-    /// Which algorithm learns.
-    pub algorithm: AlgorithmKind,
+    /// Which algorithm learns (the spec's wire enum).
+    pub algorithm: gait_proto::v1::Algorithm,
     /// The actors' exploration.
     pub exploration: Exploration,
     /// What chunks look like.
@@ -80,6 +81,33 @@ pub struct ServiceConfig {
     /// High 32 bits of the actor ids of this learner start (ids of different starts on one run
     /// directory never collide).
     pub actor_epoch: u64,
+}
+
+impl ServiceConfig {
+    /// The experiment spec `Register` hands actor `actor_id` with `envs` environments:
+    /// everything it needs to run the experiment's rollouts.
+    pub fn spec(&self, actor_id: u64, envs: u32) -> ExperimentSpec {
+        ExperimentSpec {
+            protocol_version: PROTOCOL_VERSION,
+            run_name: self.run_name.clone(),
+            actor_id,
+            experiment_seed: self.experiment_seed,
+            envs,
+            scenario_toml: self.scenario_toml.clone(),
+            files: self
+                .scenario_files
+                .iter()
+                .map(|(path, text)| FileContents {
+                    path: path.clone(),
+                    text: text.clone(),
+                })
+                .collect(),
+            policy: Some(self.architecture.clone()),
+            algorithm: self.algorithm as i32,
+            chunk_steps: self.shape.chunk_steps,
+            exploration: Some(self.exploration),
+        }
+    }
 }
 
 /// A registered actor.
@@ -93,7 +121,7 @@ struct Inner {
     actors: Mutex<HashMap<u64, Registered>>,
     next_actor: AtomicU64,
     policy: watch::Receiver<Arc<PolicyUpdate>>,
-    chunks: mpsc::Sender<TrajectoryChunk>,
+    chunks: mpsc::Sender<Trajectory>,
     stopping: watch::Receiver<bool>,
     metrics: Arc<Metrics>,
     evaluations: Semaphore,
@@ -107,8 +135,8 @@ pub struct LearnerService {
 
 /// The training loop's and the host's ends of the service's channels.
 pub struct ServiceChannels {
-    /// Validated chunks, in arrival order (bounded: a full queue holds actors back).
-    pub chunks: mpsc::Receiver<TrajectoryChunk>,
+    /// Checked trajectories, in arrival order (bounded: a full queue holds actors back).
+    pub chunks: mpsc::Receiver<Trajectory>,
     /// The published policy: every `WatchPolicy` stream sends each new value.
     pub policy: watch::Sender<Arc<PolicyUpdate>>,
     /// Set to true to end every open stream (the run is over).
@@ -157,21 +185,22 @@ impl LearnerService {
         self.inner.policy.borrow().version
     }
 
-    /// Validates one chunk of a stream; on success its run is recorded.
+    /// Validates one chunk of a stream and decodes it; on success its run is recorded.
     fn admit(
         &self,
         runs: &mut StreamRuns,
-        chunk: &TrajectoryChunk,
-    ) -> Result<(), validate::Rejection> {
+        chunk: TrajectoryChunk,
+    ) -> Result<Trajectory, wire::Rejection> {
         let envs = self
             .registered_envs(chunk.actor_id)
             .ok_or_else(|| validate::unknown_actor(chunk.actor_id))?;
-        validate::check_env_index(chunk, envs)?;
-        validate::check_contents(&self.inner.config.shape, chunk)?;
-        validate::check_version(chunk, self.current_version())?;
-        runs.check(chunk)?;
-        runs.record(chunk);
-        Ok(())
+        validate::check_env_index(&chunk, envs)?;
+        let trajectory = wire::decode_trajectory(chunk, &self.inner.config.shape)?;
+        let origin = trajectory.origin();
+        validate::check_version(&origin, self.current_version())?;
+        runs.check(&origin)?;
+        runs.record(&origin);
+        Ok(trajectory)
     }
 }
 
@@ -243,16 +272,16 @@ impl Learner for LearnerService {
     ) -> Result<Response<ExperimentSpec>, Status> {
         let request = request.into_inner();
         if request.protocol_version != PROTOCOL_VERSION {
-            return Err(Status::failed_precondition(format!(
-                "protocol_version: this learner speaks gait.v1 protocol version {PROTOCOL_VERSION}, \
-                 the caller {}",
-                request.protocol_version
-            )));
+            return Err(ServiceError::ProtocolVersion {
+                ours: PROTOCOL_VERSION,
+                theirs: request.protocol_version,
+            }
+            .into());
         }
         if *self.inner.stopping.borrow() {
-            return Err(Status::unavailable(
-                "the run is over: the learner is shutting down",
-            ));
+            return Err(
+                ServiceError::Unavailable("the run is over: the learner is shutting down").into(),
+            );
         }
         let config = &self.inner.config;
         let envs = match request.requested_envs {
@@ -270,26 +299,7 @@ impl Learner for LearnerService {
             "registered actor {actor_id} ('{}') with {envs} environments",
             request.actor_name
         );
-        Ok(Response::new(ExperimentSpec {
-            protocol_version: PROTOCOL_VERSION,
-            run_name: config.run_name.clone(),
-            actor_id,
-            experiment_seed: config.experiment_seed,
-            envs,
-            scenario_toml: config.scenario_toml.clone(),
-            files: config
-                .scenario_files
-                .iter()
-                .map(|(path, text)| FileContents {
-                    path: path.clone(),
-                    text: text.clone(),
-                })
-                .collect(),
-            policy: Some(config.architecture.clone()),
-            algorithm: config.algorithm as i32,
-            chunk_steps: config.shape.chunk_steps,
-            exploration: Some(config.exploration),
-        }))
+        Ok(Response::new(config.spec(actor_id, envs)))
     }
 
     type WatchPolicyStream = PolicyStream;
@@ -300,7 +310,7 @@ impl Learner for LearnerService {
     ) -> Result<Response<Self::WatchPolicyStream>, Status> {
         let actor_id = request.into_inner().actor_id;
         if actor_id != 0 && self.registered_envs(actor_id).is_none() {
-            return Err(validate::unknown_actor(actor_id).to_status());
+            return Err(ServiceError::from(validate::unknown_actor(actor_id)).into());
         }
         let mut policy = self.inner.policy.clone();
         let stopping = self.inner.stopping.clone();
@@ -351,23 +361,28 @@ impl Learner for LearnerService {
                 // A broken transport: the watch counts it when dropped.
                 Err(status) => return Err(status),
             };
-            watch.actor = Some(chunk.actor_id);
-            if let Err(rejection) = self.admit(&mut runs, &chunk) {
-                metrics.reject(rejection.reason);
-                tracing::warn!(
-                    "rejected a chunk of actor {} ({}): {}",
-                    chunk.actor_id,
-                    rejection.reason.label(),
-                    rejection.message
-                );
-                return watch.finish(Err(rejection.to_status()));
-            }
-            let steps = u64::from(chunk.steps);
+            let actor_id = chunk.actor_id;
+            watch.actor = Some(actor_id);
+            let trajectory = match self.admit(&mut runs, chunk) {
+                Ok(trajectory) => trajectory,
+                Err(rejection) => {
+                    metrics.reject(rejection.reason);
+                    tracing::warn!(
+                        "rejected a chunk of actor {actor_id} ({}): {}",
+                        rejection.reason.label(),
+                        rejection.message
+                    );
+                    return watch.finish(Err(ServiceError::from(rejection).into()));
+                }
+            };
+            let steps = trajectory.steps() as u64;
             // Back-pressure: with the queue full this waits, and the stream is not read on.
             tokio::select! {
                 _ = &mut stop => return watch.finish(Ok(Response::new(summary))),
-                sent = self.inner.chunks.send(chunk) => if sent.is_err() {
-                    return watch.finish(Err(Status::unavailable("the training loop has stopped")));
+                sent = self.inner.chunks.send(trajectory) => if sent.is_err() {
+                    return watch.finish(Err(
+                        ServiceError::Unavailable("the training loop has stopped").into(),
+                    ));
                 },
             }
             summary.accepted_chunks += 1;
@@ -382,25 +397,33 @@ impl Learner for LearnerService {
     ) -> Result<Response<EvaluateResponse>, Status> {
         let request = request.into_inner();
         if request.episodes > MAX_EVALUATION_EPISODES {
-            return Err(Status::invalid_argument(format!(
-                "episodes: expected at most {MAX_EVALUATION_EPISODES}, got {}",
-                request.episodes
-            )));
+            return Err(ServiceError::InvalidRequest {
+                field: "episodes",
+                message: format!(
+                    "expected at most {MAX_EVALUATION_EPISODES}, got {}",
+                    request.episodes
+                ),
+            }
+            .into());
         }
         if !(request.duration_s.is_finite()
             && (0.0..=MAX_EVALUATION_SECONDS).contains(&request.duration_s))
         {
-            return Err(Status::invalid_argument(format!(
-                "duration_s: expected 0 (the horizon) to {MAX_EVALUATION_SECONDS} s, got {}",
-                request.duration_s
-            )));
+            return Err(ServiceError::InvalidRequest {
+                field: "duration_s",
+                message: format!(
+                    "expected 0 (the horizon) to {MAX_EVALUATION_SECONDS} s, got {}",
+                    request.duration_s
+                ),
+            }
+            .into());
         }
         let _permit = self
             .inner
             .evaluations
             .acquire()
             .await
-            .map_err(|_| Status::unavailable("the learner is shutting down"))?;
+            .map_err(|_| ServiceError::Unavailable("the learner is shutting down"))?;
         let update = Arc::clone(&self.inner.policy.borrow());
         let architecture = self.inner.config.architecture.clone();
         let scenario = self.inner.config.scenario.clone();
@@ -412,12 +435,12 @@ impl Learner for LearnerService {
         };
         let response = tokio::task::spawn_blocking(move || {
             let mut policy = gait_actor::policy::PolicyNetwork::from_update(&architecture, &update)
-                .map_err(|e| Status::internal(format!("the current policy: {e}")))?;
+                .map_err(|e| ServiceError::Evaluation(format!("the current policy: {e}")))?;
             evaluate_policy(&scenario, &mut policy, &options)
-                .map_err(|e| Status::internal(format!("evaluation: {e}")))
+                .map_err(|e| ServiceError::Evaluation(format!("evaluation: {e}")))
         })
         .await
-        .map_err(|e| Status::internal(format!("evaluation failed: {e}")))??;
+        .map_err(|e| ServiceError::Evaluation(format!("evaluation failed: {e}")))??;
         Ok(Response::new(response))
     }
 

@@ -21,7 +21,8 @@ use crate::progress::ProgressWriter;
 use crate::run_dir::RunDir;
 use crate::service::{self, LearnerService, SERVICE_NAME, ServeOptions, ServiceConfig};
 use crate::training::{Budget, Outcome, Schedule, Trainer};
-use crate::validate::ChunkShape;
+use crate::wire::{self, ChunkShape};
+use gait_proto::chunk::ChunkLayout;
 
 /// How long open calls may take to finish once the run is over.
 const DRAIN: Duration = Duration::from_secs(10);
@@ -118,88 +119,53 @@ pub struct Session {
     task: tokio::task::JoinHandle<anyhow::Result<Outcome>>,
 }
 
+/// What a run's config, scenario and newest checkpoint give before anything listens.
+struct Prepared {
+    config: ExperimentConfig,
+    algorithm: Box<dyn Algorithm>,
+    state: TrainingState,
+    resumed_from: Option<PathBuf>,
+    store: CheckpointStore,
+    metrics: Arc<Metrics>,
+    service: ServiceConfig,
+    reward_terms: Vec<String>,
+}
+
+/// The bound sockets and how the server speaks.
+struct Endpoints {
+    listener: tokio::net::TcpListener,
+    address: SocketAddr,
+    metrics_listener: Option<tokio::net::TcpListener>,
+    metrics_address: Option<SocketAddr>,
+    serve_options: ServeOptions,
+}
+
 impl Session {
-    /// Starts a learner: a new run from a config, or a resume from a run directory.
+    /// Starts a learner: a new run from a config, or a resume from a run directory. Three
+    /// stages: [`prepare`] (config, scenario, the algorithm restored), [`bind`] (sockets,
+    /// TLS), then the service, the training thread and the host task are spawned.
     pub async fn start(options: StartOptions) -> anyhow::Result<Self> {
         let run = open_or_create(&options)?;
-        let config_text = std::fs::read_to_string(run.config_path())?;
-        let mut config = ExperimentConfig::read(&run.config_path())?;
-        options.apply(&mut config);
-        config.validate()?;
-        let e = config.experiment.clone();
-        let scenario = ResolvedScenario::load(&e.scenario)?;
-        let env = scenario.build()?;
-        let (observation_size, action_size) = (env.observation_size(), env.action_space().len());
-        let reward_terms = env.reward_terms().to_vec();
-        let device = e.device.resolve()?;
-        let store = CheckpointStore::new(run.checkpoints(), e.keep_checkpoints);
-        store.recover().context("tidying the checkpoints")?;
-        let hash = fingerprint(&[&config_text, &scenario.text]);
-        let build = || {
-            algo::build(
-                config.algorithm(),
-                &config.network,
-                observation_size,
-                action_size,
-                e.seed,
-                device,
-            )
-        };
-        let (algorithm, state, resumed_from) = restore(&store, &hash, build)?;
-        let metrics = Arc::new(Metrics::new(reward_terms.clone(), e.budget_env_steps));
-        metrics.set_counters(&state);
-        let actor_epoch = run.count_start()?;
-        let algorithm_config = config.algorithm();
-        let service_config = ServiceConfig {
-            run_name: run.name(),
-            experiment_seed: e.seed,
-            envs_per_actor: e.envs_per_actor,
-            scenario_toml: scenario.text.clone(),
-            scenario_files: scenario.files.clone(),
-            scenario: scenario.config.clone(),
-            architecture: algorithm.architecture(),
-            algorithm: algorithm_config.to_proto(),
-            exploration: algorithm_config.exploration(),
-            shape: ChunkShape {
-                observation_size,
-                action_size,
-                reward_terms: reward_terms.len(),
-                chunk_steps: e.chunk_steps,
-                log_probs: matches!(algorithm_config, algo::AlgorithmConfig::Ppo(_)),
-            },
-            actor_epoch,
-        };
+        let prepared = prepare(&run, &options)?;
+        let endpoints = bind(&prepared.config, &run).await?;
+        let Prepared {
+            config,
+            algorithm,
+            state,
+            resumed_from,
+            store,
+            metrics,
+            service: service_config,
+            reward_terms,
+        } = prepared;
+        let e = &config.experiment;
+        let initial = wire::policy_update(&algorithm.policy());
         let (service, channels) = LearnerService::new(
             service_config,
-            algorithm.policy(),
+            initial,
             e.max_queue_chunks,
             Arc::clone(&metrics),
         );
-        let tls = match (&e.tls_cert, &e.tls_key) {
-            (Some(cert), Some(key)) => Some((
-                std::fs::read(cert).with_context(|| format!("reading {}", cert.display()))?,
-                std::fs::read(key).with_context(|| format!("reading {}", key.display()))?,
-            )),
-            _ => None,
-        };
-        let (listener, address) = service::bind(e.listen).await?;
-        run.write_address(address)?;
-        let metrics_listener = match e.metrics_listen {
-            Some(address) => Some(
-                tokio::net::TcpListener::bind(address)
-                    .await
-                    .with_context(|| format!("binding the metrics endpoint {address}"))?,
-            ),
-            None => None,
-        };
-        let metrics_address = match &metrics_listener {
-            Some(l) => Some(l.local_addr()?),
-            None => None,
-        };
-        let serve_options = ServeOptions {
-            token: config.token(),
-            tls,
-        };
         let (reporter, health) = tonic_health::server::health_reporter();
         reporter
             .set_service_status(SERVICE_NAME, ServingStatus::Serving)
@@ -211,22 +177,6 @@ impl Session {
             options.print_progress,
         )?;
         let stop = Arc::new(AtomicBool::new(false));
-        let stopping = channels.stopping;
-        let runtime = tokio::runtime::Handle::current();
-        let end_reporter = reporter.clone();
-        let end_stopping = stopping.clone();
-        let on_end = Box::new(move || {
-            // Streams end with OK and health says NOT_SERVING before the final checkpoint.
-            end_stopping.send_replace(true);
-            runtime.spawn(async move {
-                end_reporter
-                    .set_service_status(SERVICE_NAME, ServingStatus::NotServing)
-                    .await;
-                end_reporter
-                    .set_service_status("", ServingStatus::NotServing)
-                    .await;
-            });
-        });
         let trainer = Trainer {
             algorithm,
             chunks: channels.chunks,
@@ -247,63 +197,19 @@ impl Session {
             },
             progress,
             stop: Arc::clone(&stop),
-            on_end: Some(on_end),
+            on_end: Some(end_of_run(reporter.clone(), channels.stopping.clone())),
         };
         let done = spawn_trainer(trainer)?;
-        let trainer_stop = Arc::clone(&stop);
-        let task = tokio::spawn(async move {
-            if let Some(listener) = metrics_listener {
-                tokio::spawn(crate::metrics::serve_prometheus(
-                    listener,
-                    Arc::clone(&metrics),
-                    service::stopped(stopping.subscribe()),
-                ));
-            }
-            let server = service::serve(
-                listener,
-                service,
-                health,
-                serve_options,
-                service::stopped(stopping.subscribe()),
-            );
-            tokio::pin!(server);
-            tokio::pin!(done);
-            let panicked = || Err(anyhow::anyhow!("the training thread panicked"));
-            // The server ends by itself only once the training loop has ended the run (then it
-            // is still writing the final checkpoint), or when it failed.
-            let mut served = None;
-            let outcome = tokio::select! {
-                result = &mut server => {
-                    if !*stopping.borrow() {
-                        trainer_stop.store(true, Ordering::Relaxed);
-                        let _ = (&mut done).await;
-                        return Err(match result {
-                            Err(e) => e.context("the gRPC server failed"),
-                            Ok(()) => anyhow::anyhow!("the gRPC server stopped unexpectedly"),
-                        });
-                    }
-                    served = Some(result);
-                    (&mut done).await.unwrap_or_else(|_| panicked())
-                }
-                outcome = &mut done => outcome.unwrap_or_else(|_| panicked()),
-            };
-            stopping.send_replace(true);
-            reporter
-                .set_service_status(SERVICE_NAME, ServingStatus::NotServing)
-                .await;
-            let served = match served {
-                Some(result) => result,
-                None => match tokio::time::timeout(DRAIN, &mut server).await {
-                    Ok(result) => result,
-                    Err(_) => {
-                        tracing::warn!("calls still open {DRAIN:?} after the end: closing");
-                        Ok(())
-                    }
-                },
-            };
-            served?;
-            outcome
-        });
+        let (address, metrics_address) = (endpoints.address, endpoints.metrics_address);
+        let host = Host {
+            service,
+            health,
+            reporter,
+            stopping: channels.stopping,
+            metrics,
+            trainer_stop: Arc::clone(&stop),
+        };
+        let task = tokio::spawn(host.run(endpoints, done));
         tracing::info!(
             "run directory {}; gRPC on {address}{}",
             run.path().display(),
@@ -349,6 +255,207 @@ impl Session {
     /// Waits for the run to end (budget reached or stop requested) and its server to close.
     pub async fn wait(self) -> anyhow::Result<Outcome> {
         self.task.await.context("the learner task failed")?
+    }
+}
+
+/// Reads the run's config (with the options' overrides), loads the scenario, restores the
+/// algorithm from the newest complete checkpoint and describes the service.
+fn prepare(run: &RunDir, options: &StartOptions) -> anyhow::Result<Prepared> {
+    let config_text = std::fs::read_to_string(run.config_path())?;
+    let mut config = ExperimentConfig::read(&run.config_path())?;
+    options.apply(&mut config);
+    config.validate()?;
+    let e = config.experiment.clone();
+    let scenario = ResolvedScenario::load(&e.scenario)?;
+    let env = scenario.build()?;
+    let (observation_size, action_size) = (env.observation_size(), env.action_space().len());
+    let reward_terms = env.reward_terms().to_vec();
+    let device = e.device.resolve()?;
+    let store = CheckpointStore::new(run.checkpoints(), e.keep_checkpoints);
+    store.recover().context("tidying the checkpoints")?;
+    let hash = fingerprint(&[&config_text, &scenario.text]);
+    let algorithm_config = config.algorithm();
+    let build = || {
+        algo::build(
+            algorithm_config.clone(),
+            &config.network,
+            observation_size,
+            action_size,
+            e.seed,
+            device,
+        )
+    };
+    let (algorithm, state, resumed_from) = restore(&store, &hash, build)?;
+    let metrics = Arc::new(Metrics::new(reward_terms.clone(), e.budget_env_steps));
+    metrics.set_counters(&state);
+    let service = ServiceConfig {
+        run_name: run.name(),
+        experiment_seed: e.seed,
+        envs_per_actor: e.envs_per_actor,
+        scenario_toml: scenario.text.clone(),
+        scenario_files: scenario.files.clone(),
+        scenario: scenario.config.clone(),
+        architecture: wire::policy_architecture(&algorithm.architecture()),
+        algorithm: wire::algorithm(&algorithm_config),
+        exploration: wire::exploration(&algorithm_config),
+        shape: ChunkShape {
+            layout: ChunkLayout {
+                observation_size,
+                action_size,
+                reward_terms: reward_terms.len(),
+                log_probs: algorithm_config.behaviour_log_probs(),
+            },
+            chunk_steps: e.chunk_steps,
+        },
+        actor_epoch: run.count_start()?,
+    };
+    Ok(Prepared {
+        config,
+        algorithm,
+        state,
+        resumed_from,
+        store,
+        metrics,
+        service,
+        reward_terms,
+    })
+}
+
+/// Binds the gRPC and Prometheus addresses of the config (the gRPC one written to the run
+/// directory) and reads the TLS identity.
+async fn bind(config: &ExperimentConfig, run: &RunDir) -> anyhow::Result<Endpoints> {
+    let e = &config.experiment;
+    let tls = match (&e.tls_cert, &e.tls_key) {
+        (Some(cert), Some(key)) => Some((
+            std::fs::read(cert).with_context(|| format!("reading {}", cert.display()))?,
+            std::fs::read(key).with_context(|| format!("reading {}", key.display()))?,
+        )),
+        _ => None,
+    };
+    let (listener, address) = service::bind(e.listen).await?;
+    run.write_address(address)?;
+    let metrics_listener = match e.metrics_listen {
+        Some(address) => Some(
+            tokio::net::TcpListener::bind(address)
+                .await
+                .with_context(|| format!("binding the metrics endpoint {address}"))?,
+        ),
+        None => None,
+    };
+    let metrics_address = match &metrics_listener {
+        Some(l) => Some(l.local_addr()?),
+        None => None,
+    };
+    Ok(Endpoints {
+        listener,
+        address,
+        metrics_listener,
+        metrics_address,
+        serve_options: ServeOptions {
+            token: config.token(),
+            tls,
+        },
+    })
+}
+
+/// What the training loop calls when the run ends, before its final checkpoint: streams end
+/// with OK and health says NOT_SERVING.
+fn end_of_run(
+    reporter: tonic_health::server::HealthReporter,
+    stopping: tokio::sync::watch::Sender<bool>,
+) -> Box<dyn FnOnce() + Send> {
+    let runtime = tokio::runtime::Handle::current();
+    Box::new(move || {
+        stopping.send_replace(true);
+        runtime.spawn(async move {
+            reporter
+                .set_service_status(SERVICE_NAME, ServingStatus::NotServing)
+                .await;
+            reporter
+                .set_service_status("", ServingStatus::NotServing)
+                .await;
+        });
+    })
+}
+
+/// The async side of a running learner: the gRPC server and the Prometheus endpoint, until
+/// the training loop ends the run.
+struct Host<H: tonic_health::pb::health_server::Health> {
+    service: LearnerService,
+    health: tonic_health::pb::health_server::HealthServer<H>,
+    reporter: tonic_health::server::HealthReporter,
+    stopping: tokio::sync::watch::Sender<bool>,
+    metrics: Arc<Metrics>,
+    trainer_stop: Arc<AtomicBool>,
+}
+
+impl<H: tonic_health::pb::health_server::Health> Host<H> {
+    /// Serves until the run ends, then drains the open calls (at most [`DRAIN`]); the
+    /// training loop's outcome, or why the server failed.
+    async fn run(
+        self,
+        endpoints: Endpoints,
+        done: oneshot::Receiver<anyhow::Result<Outcome>>,
+    ) -> anyhow::Result<Outcome> {
+        let Self {
+            service,
+            health,
+            reporter,
+            stopping,
+            metrics,
+            trainer_stop,
+        } = self;
+        if let Some(listener) = endpoints.metrics_listener {
+            tokio::spawn(crate::metrics::serve_prometheus(
+                listener,
+                metrics,
+                service::stopped(stopping.subscribe()),
+            ));
+        }
+        let server = service::serve(
+            endpoints.listener,
+            service,
+            health,
+            endpoints.serve_options,
+            service::stopped(stopping.subscribe()),
+        );
+        tokio::pin!(server);
+        tokio::pin!(done);
+        let panicked = || Err(anyhow::anyhow!("the training thread panicked"));
+        // The server ends by itself only once the training loop has ended the run (then it
+        // is still writing the final checkpoint), or when it failed.
+        let mut served = None;
+        let outcome = tokio::select! {
+            result = &mut server => {
+                if !*stopping.borrow() {
+                    trainer_stop.store(true, Ordering::Relaxed);
+                    let _ = (&mut done).await;
+                    return Err(match result {
+                        Err(e) => e.context("the gRPC server failed"),
+                        Ok(()) => anyhow::anyhow!("the gRPC server stopped unexpectedly"),
+                    });
+                }
+                served = Some(result);
+                (&mut done).await.unwrap_or_else(|_| panicked())
+            }
+            outcome = &mut done => outcome.unwrap_or_else(|_| panicked()),
+        };
+        stopping.send_replace(true);
+        reporter
+            .set_service_status(SERVICE_NAME, ServingStatus::NotServing)
+            .await;
+        let served = match served {
+            Some(result) => result,
+            None => match tokio::time::timeout(DRAIN, &mut server).await {
+                Ok(result) => result,
+                Err(_) => {
+                    tracing::warn!("calls still open {DRAIN:?} after the end: closing");
+                    Ok(())
+                }
+            },
+        };
+        served?;
+        outcome
     }
 }
 

@@ -8,13 +8,15 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use gait_proto::v1::{PolicyUpdate, TrajectoryChunk};
+use gait_proto::v1::PolicyUpdate;
 use tokio::sync::{mpsc, watch};
 
-use crate::algo::{Algorithm, Ingest};
+use crate::algo::Algorithm;
 use crate::checkpoint_store::{CheckpointStore, TrainingState};
 use crate::metrics::Metrics;
 use crate::progress::{ProgressRow, ProgressWriter, bottleneck};
+use crate::trajectory::Trajectory;
+use crate::wire;
 
 /// Longest wait for a chunk before the loop looks at its clocks.
 const POLL: Duration = Duration::from_millis(50);
@@ -81,8 +83,8 @@ pub struct Outcome {
 pub struct Trainer {
     /// The algorithm (restored or fresh).
     pub algorithm: Box<dyn Algorithm>,
-    /// Validated chunks from the service.
-    pub chunks: mpsc::Receiver<TrajectoryChunk>,
+    /// Checked trajectories from the service.
+    pub chunks: mpsc::Receiver<Trajectory>,
     /// Capacity of that queue.
     pub queue_capacity: usize,
     /// Where new policies are published.
@@ -91,7 +93,8 @@ pub struct Trainer {
     pub metrics: Arc<Metrics>,
     /// The run's checkpoints.
     pub store: CheckpointStore,
-    /// Counters restored from the checkpoint (default for a fresh run).
+    /// The run's counters, restored from the checkpoint (default for a fresh run); the loop
+    /// is their one owner.
     pub state: TrainingState,
     /// When to stop.
     pub budget: Budget,
@@ -155,13 +158,14 @@ impl Trainer {
             match next {
                 Err(_) => {}
                 Ok(None) => break StopReason::ServiceGone,
-                Ok(Some(chunk)) => self.ingest(&chunk, &mut window),
+                Ok(Some(trajectory)) => self.ingest(trajectory, &mut window),
             }
             while self.algorithm.ready() && self.finished().is_none() {
                 let stats = self.algorithm.update();
                 self.state.updates += 1;
                 self.state.version = self.algorithm.version();
-                self.policy.send_replace(Arc::new(self.algorithm.policy()));
+                self.policy
+                    .send_replace(Arc::new(wire::policy_update(&self.algorithm.policy())));
                 self.publish_counters();
                 losses = stats.metrics();
                 let every = self.schedule.checkpoint_every_updates;
@@ -211,20 +215,13 @@ impl Trainer {
         None
     }
 
-    fn ingest(&mut self, chunk: &TrajectoryChunk, window: &mut Window) {
-        let lag = self
-            .algorithm
-            .version()
-            .saturating_sub(chunk.policy_version);
-        window.lag_sum += lag;
+    fn ingest(&mut self, trajectory: Trajectory, window: &mut Window) {
+        self.metrics.add_episodes(trajectory.episodes());
+        let episodes = trajectory.episodes().len();
+        let ingest = self.algorithm.ingest(trajectory);
+        window.lag_sum += ingest.lag();
         window.chunks += 1;
-        self.state.env_steps += u64::from(chunk.steps);
-        self.state.episodes += chunk.episodes.len() as u64;
-        self.metrics.add_episodes(&chunk.episodes);
-        match self.algorithm.ingest(chunk) {
-            Ingest::Accepted { .. } => self.state.accepted_chunks += 1,
-            Ingest::Stale { .. } => self.state.stale_chunks += 1,
-        }
+        self.state.count(ingest, episodes);
         self.publish_counters();
     }
 

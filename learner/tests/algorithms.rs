@@ -1,6 +1,8 @@
 //! The learning algorithms (`gait_learner::algo`): GAE, PPO's log-probability and surrogate,
 //! the observation normaliser, stale-chunk handling, exact resumption from checkpoints, and
-//! (ignored by default, run in release) learning checks on Gymnasium's Pendulum-v1:
+//! (ignored by default, run in release) learning checks on Gymnasium's Pendulum-v1. Data
+//! comes from the actor's own rollout (`gait_actor::Rollout`) through the wire boundary, in
+//! one process (`gait_learner::in_process`):
 //!
 //! ```text
 //! cargo test -p gait-learner --release --test algorithms -- --ignored --nocapture
@@ -8,14 +10,18 @@
 
 use std::path::{Path, PathBuf};
 
-use gait_learner::algo::local::{self, LocalActor, PolicyNetwork};
+use gait_actor::evaluate::{EvaluateOptions, evaluate_policy};
+use gait_actor::exploration;
 use gait_learner::algo::normalizer::RunningStats;
 use gait_learner::algo::ppo::{clipped_surrogate, gae, gaussian_log_prob};
 use gait_learner::algo::{
     Activation, Algorithm, AlgorithmConfig, DdpgConfig, Ingest, NetworkConfig, PpoConfig, build,
 };
-use gait_proto::v1::TrajectoryChunk;
-use sim_core::task::pendulum::Pendulum;
+use gait_learner::checkpoint_store::TrainingState;
+use gait_learner::config::{ExperimentConfig, ResolvedScenario};
+use gait_learner::in_process::{InProcess, InProcessOptions, policy_network};
+use gait_learner::trajectory::Trajectory;
+use gait_learner::wire;
 use tch::{Device, Kind, Tensor};
 
 fn close(a: f64, b: f64, tolerance: f64) -> bool {
@@ -30,19 +36,27 @@ fn scratch(name: &str) -> PathBuf {
     dir
 }
 
+/// An actor of `envs` Pendulum-v1 environments acting with `algorithm`'s policy.
 fn pendulum_actor(
-    algorithm: &AlgorithmConfig,
-    envs: usize,
-    chunk: usize,
+    config: &AlgorithmConfig,
+    algorithm: &dyn Algorithm,
+    envs: u32,
+    chunk_steps: u32,
     seed: u64,
-) -> LocalActor<Pendulum> {
-    let envs = (0..envs).map(|_| Pendulum::new()).collect();
-    LocalActor::new(envs, &algorithm.exploration(), chunk, seed)
+) -> InProcess {
+    let options = InProcessOptions {
+        scenario: "pendulum".into(),
+        envs,
+        chunk_steps,
+        seed,
+    };
+    InProcess::new(&options, config, algorithm).unwrap()
 }
 
-fn collect(algorithm: &dyn Algorithm, actor: &mut LocalActor<Pendulum>) -> Vec<TrajectoryChunk> {
-    let policy = PolicyNetwork::new(&algorithm.architecture(), &algorithm.policy()).unwrap();
-    actor.collect(&policy, algorithm.version())
+/// One chunk per env of the algorithm's current policy.
+fn collect(algorithm: &dyn Algorithm, actor: &mut InProcess) -> Vec<Trajectory> {
+    actor.follow(algorithm).unwrap();
+    actor.collect()
 }
 
 fn small_network() -> NetworkConfig {
@@ -127,7 +141,7 @@ fn log_prob_of_the_wire_formula_equals_the_learners() {
     let learner = Vec::<f32>::try_from(&learner).unwrap();
     for b in 0..batch {
         let row = b * actions..(b + 1) * actions;
-        let wire = local::gaussian_log_prob(&a[row.clone()], &mean[row.clone()], &log_std);
+        let wire = exploration::gaussian_log_prob(&a[row.clone()], &mean[row.clone()], &log_std);
         // The same formula in f64.
         let exact: f64 = (0..actions)
             .map(|i| {
@@ -141,7 +155,7 @@ fn log_prob_of_the_wire_formula_equals_the_learners() {
             "{} vs {exact}",
             learner[b]
         );
-        assert!(close(wire.into(), exact, 1e-6), "{wire} vs {exact}");
+        assert!(close(wire, exact, 1e-6), "{wire} vs {exact}");
     }
 }
 
@@ -223,24 +237,20 @@ fn normalizer_statistics_merge_like_one_batch() {
 
 #[test]
 fn configuration_defaults_are_the_studys_and_toml_is_strict() {
-    #[derive(serde::Deserialize)]
-    struct Experiment {
-        algorithm: AlgorithmConfig,
-        #[serde(default)]
-        network: NetworkConfig,
-    }
-    let parsed: Experiment = toml::from_str("[algorithm.ppo]\ngamma = 0.9\n").unwrap();
-    let AlgorithmConfig::Ppo(c) = &parsed.algorithm else {
+    let parsed = ExperimentConfig::parse("[ppo]\ngamma = 0.9\n", "test").unwrap();
+    let AlgorithmConfig::Ppo(c) = &parsed.algorithm() else {
         panic!("expected PPO")
     };
     assert_eq!((c.gamma, c.gae_lambda, c.clip), (0.9, 0.95, 0.2));
     assert_eq!((c.policy_lr, c.value_lr), (3e-4, 1e-3));
     assert_eq!(parsed.network.hidden, vec![512, 512]);
     assert_eq!(parsed.network.activation, Activation::Tanh);
-    let parsed: Experiment =
-        toml::from_str("[algorithm.ddpg]\n[network]\nhidden = [64]\nactivation = \"relu\"\n")
-            .unwrap();
-    let AlgorithmConfig::Ddpg(c) = &parsed.algorithm else {
+    let parsed = ExperimentConfig::parse(
+        "[experiment]\nalgorithm = \"ddpg\"\n[network]\nhidden = [64]\nactivation = \"relu\"\n",
+        "test",
+    )
+    .unwrap();
+    let AlgorithmConfig::Ddpg(c) = &parsed.algorithm() else {
         panic!("expected DDPG")
     };
     assert_eq!(
@@ -249,8 +259,8 @@ fn configuration_defaults_are_the_studys_and_toml_is_strict() {
     );
     assert_eq!((c.batch_size, c.replay_capacity), (128, 50_000));
     assert_eq!(parsed.network.activation, Activation::Relu);
-    assert!(toml::from_str::<Experiment>("[algorithm.ppo]\ngama = 0.9\n").is_err());
-    assert!(toml::from_str::<Experiment>("[algorithm.sac]\n").is_err());
+    assert!(ExperimentConfig::parse("[ppo]\ngama = 0.9\n", "test").is_err());
+    assert!(ExperimentConfig::parse("[experiment]\nalgorithm = \"sac\"\n", "test").is_err());
     let bad = AlgorithmConfig::Ppo(PpoConfig {
         gamma: 1.5,
         ..PpoConfig::default()
@@ -270,7 +280,7 @@ fn policy_broadcast_has_the_wire_names_and_the_actor_reproduces_it() {
         activation: Activation::Tanh,
     };
     let algorithm = build(small_ppo(), &network, 3, 2, 5, Device::Cpu);
-    let update = algorithm.policy();
+    let update = wire::policy_update(&algorithm.policy());
     let shapes: Vec<(String, Vec<u32>)> = update
         .weights
         .iter()
@@ -286,7 +296,7 @@ fn policy_broadcast_has_the_wire_names_and_the_actor_reproduces_it() {
         ("log_std", vec![2]),
     ];
     assert_eq!(shapes, expected.map(|(n, s)| (n.to_string(), s)).to_vec());
-    let architecture = algorithm.architecture();
+    let architecture = wire::policy_architecture(&algorithm.architecture());
     assert!(!architecture.tanh_output);
     assert_eq!(architecture.hidden, vec![8, 4]);
     // Plain-Rust forward pass against tch on the broadcast weights.
@@ -306,14 +316,16 @@ fn policy_broadcast_has_the_wire_names_and_the_actor_reproduces_it() {
         }
     }
     let expected = Vec::<f32>::try_from(&x.reshape([-1])).unwrap();
-    let actor = PolicyNetwork::new(&architecture, &update).unwrap();
-    for (a, e) in actor.act(&observation).iter().zip(&expected) {
+    let mut actor = policy_network(algorithm.as_ref()).unwrap();
+    let mut action = [0.0f32; 2];
+    actor.forward(&observation, 1, &mut action);
+    for (a, e) in action.iter().zip(&expected) {
         assert!(close((*a).into(), (*e).into(), 1e-5), "{a} vs {e}");
     }
     // DDPG's actor is a tanh MLP without log_std.
     let ddpg = build(small_ddpg(), &network, 3, 2, 5, Device::Cpu);
     assert!(ddpg.architecture().tanh_output);
-    assert!(ddpg.policy().weights.iter().all(|t| t.name != "log_std"));
+    assert!(ddpg.policy().tensors.iter().all(|t| t.name != "log_std"));
 }
 
 #[test]
@@ -327,39 +339,48 @@ fn stale_chunks_are_dropped_and_counted() {
         ..PpoConfig::default()
     });
     let mut algorithm = build(config.clone(), &small_network(), 3, 1, 1, Device::Cpu);
-    let mut actor = pendulum_actor(&config, 1, 32, 2);
+    let mut actor = pendulum_actor(&config, algorithm.as_ref(), 1, 32, 2);
+    // The training loop's counters, fed with what the algorithm says it did.
+    let mut counters = TrainingState::default();
     for _ in 0..3 {
-        for chunk in collect(algorithm.as_ref(), &mut actor) {
-            assert_eq!(algorithm.ingest(&chunk), Ingest::Accepted { steps: 32 });
+        for trajectory in collect(algorithm.as_ref(), &mut actor) {
+            let ingest = algorithm.ingest(trajectory);
+            assert_eq!(ingest, Ingest::Accepted { steps: 32, lag: 0 });
+            counters.count(ingest, 0);
         }
         assert!(algorithm.ready());
         algorithm.update();
     }
     assert_eq!(algorithm.version(), 3);
-    let mut chunk = collect(algorithm.as_ref(), &mut actor).remove(0);
+    actor.follow(algorithm.as_ref()).unwrap();
+    let mut chunk = actor.collect_chunks().remove(0);
     chunk.policy_version = 1;
-    assert_eq!(algorithm.ingest(&chunk), Ingest::Stale { lag: 2 });
+    let ingest = algorithm.ingest(actor.decode(chunk.clone()).unwrap());
+    assert_eq!(ingest, Ingest::Stale { steps: 32, lag: 2 });
+    counters.count(ingest, 0);
     assert!(
         !algorithm.ready(),
         "a stale chunk adds nothing to the batch"
     );
     chunk.policy_version = 2;
-    assert_eq!(algorithm.ingest(&chunk), Ingest::Accepted { steps: 32 });
-    let counters = algorithm.counters();
+    let ingest = algorithm.ingest(actor.decode(chunk.clone()).unwrap());
+    assert_eq!(ingest, Ingest::Accepted { steps: 32, lag: 1 });
+    counters.count(ingest, 0);
     assert_eq!(counters.stale_chunks, 1);
     assert_eq!(counters.stale_steps, 32);
-    assert_eq!(counters.chunks_accepted, 4);
-    assert_eq!(counters.steps_ingested, 128);
+    assert_eq!(counters.accepted_chunks, 4);
+    assert_eq!(counters.env_steps - counters.stale_steps, 128);
     assert!(close(counters.mean_policy_lag(), 0.25, 1e-12));
     // DDPG is off-policy: old chunks are kept.
     let mut ddpg = build(small_ddpg(), &small_network(), 3, 1, 1, Device::Cpu);
     for _ in 0..3 {
-        ddpg.ingest(&chunk);
+        ddpg.ingest(actor.decode(chunk.clone()).unwrap());
         ddpg.update();
     }
     chunk.policy_version = 0;
-    assert_eq!(ddpg.ingest(&chunk), Ingest::Accepted { steps: 32 });
-    assert_eq!(ddpg.counters().stale_chunks, 0);
+    let ingest = ddpg.ingest(actor.decode(chunk).unwrap());
+    assert_eq!(ingest, Ingest::Accepted { steps: 32, lag: 3 });
+    assert!(matches!(ingest, Ingest::Accepted { .. }), "never stale");
 }
 
 /// Every file of two checkpoint directories, byte for byte.
@@ -387,15 +408,15 @@ fn assert_same_checkpoints(a: &Path, b: &Path) {
 /// Runs `updates` updates, saves (with a partial batch or replay pending), restores into a
 /// learner built from another seed, then feeds both the same data: weights, optimiser state,
 /// normaliser, generator and counters must stay bit-identical.
-fn resumes_exactly(config: AlgorithmConfig, envs: usize, chunk: usize, name: &str) {
+fn resumes_exactly(config: AlgorithmConfig, envs: u32, chunk: u32, name: &str) {
     tch::set_num_threads(1);
     let network = small_network();
     let mut original = build(config.clone(), &network, 3, 1, 11, Device::Cpu);
-    let mut actor = pendulum_actor(&config, envs, chunk, 12);
+    let mut actor = pendulum_actor(&config, original.as_ref(), envs, chunk, 12);
     let mut updates = 0;
     while updates < 3 {
-        for chunk in collect(original.as_ref(), &mut actor) {
-            original.ingest(&chunk);
+        for trajectory in collect(original.as_ref(), &mut actor) {
+            original.ingest(trajectory);
         }
         while original.ready() {
             original.update();
@@ -404,7 +425,7 @@ fn resumes_exactly(config: AlgorithmConfig, envs: usize, chunk: usize, name: &st
     }
     // Some data past the last update, so pending batch / normaliser state is checkpointed too.
     let extra = collect(original.as_ref(), &mut actor).remove(0);
-    original.ingest(&extra);
+    original.ingest(extra);
     let dir = scratch(name);
     let saved = dir.join("saved");
     std::fs::create_dir(&saved).unwrap();
@@ -413,11 +434,13 @@ fn resumes_exactly(config: AlgorithmConfig, envs: usize, chunk: usize, name: &st
     assert_ne!(resumed.policy(), original.policy());
     resumed.load(&saved).unwrap();
     assert_eq!(resumed.policy(), original.policy());
-    assert_eq!(resumed.counters(), original.counters());
+    assert_eq!(resumed.version(), original.version());
     for _ in 0..2 {
-        let chunks = collect(original.as_ref(), &mut actor);
-        for chunk in &chunks {
-            assert_eq!(original.ingest(chunk), resumed.ingest(chunk));
+        for trajectory in collect(original.as_ref(), &mut actor) {
+            assert_eq!(
+                original.ingest(trajectory.clone()),
+                resumed.ingest(trajectory)
+            );
         }
         while original.ready() {
             assert!(resumed.ready());
@@ -490,8 +513,16 @@ fn checkpoint_errors_name_the_file_and_the_problem() {
 
 /// Mean return of 100 deterministic Pendulum-v1 episodes of the algorithm's current policy.
 fn evaluate_pendulum(algorithm: &dyn Algorithm) -> f64 {
-    let policy = PolicyNetwork::new(&algorithm.architecture(), &algorithm.policy()).unwrap();
-    let returns = local::evaluate(&mut Pendulum::new(), &policy, 100, 1_000_000);
+    let mut policy = policy_network(algorithm).unwrap();
+    let scenario = ResolvedScenario::load("pendulum").unwrap().config;
+    let options = EvaluateOptions {
+        episodes: 100,
+        duration_s: 0.0,
+        seed: 1_000_000,
+        trajectory: false,
+    };
+    let response = evaluate_policy(&scenario, &mut policy, &options).unwrap();
+    let returns: Vec<f64> = response.episodes.iter().map(|e| e.total_return).collect();
     returns.iter().sum::<f64>() / returns.len() as f64
 }
 
@@ -501,21 +532,18 @@ fn evaluate_pendulum(algorithm: &dyn Algorithm) -> f64 {
 fn learn_pendulum(
     config: AlgorithmConfig,
     network: NetworkConfig,
-    envs: usize,
-    chunk_steps: usize,
+    envs: u32,
+    chunk_steps: u32,
     env_steps: u64,
 ) -> f64 {
     tch::set_num_threads(1);
     let mut algorithm = build(config.clone(), &network, 3, 1, 1, Device::Cpu);
-    let mut actor = pendulum_actor(&config, envs, chunk_steps, 2);
+    let mut actor = pendulum_actor(&config, algorithm.as_ref(), envs, chunk_steps, 2);
     let start = std::time::Instant::now();
     let (report_every, evaluate_every) = (env_steps / 40, env_steps / 10);
     let (mut next_report, mut next_evaluation) = (0, evaluate_every);
-    local::train(
-        algorithm.as_mut(),
-        &mut actor,
-        env_steps,
-        |progress, algorithm| {
+    actor
+        .train(algorithm.as_mut(), env_steps, |progress, algorithm| {
             if progress.env_steps >= next_report {
                 next_report = (progress.env_steps / report_every + 1) * report_every;
                 let metrics: Vec<String> = progress
@@ -542,8 +570,8 @@ fn learn_pendulum(
                     evaluate_pendulum(algorithm)
                 );
             }
-        },
-    );
+        })
+        .unwrap();
     let mean = evaluate_pendulum(algorithm.as_ref());
     eprintln!(
         "{env_steps} steps in {:.1} s; evaluation over 100 episodes: mean return {mean:.1}",

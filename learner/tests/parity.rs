@@ -7,15 +7,16 @@ use gait_actor::PolicyNetwork;
 use gait_learner::algo::config::Activation;
 use gait_learner::algo::networks::{Init, Mlp};
 use gait_learner::algo::normalizer::ObservationNormalizer;
-use gait_proto::v1::{PolicyArchitecture, PolicyUpdate, Tensor as WireTensor};
+use gait_learner::algo::{NamedTensor, PolicyShape, PolicySnapshot};
+use gait_learner::wire;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use tch::{Device, Kind, Tensor};
 
-fn wire(name: &str, tensor: &Tensor) -> WireTensor {
-    WireTensor {
+fn named(name: &str, tensor: &Tensor) -> NamedTensor {
+    NamedTensor {
         name: name.to_string(),
-        shape: tensor.size().iter().map(|&d| d as u32).collect(),
+        shape: tensor.size().iter().map(|&d| d as usize).collect(),
         data: Vec::<f32>::try_from(&tensor.reshape([-1])).unwrap(),
     }
 }
@@ -50,22 +51,22 @@ fn worst_difference(hidden: &[usize], activation: Activation, tanh_output: bool)
     let expected = tch::no_grad(|| network.forward(&normalizer.normalize(&input)));
     let expected = Vec::<f32>::try_from(&expected.to_kind(Kind::Float).reshape([-1])).unwrap();
 
-    let update = PolicyUpdate {
+    let update = wire::policy_update(&PolicySnapshot {
         version: 3,
-        weights: network
+        tensors: network
             .named_parameters()
             .iter()
-            .map(|(name, t)| wire(name, t))
+            .map(|(name, t)| named(name, t))
             .collect(),
-        normalizer: Some(normalizer.to_proto()),
-    };
-    let architecture = PolicyArchitecture {
-        observation_size: observations as u32,
-        action_size: actions as u32,
-        hidden: hidden.iter().map(|&h| h as u32).collect(),
-        activation: activation.to_proto() as i32,
+        normalizer: normalizer.snapshot(),
+    });
+    let architecture = wire::policy_architecture(&PolicyShape {
+        observation_size: observations,
+        action_size: actions,
+        hidden: hidden.to_vec(),
+        activation,
         tanh_output,
-    };
+    });
     let mut actor = PolicyNetwork::from_update(&architecture, &update).unwrap();
     let mut out = vec![0.0f32; batch * actions];
     actor.forward(&raw, batch, &mut out);

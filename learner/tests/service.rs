@@ -8,21 +8,23 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
-use gait_learner::checkpoint_store::{CheckpointStore, read_policy};
+use gait_actor::{PolicyNetwork, Rollout};
+use gait_learner::algo::{Activation, AlgorithmConfig, NetworkConfig, PpoConfig};
+use gait_learner::checkpoint_store::CheckpointStore;
 use gait_learner::metrics::Metrics;
 use gait_learner::service::{self, LearnerService, ServeOptions, ServiceConfig};
 use gait_learner::session::{Session, StartOptions};
 use gait_learner::training::StopReason;
-use gait_learner::validate::ChunkShape;
+use gait_learner::wire::{self, ChunkShape};
+use gait_proto::chunk::ChunkLayout;
+use gait_proto::policy_file::read_policy;
 use gait_proto::v1::learner_client::LearnerClient;
 use gait_proto::v1::{
-    EpisodeStats, EvaluateRequest, ExperimentSpec, PolicyArchitecture, PolicyUpdate,
-    RegisterRequest, StatusRequest, StreamSummary, TrajectoryChunk, WatchPolicyRequest,
+    EvaluateRequest, ExperimentSpec, PolicyUpdate, RegisterRequest, StatusRequest, StreamSummary,
+    TrajectoryChunk, WatchPolicyRequest,
 };
 use gait_proto::{MAX_MESSAGE_BYTES, PROTOCOL_VERSION};
-use rand::{RngExt, SeedableRng};
-use rand_chacha::ChaCha8Rng;
-use sim_core::task::{Environment, EpisodeStatus, ScenarioConfig, TaskEnv, VectorEnv};
+use sim_core::task::{Environment, ScenarioConfig, TaskEnv};
 use tonic::codec::CompressionEncoding;
 use tonic::service::interceptor::InterceptedService;
 use tonic::transport::Channel;
@@ -108,118 +110,30 @@ async fn register(client: &mut Client, name: &str) -> ExperimentSpec {
         .into_inner()
 }
 
-/// The environments of a spec, stepped with uniform random actions into honest chunks.
-struct Rollout {
-    envs: VectorEnv<TaskEnv>,
-    actor_id: u64,
-    chunk_steps: usize,
-    log_probs: bool,
-    run_ids: Vec<u64>,
-    sequences: Vec<u64>,
-    term_sums: Vec<Vec<f64>>,
-    rng: ChaCha8Rng,
+/// The first policy the learner broadcasts to `actor_id`.
+async fn first_policy(client: &mut Client, actor_id: u64) -> PolicyUpdate {
+    let mut watch = client
+        .watch_policy(WatchPolicyRequest { actor_id })
+        .await
+        .unwrap()
+        .into_inner();
+    watch.message().await.unwrap().unwrap()
 }
 
-impl Rollout {
-    fn new(spec: &ExperimentSpec) -> Self {
-        let scenario = ScenarioConfig::parse(&spec.scenario_toml, "spec").unwrap();
-        let batch = TaskEnv::batch(&scenario, spec.envs as usize).unwrap();
-        let terms = batch[0].reward_terms().len();
-        let envs = VectorEnv::new(batch, spec.experiment_seed, spec.actor_id);
-        let mut rng = ChaCha8Rng::seed_from_u64(spec.actor_id);
-        let n = spec.envs as usize;
-        Self {
-            run_ids: (0..n).map(|_| rng.random()).collect(),
-            sequences: vec![0; n],
-            term_sums: vec![vec![0.0; terms]; n],
-            actor_id: spec.actor_id,
-            chunk_steps: spec.chunk_steps as usize,
-            log_probs: spec.algorithm == gait_proto::v1::Algorithm::Ppo as i32,
-            envs,
-            rng,
-        }
-    }
+/// The actor's own rollout of a spec (`gait_actor::Rollout`, what every `gait-actor` runs),
+/// acting with `policy`.
+fn actor_rollout(spec: &ExperimentSpec, policy: &PolicyUpdate) -> Rollout {
+    let network = PolicyNetwork::from_update(spec.policy.as_ref().unwrap(), policy).unwrap();
+    Rollout::new(spec, spec.envs as usize, network).unwrap()
+}
 
-    /// One chunk per environment, T steps each, stamped with `version`.
-    fn chunks(&mut self, version: u64) -> Vec<TrajectoryChunk> {
-        let n = self.envs.len();
-        let (obs, act) = (self.envs.observation_size(), self.envs.action_size());
-        let terms = self.term_sums[0].len();
-        let mut chunks: Vec<TrajectoryChunk> = (0..n)
-            .map(|i| TrajectoryChunk {
-                actor_id: self.actor_id,
-                run_id: self.run_ids[i],
-                env_index: i as u32,
-                sequence: self.sequences[i],
-                policy_version: version,
-                steps: self.chunk_steps as u32,
-                observations: self.envs.observations[i * obs..(i + 1) * obs]
-                    .iter()
-                    .map(|&v| v as f32)
-                    .collect(),
-                ..TrajectoryChunk::default()
-            })
-            .collect();
-        let space = self.envs.envs()[0].action_space().clone();
-        let mut actions = vec![0.0; n * act];
-        for _ in 0..self.chunk_steps {
-            for (i, chunk) in chunks.iter_mut().enumerate() {
-                let mut log_prob = 0.0f32;
-                for j in 0..act {
-                    let a: f64 = self.rng.random_range(-1.0..1.0);
-                    chunk.actions.push(a as f32);
-                    actions[i * act + j] =
-                        space.low[j] + (a + 1.0) / 2.0 * (space.high[j] - space.low[j]);
-                    let z = a / 0.6;
-                    log_prob += (-0.5 * z * z - 0.6f64.ln() - 0.918_938_5) as f32;
-                }
-                if self.log_probs {
-                    chunk.log_probs.push(log_prob);
-                }
-            }
-            self.envs.step(&actions);
-            for (i, chunk) in chunks.iter_mut().enumerate() {
-                let step = self.envs.steps[i];
-                let row = &self.envs.reward_terms[i * terms..(i + 1) * terms];
-                chunk.rewards.push(step.result.reward as f32);
-                chunk.reward_terms.extend(row.iter().map(|&v| v as f32));
-                for (sum, v) in self.term_sums[i].iter_mut().zip(row) {
-                    *sum += v;
-                }
-                let (terminated, truncated) = match step.result.status {
-                    EpisodeStatus::Running => (false, false),
-                    EpisodeStatus::Truncated => (false, true),
-                    EpisodeStatus::Terminated(_) => (true, false),
-                };
-                chunk.terminated.push(terminated);
-                chunk.truncated.push(truncated);
-                if truncated {
-                    chunk.truncated_observations.extend(
-                        self.envs.final_observations[i * obs..(i + 1) * obs]
-                            .iter()
-                            .map(|&v| v as f32),
-                    );
-                }
-                if let Some(total_return) = step.finished_return {
-                    chunk.episodes.push(EpisodeStats {
-                        total_return,
-                        length: step.finished_length as u32,
-                        term_returns: std::mem::replace(&mut self.term_sums[i], vec![0.0; terms]),
-                        end: if truncated { "truncated" } else { "terminated" }.into(),
-                    });
-                }
-                chunk.observations.extend(
-                    self.envs.observations[i * obs..(i + 1) * obs]
-                        .iter()
-                        .map(|&v| v as f32),
-                );
-            }
-        }
-        for s in &mut self.sequences {
-            *s += 1;
-        }
-        chunks
+/// One chunk per environment of `rollout`.
+fn chunks(rollout: &mut Rollout) -> Vec<TrajectoryChunk> {
+    let mut chunks = Vec::with_capacity(rollout.envs());
+    while chunks.len() < rollout.envs() {
+        rollout.step(&mut chunks);
     }
+    chunks
 }
 
 /// What an honest actor saw.
@@ -234,7 +148,7 @@ struct HonestReport {
 async fn honest_actor(address: std::net::SocketAddr, stop: Arc<AtomicBool>) -> HonestReport {
     let mut client = client(address, Some(TOKEN)).await;
     let spec = register(&mut client, "honest").await;
-    let version = Arc::new(AtomicU64::new(0));
+    let latest = Arc::new(std::sync::Mutex::new(None::<PolicyUpdate>));
     let seen = Arc::new(AtomicU64::new(0));
     let mut watch = client
         .watch_policy(WatchPolicyRequest {
@@ -243,12 +157,14 @@ async fn honest_actor(address: std::net::SocketAddr, stop: Arc<AtomicBool>) -> H
         .await
         .unwrap()
         .into_inner();
-    let (v, s) = (Arc::clone(&version), Arc::clone(&seen));
+    let first = watch.message().await.unwrap().unwrap();
+    seen.fetch_add(1, Ordering::Relaxed);
+    let (v, s) = (Arc::clone(&latest), Arc::clone(&seen));
     let watcher = tokio::spawn(async move {
         loop {
             match watch.message().await {
                 Ok(Some(update)) => {
-                    v.store(update.version, Ordering::Relaxed);
+                    *v.lock().unwrap() = Some(update);
                     s.fetch_add(1, Ordering::Relaxed);
                 }
                 Ok(None) => return true,
@@ -264,9 +180,13 @@ async fn honest_actor(address: std::net::SocketAddr, stop: Arc<AtomicBool>) -> H
             .await
             .map(|r| r.into_inner())
     });
-    let mut rollout = Rollout::new(&spec);
+    let mut rollout = actor_rollout(&spec, &first);
     'outer: while !stop.load(Ordering::Relaxed) {
-        for chunk in rollout.chunks(version.load(Ordering::Relaxed)) {
+        if let Some(update) = latest.lock().unwrap().take() {
+            let network = PolicyNetwork::from_update(spec.policy.as_ref().unwrap(), &update);
+            rollout.set_policy(network.unwrap()).unwrap();
+        }
+        for chunk in chunks(&mut rollout) {
             if tx.send(chunk).await.is_err() {
                 break 'outer;
             }
@@ -434,8 +354,11 @@ async fn malformed_chunks_are_rejected_while_an_honest_actor_keeps_training() {
 
     // A second actor whose chunks go wrong in one way each.
     let spec = register(&mut client, "raw").await;
-    let mut rollout = Rollout::new(&spec);
-    let template = rollout.chunks(0).remove(0);
+    let policy = first_policy(&mut client, spec.actor_id).await;
+    let mut rollout = actor_rollout(&spec, &policy);
+    let mut template = chunks(&mut rollout).remove(0);
+    // The corruptions below are of a chunk of policy version 0.
+    template.policy_version = 0;
     let oversized_len = MAX_MESSAGE_BYTES / 4 + 1024;
     type Corrupt = Box<dyn Fn(&mut TrajectoryChunk)>;
     let cases: Vec<(&str, Corrupt, Code, &str)> = vec![
@@ -607,8 +530,8 @@ async fn an_upload_cut_mid_stream_counts_as_broken_and_keeps_its_accepted_chunks
     let session = Session::start(options(&config, &dir)).await.unwrap();
     let mut client = client(session.address(), Some(TOKEN)).await;
     let spec = register(&mut client, "cut").await;
-    let mut rollout = Rollout::new(&spec);
-    let chunks = rollout.chunks(0);
+    let policy = first_policy(&mut client, spec.actor_id).await;
+    let chunks = chunks(&mut actor_rollout(&spec, &policy));
     let steps: u64 = chunks.iter().map(|c| u64::from(c.steps)).sum();
     let (tx, rx) = tokio::sync::mpsc::channel(chunks.len());
     for chunk in chunks {
@@ -761,7 +684,7 @@ fn gait_measures_of_a_walking_scenario() {
     let env = TaskEnv::new(&scenario).unwrap();
     let (obs, act) = (env.observation_size(), env.action_space().len());
     // A zero network: every action is the middle of its range.
-    let architecture = PolicyArchitecture {
+    let architecture = gait_proto::v1::PolicyArchitecture {
         observation_size: obs as u32,
         action_size: act as u32,
         hidden: vec![4],
@@ -845,12 +768,21 @@ async fn a_full_queue_stops_the_service_reading_instead_of_growing_memory() {
         0,
     ));
     let shape = ChunkShape {
-        observation_size: 3,
-        action_size: 1,
-        reward_terms: 3,
+        layout: ChunkLayout {
+            observation_size: 3,
+            action_size: 1,
+            reward_terms: 3,
+            log_probs: true,
+        },
         chunk_steps: 512,
-        log_probs: true,
     };
+    let ppo = AlgorithmConfig::Ppo(PpoConfig::default());
+    let network = NetworkConfig {
+        hidden: vec![16],
+        activation: Activation::Tanh,
+    };
+    let algorithm = gait_learner::algo::build(ppo.clone(), &network, 3, 1, 0, tch::Device::Cpu);
+    let initial = wire::policy_update(&algorithm.policy());
     let config = ServiceConfig {
         run_name: "backpressure".into(),
         experiment_seed: 0,
@@ -860,21 +792,15 @@ async fn a_full_queue_stops_the_service_reading_instead_of_growing_memory() {
             .into(),
         scenario_files: Vec::new(),
         scenario: sim_core::task::load_scenario("pendulum").unwrap(),
-        architecture: PolicyArchitecture {
-            observation_size: 3,
-            action_size: 1,
-            hidden: vec![16],
-            activation: gait_proto::v1::Activation::Tanh as i32,
-            tanh_output: false,
-        },
-        algorithm: gait_proto::v1::Algorithm::Ppo,
-        exploration: gait_proto::v1::Exploration::default(),
+        architecture: wire::policy_architecture(&algorithm.architecture()),
+        algorithm: wire::algorithm(&ppo),
+        exploration: wire::exploration(&ppo),
         shape,
         actor_epoch: 1,
     };
     // A queue of one chunk and no training loop reading it: a stalled learner.
     let (service, mut channels) =
-        LearnerService::new(config, PolicyUpdate::default(), 1, Arc::clone(&metrics));
+        LearnerService::new(config, initial.clone(), 1, Arc::clone(&metrics));
     let (listener, address) = service::bind("127.0.0.1:0".parse().unwrap()).await.unwrap();
     let (_reporter, health) = tonic_health::server::health_reporter();
     let (stop_tx, stop_rx) = tokio::sync::oneshot::channel::<()>();
@@ -889,7 +815,7 @@ async fn a_full_queue_stops_the_service_reading_instead_of_growing_memory() {
     ));
     let mut client = client(address, None).await;
     let spec = register(&mut client, "flood").await;
-    let template = Rollout::new(&spec).chunks(0).remove(0);
+    let template = chunks(&mut actor_rollout(&spec, &initial)).remove(0);
     let bytes = prost::Message::encoded_len(&template);
     let pulled = Arc::new(AtomicUsize::new(0));
     let counter = Arc::clone(&pulled);

@@ -4,9 +4,9 @@
 use std::path::PathBuf;
 
 use gait_learner::algo::{self, AlgorithmConfig, NetworkConfig, PpoConfig};
-use gait_learner::checkpoint_store::{
-    CheckpointStore, POLICY_FILE, STATE_FILE, TrainingState, read_policy,
-};
+use gait_learner::checkpoint_store::{CheckpointStore, STATE_FILE, TrainingState};
+use gait_learner::wire;
+use gait_proto::policy_file::{POLICY_FILE, read_policy};
 
 fn scratch(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("gait-learner-{name}-{}", std::process::id()));
@@ -72,8 +72,11 @@ fn checkpoints_are_atomic_the_newest_k_are_kept_and_incomplete_ones_skipped() {
 
     // The policy reads back without libtorch.
     let (architecture, update) = read_policy(&dir.join("000000000003")).unwrap();
-    assert_eq!(architecture, algorithm.architecture());
-    assert_eq!(update, algorithm.policy());
+    assert_eq!(
+        architecture,
+        wire::policy_architecture(&algorithm.architecture())
+    );
+    assert_eq!(update, wire::policy_update(&algorithm.policy()));
 
     // A missing file makes the newest incomplete: skipped, the older one is next.
     std::fs::remove_file(dir.join("000000000003/policy.safetensors")).unwrap();

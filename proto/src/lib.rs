@@ -1,9 +1,13 @@
 //! The gait-rl gRPC protocol, package `gait.v1` (`proto/gait.proto`): registration with the
-//! experiment spec, the policy-weights stream, trajectory upload, evaluation and status.
+//! experiment spec, the policy-weights stream, trajectory upload, evaluation and status; and
+//! the one owner of each wire layout: [`chunk`] (a trajectory chunk) and [`policy_file`] (the
+//! published policy in a checkpoint).
 
-#![allow(missing_docs, clippy::all)] // generated code
+pub mod chunk;
+pub mod policy_file;
 
 /// The messages and services of `gait.v1`.
+#[allow(missing_docs, clippy::all)] // generated code
 pub mod v1 {
     tonic::include_proto!("gait.v1");
 

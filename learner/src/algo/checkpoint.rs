@@ -8,8 +8,8 @@
 //! | `critic.safetensors`, `target_policy.safetensors`, `target_critic.safetensors` | DDPG: critic and target networks, `layers.<i>.*` |
 //! | `optimizer.safetensors` | Adam state per optimiser: `<opt>.<parameter>.exp_avg`, `<opt>.<parameter>.exp_avg_sq`, `<opt>.step` (f64); `<opt>` is `policy`/`value` (PPO) or `actor`/`critic` (DDPG) |
 //! | `normalizer.safetensors` | observation statistics (f64): `count`, `mean`, `m2` (Σ squared deviations) and the not yet merged `pending.count`, `pending.mean`, `pending.m2` |
-//! | `state.json` | format, algorithm, sizes, policy version, counters, generator state, algorithm-specific counters |
-//! | `batch.pb` | PPO: the partly filled batch, `gait.v1.TrajectoryChunk` messages each prefixed by its varint length (protobuf's delimited format) |
+//! | `state.json` | format, algorithm, sizes, policy version, generator state, algorithm-specific state (DDPG: gradient-step budget, replay length and position) |
+//! | `batch.safetensors` | PPO: the partly filled batch, its trajectories concatenated: `steps` (i64, one per trajectory), `observations`, `actions`, `log_probs`, `rewards`, `terminated`, `truncated` (0/1), `truncated_observations` (f32) |
 //! | `replay.safetensors` | DDPG, when saved with the replay: `observations`, `actions`, `rewards`, `terminated` (0/1), `next_observations` (f32, rows in storage order) |
 
 use std::collections::HashMap;
@@ -21,8 +21,9 @@ use tch::{Device, Tensor};
 
 use super::AlgoError;
 
-/// Version of the checkpoint layout written into `state.json`.
-pub const FORMAT_VERSION: u32 = 1;
+/// Version of the checkpoint layout written into `state.json` (2: the PPO batch as
+/// safetensors, the counters in the learner's own state file).
+pub const FORMAT_VERSION: u32 = 2;
 
 /// An error about `file` in `dir`.
 pub fn error(dir: &Path, file: &str, message: impl Into<String>) -> AlgoError {
@@ -81,16 +82,6 @@ pub fn write_json<T: Serialize>(dir: &Path, file: &str, value: &T) -> Result<(),
 pub fn read_json<T: DeserializeOwned>(dir: &Path, file: &str) -> Result<T, AlgoError> {
     let text = std::fs::read_to_string(dir.join(file)).map_err(|e| io_error(dir.join(file), e))?;
     serde_json::from_str(&text).map_err(|e| error(dir, file, e.to_string()))
-}
-
-/// Writes raw bytes to `dir/file`.
-pub fn write_bytes(dir: &Path, file: &str, bytes: &[u8]) -> Result<(), AlgoError> {
-    std::fs::write(dir.join(file), bytes).map_err(|e| io_error(dir.join(file), e))
-}
-
-/// Reads raw bytes from `dir/file`.
-pub fn read_bytes(dir: &Path, file: &str) -> Result<Vec<u8>, AlgoError> {
-    std::fs::read(dir.join(file)).map_err(|e| io_error(dir.join(file), e))
 }
 
 /// Checks that a saved value equals the configured one.

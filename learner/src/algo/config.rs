@@ -6,14 +6,19 @@
 //! noise). Where the study gives no value the default is CleanRL's
 //! (`ppo_continuous_action.py`, `ddpg_continuous_action.py`) or Stable-Baselines3's, and says so.
 //!
-//! In TOML an [`AlgorithmConfig`] is a table named after the algorithm:
+//! In an experiment's TOML (see [`crate::config`]) these are the `[network]`, `[ppo]` and
+//! `[ddpg]` tables; `experiment.algorithm` picks which of `[ppo]` and `[ddpg]` becomes the
+//! [`AlgorithmConfig`]:
 //!
 //! ```toml
+//! [experiment]
+//! algorithm = "ppo"
+//!
 //! [network]
 //! hidden = [64, 64]
 //! activation = "tanh"
 //!
-//! [algorithm.ppo]
+//! [ppo]
 //! gamma = 0.9
 //! ```
 
@@ -37,16 +42,6 @@ pub enum Activation {
     Tanh,
     /// Rectified linear unit (CleanRL's and Stable-Baselines3's DDPG).
     Relu,
-}
-
-impl Activation {
-    /// The wire enum of `gait.v1.PolicyArchitecture.activation`.
-    pub fn to_proto(self) -> gait_proto::v1::Activation {
-        match self {
-            Self::Tanh => gait_proto::v1::Activation::Tanh,
-            Self::Relu => gait_proto::v1::Activation::Relu,
-        }
-    }
 }
 
 /// The multilayer perceptrons: policy, value function and (unless
@@ -196,10 +191,9 @@ impl Default for DdpgConfig {
     }
 }
 
-/// Which algorithm learns, with its hyper-parameters (TOML: `[algorithm.ppo]` or
-/// `[algorithm.ddpg]`).
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(rename_all = "snake_case", deny_unknown_fields)]
+/// Which algorithm learns, with its hyper-parameters (`experiment.algorithm` with the `[ppo]`
+/// or `[ddpg]` table).
+#[derive(Debug, Clone, PartialEq)]
 pub enum AlgorithmConfig {
     /// Proximal policy optimisation.
     Ppo(PpoConfig),
@@ -214,26 +208,13 @@ impl Default for AlgorithmConfig {
 }
 
 impl AlgorithmConfig {
-    /// The wire enum of `gait.v1.ExperimentSpec.algorithm`.
-    pub fn to_proto(&self) -> gait_proto::v1::Algorithm {
+    /// Whether the actors send each action's behaviour log-probability (PPO's Gaussian
+    /// exploration; DDPG's Ornstein–Uhlenbeck noise has none it needs).
+    pub fn behaviour_log_probs(&self) -> bool {
         match self {
-            Self::Ppo(_) => gait_proto::v1::Algorithm::Ppo,
-            Self::Ddpg(_) => gait_proto::v1::Algorithm::Ddpg,
+            Self::Ppo(_) => true,
+            Self::Ddpg(_) => false,
         }
-    }
-
-    /// The behaviour-policy noise the actors apply (`gait.v1.ExperimentSpec.exploration`).
-    pub fn exploration(&self) -> gait_proto::v1::Exploration {
-        use gait_proto::v1::exploration::Noise;
-        let noise = match self {
-            Self::Ppo(_) => Noise::Gaussian(gait_proto::v1::GaussianPolicy {}),
-            Self::Ddpg(c) => Noise::OrnsteinUhlenbeck(gait_proto::v1::OrnsteinUhlenbeck {
-                theta: c.ou_theta,
-                sigma: c.ou_sigma,
-                random_steps: c.random_steps,
-            }),
-        };
-        gait_proto::v1::Exploration { noise: Some(noise) }
     }
 
     /// Checks every value's range; the error names the key and the allowed range.

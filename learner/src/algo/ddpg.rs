@@ -24,10 +24,10 @@ use super::optimizer::Adam;
 use super::random::{self, RngState};
 use super::replay::ReplayBuffer;
 use super::{
-    AlgoError, Algorithm, CommonState, Counters, Ingest, Losses, UpdateStats, next_observation,
-    step_observations, to_proto_tensors, wire_architecture,
+    AlgoError, Algorithm, CommonState, Ingest, Losses, PolicyShape, PolicySnapshot, UpdateStats,
+    named_tensors,
 };
-use gait_proto::v1::{PolicyArchitecture, PolicyUpdate, TrajectoryChunk};
+use crate::trajectory::Trajectory;
 
 /// Most gradient steps of one update: the rest of the budget waits for the next update, so a
 /// learner that falls behind its actors still publishes weights every few seconds.
@@ -54,7 +54,6 @@ pub struct Ddpg {
     /// Gradient steps earned by received environment steps and not yet taken.
     budget: f64,
     version: u64,
-    counters: Counters,
 }
 
 /// `state.json` of a DDPG checkpoint.
@@ -131,7 +130,6 @@ impl Ddpg {
             rng,
             budget: 0.0,
             version: 0,
-            counters: Counters::default(),
         }
     }
 
@@ -143,7 +141,6 @@ impl Ddpg {
             action_size: self.action_size,
             hidden: self.network.hidden.clone(),
             version: self.version,
-            counters: self.counters,
             rng: RngState::of(&self.rng),
         }
     }
@@ -199,29 +196,25 @@ impl Ddpg {
 }
 
 impl Algorithm for Ddpg {
-    fn ingest(&mut self, chunk: &TrajectoryChunk) -> Ingest {
+    fn ingest(&mut self, trajectory: Trajectory) -> Ingest {
         let (o, a) = (self.observation_size, self.action_size);
-        let steps = chunk.steps as usize;
-        let lag = self.version.saturating_sub(chunk.policy_version);
-        self.normalizer.observe(step_observations(chunk, o));
-        let mut truncated_index = 0;
-        for t in 0..steps {
-            let next = next_observation(chunk, o, t, truncated_index);
-            if chunk.truncated[t] {
-                truncated_index += 1;
-            }
+        let steps = trajectory.steps();
+        let lag = trajectory.policy_lag(self.version);
+        self.normalizer.observe(trajectory.step_observations());
+        let parts = trajectory.parts();
+        for (t, next) in trajectory.next_observations().enumerate() {
             self.replay.push(
-                &chunk.observations[t * o..(t + 1) * o],
-                &chunk.actions[t * a..(t + 1) * a],
-                chunk.rewards[t],
-                chunk.terminated[t],
+                &parts.observations[t * o..(t + 1) * o],
+                &parts.actions[t * a..(t + 1) * a],
+                parts.rewards[t],
+                parts.terminated[t],
                 next,
             );
             if self.learning_started() {
                 self.budget += self.config.updates_per_step;
             }
         }
-        self.counters.accept(steps, lag)
+        Ingest::Accepted { steps, lag }
     }
 
     fn ready(&self) -> bool {
@@ -263,16 +256,16 @@ impl Algorithm for Ddpg {
         self.version
     }
 
-    fn policy(&self) -> PolicyUpdate {
-        PolicyUpdate {
+    fn policy(&self) -> PolicySnapshot {
+        PolicySnapshot {
             version: self.version,
-            weights: to_proto_tensors(&self.actor.named_parameters()),
-            normalizer: Some(self.normalizer.to_proto()),
+            tensors: named_tensors(&self.actor.named_parameters()),
+            normalizer: self.normalizer.snapshot(),
         }
     }
 
-    fn architecture(&self) -> PolicyArchitecture {
-        wire_architecture(self.observation_size, self.action_size, &self.network, true)
+    fn architecture(&self) -> PolicyShape {
+        PolicyShape::new(self.observation_size, self.action_size, &self.network, true)
     }
 
     fn save(&self, dir: &Path, include_replay: bool) -> Result<(), AlgoError> {
@@ -364,11 +357,6 @@ impl Algorithm for Ddpg {
             )
         })?;
         self.version = state.common.version;
-        self.counters = state.common.counters;
         Ok(())
-    }
-
-    fn counters(&self) -> Counters {
-        self.counters
     }
 }

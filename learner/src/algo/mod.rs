@@ -1,21 +1,21 @@
 //! The learning algorithms: PPO and DDPG on libtorch, behind one [`Algorithm`] interface the
-//! gRPC service drives (ingest chunks, update when ready, broadcast the policy, checkpoint).
+//! training loop drives (ingest trajectories, update when ready, publish the policy,
+//! checkpoint). They see only the learner's domain types ([`Trajectory`],
+//! [`PolicySnapshot`]); [`crate::wire`] converts to and from `gait.v1`.
 //!
-//! Wire conventions shared with the actors (`gait.v1`): observations arrive raw and are
-//! normalised with the learner's [`normalizer`]; actions are in normalised space [−1, 1]. PPO's
-//! behaviour policy is a ~ N(μ(o), exp(log_std)) and its `log_probs` are
-//! Σᵢ [−½((aᵢ − μᵢ)/σᵢ)² − log σᵢ − ½ log 2π] of the unclipped action; DDPG's is
-//! clip(tanh output + Ornstein–Uhlenbeck noise, ±1). A chunk of T steps has T + 1 observation
-//! rows (the last one follows the last step; after a done step the next row is the reset's) and
-//! one truncated observation per truncated step, the state the horizon cut.
+//! Conventions shared with the actors: observations arrive raw and are normalised with the
+//! learner's [`normalizer`]; actions are in normalised space [−1, 1]. PPO's behaviour policy is
+//! a ~ N(μ(o), exp(log_std)) with the log-probability of the unclipped action; DDPG's is
+//! clip(tanh output + Ornstein–Uhlenbeck noise, ±1). The trajectory layout is
+//! `gait_proto::chunk`'s.
 
 pub mod checkpoint;
 pub mod config;
 pub mod ddpg;
-pub mod local;
 pub mod networks;
 pub mod normalizer;
 pub mod optimizer;
+pub mod policy;
 pub mod ppo;
 pub mod random;
 pub mod replay;
@@ -25,14 +25,16 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 pub use config::{Activation, AlgorithmConfig, DdpgConfig, NetworkConfig, PpoConfig};
-use gait_proto::v1::{PolicyArchitecture, PolicyUpdate, TrajectoryChunk};
+pub use policy::{NamedTensor, NormalizerSnapshot, PolicyShape, PolicySnapshot};
 
-/// A learning algorithm as the learner service drives it.
+use crate::trajectory::Trajectory;
+
+/// A learning algorithm as the training loop drives it.
 pub trait Algorithm: Send {
-    /// Takes a validated chunk (shapes already checked against the spec by the service).
-    /// Returns [`Ingest::Accepted`], or [`Ingest::Stale`] when PPO's chunk is more than
-    /// `max_policy_lag` versions old (counted, dropped).
-    fn ingest(&mut self, chunk: &TrajectoryChunk) -> Ingest;
+    /// Takes a checked trajectory. Returns [`Ingest::Accepted`], or [`Ingest::Stale`] when
+    /// PPO's trajectory is more than `max_policy_lag` versions old (dropped); either way with
+    /// its policy lag, which the training loop counts.
+    fn ingest(&mut self, trajectory: Trajectory) -> Ingest;
     /// Whether there is enough data for an update (PPO: `batch_steps` fresh steps; DDPG:
     /// `learning_starts` transitions and at least one gradient step of budget).
     fn ready(&self) -> bool;
@@ -43,70 +45,42 @@ pub trait Algorithm: Send {
     fn version(&self) -> u64;
     /// The current behaviour policy for the actors: `layers.<i>.weight` [out, in],
     /// `layers.<i>.bias` \[out\], PPO also `log_std` \[actions\]; and the observation normaliser.
-    fn policy(&self) -> PolicyUpdate;
+    fn policy(&self) -> PolicySnapshot;
     /// The policy network's shape (PPO: Gaussian mean, `tanh_output` false; DDPG: true).
-    fn architecture(&self) -> PolicyArchitecture;
+    fn architecture(&self) -> PolicyShape;
     /// Writes everything needed to resume exactly into `dir`, an existing empty directory
     /// (file list in [`checkpoint`]); the replay buffer only with `include_replay`.
     fn save(&self, dir: &Path, include_replay: bool) -> Result<(), AlgoError>;
     /// Restores from a directory written by [`Self::save`] under the same configuration; the
     /// error names the file and what is wrong. On error the algorithm may be partly restored.
     fn load(&mut self, dir: &Path) -> Result<(), AlgoError>;
-    /// Counters for metrics.
-    fn counters(&self) -> Counters;
 }
 
-/// What [`Algorithm::ingest`] did with a chunk.
+/// What [`Algorithm::ingest`] did with a trajectory.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Ingest {
     /// Kept for learning.
     Accepted {
-        /// Environment steps of the chunk.
+        /// Environment steps of the trajectory.
         steps: usize,
+        /// Algorithm version − the trajectory's policy version.
+        lag: u64,
     },
-    /// Dropped: the chunk's policy is too old.
+    /// Dropped: the trajectory's policy is too old.
     Stale {
-        /// Learner version − chunk policy version.
+        /// Environment steps of the trajectory.
+        steps: usize,
+        /// Algorithm version − the trajectory's policy version.
         lag: u64,
     },
 }
 
-/// Counters since the start of the run (restored by [`Algorithm::load`]).
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-pub struct Counters {
-    /// Environment steps of accepted chunks.
-    pub steps_ingested: u64,
-    /// Chunks accepted.
-    pub chunks_accepted: u64,
-    /// Chunks dropped as stale.
-    pub stale_chunks: u64,
-    /// Environment steps of the stale chunks.
-    pub stale_steps: u64,
-    /// Σ policy lag of accepted chunks, versions (the mean is [`Self::mean_policy_lag`]).
-    pub policy_lag_sum: u64,
-}
-
-impl Counters {
-    /// Mean policy lag of accepted chunks, versions (0 before any).
-    pub fn mean_policy_lag(&self) -> f64 {
-        if self.chunks_accepted == 0 {
-            0.0
-        } else {
-            self.policy_lag_sum as f64 / self.chunks_accepted as f64
+impl Ingest {
+    /// The trajectory's policy lag, versions.
+    pub fn lag(self) -> u64 {
+        match self {
+            Self::Accepted { lag, .. } | Self::Stale { lag, .. } => lag,
         }
-    }
-
-    fn accept(&mut self, steps: usize, lag: u64) -> Ingest {
-        self.steps_ingested += steps as u64;
-        self.chunks_accepted += 1;
-        self.policy_lag_sum += lag;
-        Ingest::Accepted { steps }
-    }
-
-    fn reject(&mut self, steps: usize, lag: u64) -> Ingest {
-        self.stale_chunks += 1;
-        self.stale_steps += steps as u64;
-        Ingest::Stale { lag }
     }
 }
 
@@ -263,13 +237,13 @@ pub fn build(
     }
 }
 
-/// The wire form of named f32 tensors (`gait.v1.Tensor`).
-fn to_proto_tensors(named: &[(String, tch::Tensor)]) -> Vec<gait_proto::v1::Tensor> {
+/// Named libtorch tensors as plain f32 data (the published policy).
+fn named_tensors(named: &[(String, tch::Tensor)]) -> Vec<NamedTensor> {
     named
         .iter()
-        .map(|(name, t)| gait_proto::v1::Tensor {
+        .map(|(name, t)| NamedTensor {
             name: name.clone(),
-            shape: t.size().iter().map(|&d| d as u32).collect(),
+            shape: t.size().iter().map(|&d| d as usize).collect(),
             data: to_vec_f32(t),
         })
         .collect()
@@ -292,46 +266,6 @@ fn matrix(values: &[f32], cols: usize, device: tch::Device) -> tch::Tensor {
         .to_device(device)
 }
 
-/// Observation after step `t` for the value target: the truncated observation for a
-/// truncated step (`truncated_index` counts the truncated steps before `t`), otherwise the next
-/// row of `observations`.
-fn next_observation(
-    chunk: &TrajectoryChunk,
-    observation_size: usize,
-    t: usize,
-    truncated_index: usize,
-) -> &[f32] {
-    if chunk.truncated[t] {
-        &chunk.truncated_observations
-            [truncated_index * observation_size..(truncated_index + 1) * observation_size]
-    } else {
-        &chunk.observations[(t + 1) * observation_size..(t + 2) * observation_size]
-    }
-}
-
-/// The pre-step observation rows of a chunk (T rows; the final row is the next chunk's
-/// first and is not counted twice by the normaliser).
-fn step_observations(chunk: &TrajectoryChunk, observation_size: usize) -> &[f32] {
-    &chunk.observations[..chunk.steps as usize * observation_size]
-}
-
-/// The policy architecture actors are told: sizes, hidden widths and activation of `network`,
-/// with a tanh output (DDPG) or a linear Gaussian mean (PPO).
-fn wire_architecture(
-    observation_size: usize,
-    action_size: usize,
-    network: &NetworkConfig,
-    tanh_output: bool,
-) -> PolicyArchitecture {
-    PolicyArchitecture {
-        observation_size: observation_size as u32,
-        action_size: action_size as u32,
-        hidden: network.hidden.iter().map(|&h| h as u32).collect(),
-        activation: network.activation.to_proto() as i32,
-        tanh_output,
-    }
-}
-
 /// The fields every algorithm's `state.json` has.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 struct CommonState {
@@ -341,7 +275,6 @@ struct CommonState {
     action_size: usize,
     hidden: Vec<usize>,
     version: u64,
-    counters: Counters,
     rng: random::RngState,
 }
 

@@ -12,6 +12,7 @@ use std::collections::HashMap;
 use tch::{Device, Kind, Tensor};
 
 use super::config::{OBSERVATION_CLIP, VARIANCE_EPSILON};
+use super::policy::NormalizerSnapshot;
 
 /// Count, mean and sum of squared deviations (M2) per component, in f64.
 #[derive(Debug, Clone, PartialEq)]
@@ -201,8 +202,8 @@ impl ObservationNormalizer {
 
     /// The normaliser of the current version for the actors (disabled: mean 0, std 1 and
     /// clip `f32::MAX`, the identity).
-    pub fn to_proto(&self) -> gait_proto::v1::ObservationNormalizer {
-        gait_proto::v1::ObservationNormalizer {
+    pub fn snapshot(&self) -> NormalizerSnapshot {
+        NormalizerSnapshot {
             mean: self.mean.clone(),
             std: self.std.clone(),
             clip: if self.enabled {

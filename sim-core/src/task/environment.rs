@@ -22,6 +22,22 @@ impl ActionSpace {
     pub fn is_empty(&self) -> bool {
         self.low.is_empty()
     }
+
+    /// The action in this space of a policy output in normalised units: each component of
+    /// `normalized` is clipped to [−1, 1] and mapped linearly onto [low, high],
+    /// `low + (a + 1)/2 · (high − low)` (the wire convention of `gait.v1`: policies act in
+    /// [−1, 1], whatever the environment's bounds). `action` has one value per component.
+    pub fn from_normalized(&self, normalized: &[f32], action: &mut [f64]) {
+        for (((out, &a), &low), &high) in action
+            .iter_mut()
+            .zip(normalized)
+            .zip(&self.low)
+            .zip(&self.high)
+        {
+            let a = f64::from(a.clamp(-1.0, 1.0));
+            *out = low + (a + 1.0) * 0.5 * (high - low);
+        }
+    }
 }
 
 /// How the episode stands after a step.

@@ -5,22 +5,16 @@
 
 use std::collections::HashMap;
 
+use gait_proto::chunk::{ChunkLayout, ChunkOrigin};
 use gait_proto::v1::TrajectoryChunk;
-use tonic::Code;
 
 /// What every chunk of the experiment must look like.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct ChunkShape {
-    /// Observation length.
-    pub observation_size: usize,
-    /// Action length.
-    pub action_size: usize,
-    /// Number of reward terms.
-    pub reward_terms: usize,
+    /// Sizes of the chunk's fields ([`gait_proto::chunk`]).
+    pub layout: ChunkLayout,
     /// Steps per chunk (T); actors may cut a chunk short at a policy change, so 1..=T.
     pub chunk_steps: u32,
-    /// Whether behaviour log-probabilities come with the actions (PPO).
-    pub log_probs: bool,
 }
 
 /// Why a chunk was rejected (the label of `rejected_chunks_total{reason}`).
@@ -78,16 +72,6 @@ impl Reason {
             Self::Decode => "decode",
         }
     }
-
-    /// The gRPC code a chunk rejected for this reason ends its stream with: INVALID_ARGUMENT
-    /// for a malformed chunk, FAILED_PRECONDITION when the chunk is well formed but does not
-    /// fit the learner's state (unknown actor or run, a version from the future).
-    pub fn code(self) -> Code {
-        match self {
-            Self::UnknownActor | Self::UnknownRun | Self::FutureVersion => Code::FailedPrecondition,
-            _ => Code::InvalidArgument,
-        }
-    }
 }
 
 /// A rejected chunk: why, and a message naming the field, the expected and the received.
@@ -102,11 +86,6 @@ pub struct Rejection {
 impl Rejection {
     fn new(reason: Reason, message: String) -> Self {
         Self { reason, message }
-    }
-
-    /// The status the stream ends with.
-    pub fn to_status(&self) -> tonic::Status {
-        tonic::Status::new(self.reason.code(), self.message.clone())
     }
 }
 
@@ -123,54 +102,21 @@ pub fn check_contents(shape: &ChunkShape, chunk: &TrajectoryChunk) -> Result<(),
             ),
         ));
     }
-    let truncations = chunk.truncated.iter().filter(|&&t| t).count();
-    let lengths: [(&str, usize, usize, &str); 8] = [
-        (
-            "observations",
-            (t + 1) * shape.observation_size,
-            chunk.observations.len(),
-            "(steps + 1) × observation size",
-        ),
-        (
-            "actions",
-            t * shape.action_size,
-            chunk.actions.len(),
-            "steps × action size",
-        ),
-        (
-            "log_probs",
-            if shape.log_probs { t } else { 0 },
-            chunk.log_probs.len(),
-            if shape.log_probs {
-                "steps (PPO)"
-            } else {
-                "none (DDPG)"
-            },
-        ),
-        ("rewards", t, chunk.rewards.len(), "steps"),
-        (
-            "reward_terms",
-            t * shape.reward_terms,
-            chunk.reward_terms.len(),
-            "steps × reward terms",
-        ),
-        ("terminated", t, chunk.terminated.len(), "steps"),
-        ("truncated", t, chunk.truncated.len(), "steps"),
-        (
-            "truncated_observations",
-            truncations * shape.observation_size,
-            chunk.truncated_observations.len(),
-            "truncated steps × observation size",
-        ),
-    ];
-    for (field, expected, got, rule) in lengths {
-        if expected != got {
+    let layout = &shape.layout;
+    for length in layout.field_lengths(chunk) {
+        if length.expected != length.got {
             return Err(Rejection::new(
                 Reason::Shape,
                 format!(
-                    "{field}: expected {expected} values ({rule}, steps = {t}, observation size \
-                     {}, action size {}, {} reward terms), got {got}",
-                    shape.observation_size, shape.action_size, shape.reward_terms
+                    "{}: expected {} values ({}, steps = {t}, observation size {}, action size \
+                     {}, {} reward terms), got {}",
+                    length.field,
+                    length.expected,
+                    length.rule,
+                    layout.observation_size,
+                    layout.action_size,
+                    layout.reward_terms,
+                    length.got
                 ),
             ));
         }
@@ -207,12 +153,12 @@ pub fn check_contents(shape: &ChunkShape, chunk: &TrajectoryChunk) -> Result<(),
         ));
     }
     for (k, episode) in chunk.episodes.iter().enumerate() {
-        if episode.term_returns.len() != shape.reward_terms {
+        if episode.term_returns.len() != layout.reward_terms {
             return Err(Rejection::new(
                 Reason::Shape,
                 format!(
                     "episodes[{k}].term_returns: expected {} values, got {}",
-                    shape.reward_terms,
+                    layout.reward_terms,
                     episode.term_returns.len()
                 ),
             ));
@@ -229,7 +175,7 @@ pub fn check_contents(shape: &ChunkShape, chunk: &TrajectoryChunk) -> Result<(),
 }
 
 /// Checks that the chunk's policy version is not newer than the learner's.
-pub fn check_version(chunk: &TrajectoryChunk, current: u64) -> Result<(), Rejection> {
+pub fn check_version(chunk: &ChunkOrigin, current: u64) -> Result<(), Rejection> {
     if chunk.policy_version > current {
         return Err(Rejection::new(
             Reason::FutureVersion,
@@ -252,7 +198,7 @@ pub struct StreamRuns {
 
 impl StreamRuns {
     /// Checks the chunk's run and sequence without recording it.
-    pub fn check(&self, chunk: &TrajectoryChunk) -> Result<(), Rejection> {
+    pub fn check(&self, chunk: &ChunkOrigin) -> Result<(), Rejection> {
         match self.last_sequence.get(&chunk.run_id) {
             None if chunk.sequence != 0 => Err(Rejection::new(
                 Reason::UnknownRun,
@@ -282,7 +228,7 @@ impl StreamRuns {
     }
 
     /// Records an accepted chunk.
-    pub fn record(&mut self, chunk: &TrajectoryChunk) {
+    pub fn record(&mut self, chunk: &ChunkOrigin) {
         self.last_sequence
             .insert(chunk.run_id, (chunk.env_index, chunk.sequence));
     }
@@ -319,11 +265,13 @@ mod tests {
     use gait_proto::v1::EpisodeStats;
 
     const SHAPE: ChunkShape = ChunkShape {
-        observation_size: 3,
-        action_size: 1,
-        reward_terms: 2,
+        layout: ChunkLayout {
+            observation_size: 3,
+            action_size: 1,
+            reward_terms: 2,
+            log_probs: true,
+        },
         chunk_steps: 4,
-        log_probs: true,
     };
 
     fn honest(steps: usize) -> TrajectoryChunk {
@@ -425,23 +373,35 @@ mod tests {
         let mut runs = StreamRuns::default();
         let mut chunk = honest(4);
         chunk.sequence = 3;
-        assert_eq!(runs.check(&chunk).unwrap_err().reason, Reason::UnknownRun);
+        assert_eq!(
+            runs.check(&ChunkOrigin::of(&chunk)).unwrap_err().reason,
+            Reason::UnknownRun
+        );
         chunk.sequence = 0;
-        runs.check(&chunk).unwrap();
-        runs.record(&chunk);
-        assert_eq!(runs.check(&chunk).unwrap_err().reason, Reason::Sequence);
+        runs.check(&ChunkOrigin::of(&chunk)).unwrap();
+        runs.record(&ChunkOrigin::of(&chunk));
+        assert_eq!(
+            runs.check(&ChunkOrigin::of(&chunk)).unwrap_err().reason,
+            Reason::Sequence
+        );
         chunk.sequence = 1;
-        runs.check(&chunk).unwrap();
+        runs.check(&ChunkOrigin::of(&chunk)).unwrap();
         chunk.env_index = 1;
-        assert_eq!(runs.check(&chunk).unwrap_err().reason, Reason::UnknownRun);
+        assert_eq!(
+            runs.check(&ChunkOrigin::of(&chunk)).unwrap_err().reason,
+            Reason::UnknownRun
+        );
     }
 
     #[test]
     fn versions_from_the_future_are_refused() {
         let mut chunk = honest(2);
         chunk.policy_version = 4;
-        check_version(&chunk, 4).unwrap();
-        let rejection = check_version(&chunk, 3).unwrap_err();
-        assert_eq!(rejection.reason.code(), Code::FailedPrecondition);
+        check_version(&ChunkOrigin::of(&chunk), 4).unwrap();
+        let rejection = check_version(&ChunkOrigin::of(&chunk), 3).unwrap_err();
+        assert_eq!(
+            crate::wire::rejection_code(rejection.reason),
+            tonic::Code::FailedPrecondition
+        );
     }
 }

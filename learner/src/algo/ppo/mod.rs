@@ -14,7 +14,6 @@ use std::f64::consts::PI;
 use std::path::Path;
 use std::time::Instant;
 
-use prost::Message;
 use rand_chacha::ChaCha8Rng;
 use tch::{Device, Kind, Tensor};
 
@@ -25,10 +24,14 @@ use super::normalizer::ObservationNormalizer;
 use super::optimizer::Adam;
 use super::random::{self, RngState};
 use super::{
-    AlgoError, Algorithm, CommonState, Counters, Ingest, Losses, UpdateStats, matrix,
-    step_observations, to_proto_tensors, to_vec_f32, wire_architecture,
+    AlgoError, Algorithm, CommonState, Ingest, Losses, PolicyShape, PolicySnapshot, UpdateStats,
+    matrix, named_tensors, to_vec_f32,
 };
-use gait_proto::v1::{PolicyArchitecture, PolicyUpdate, TrajectoryChunk};
+use crate::trajectory::{Trajectory, TrajectoryParts};
+
+mod batch;
+
+use batch::Batch;
 
 /// Name of the policy's log standard deviation tensor (wire and checkpoint).
 pub const LOG_STD: &str = "log_std";
@@ -125,10 +128,8 @@ pub struct Ppo {
     value_optimizer: Adam,
     normalizer: ObservationNormalizer,
     rng: ChaCha8Rng,
-    batch: Vec<TrajectoryChunk>,
-    batch_steps: usize,
+    batch: Batch,
     version: u64,
-    counters: Counters,
 }
 
 impl Ppo {
@@ -190,10 +191,8 @@ impl Ppo {
             policy_optimizer,
             value_optimizer,
             rng,
-            batch: Vec::new(),
-            batch_steps: 0,
+            batch: Batch::default(),
             version: 0,
-            counters: Counters::default(),
         }
     }
 
@@ -211,27 +210,26 @@ impl Ppo {
             action_size: self.action_size,
             hidden: self.network.hidden.clone(),
             version: self.version,
-            counters: self.counters,
             rng: RngState::of(&self.rng),
         }
     }
 
     /// Flattened batch with advantages and value targets from the current value network.
-    fn prepare_batch(&self, batch: &[TrajectoryChunk]) -> PreparedBatch {
+    fn prepare_batch(&self, batch: &[TrajectoryParts]) -> PreparedBatch {
         let (o, a) = (self.observation_size, self.action_size);
         // One value pass over every observation row and every truncated observation.
         let mut inputs: Vec<f32> = Vec::new();
-        for chunk in batch {
-            inputs.extend_from_slice(&chunk.observations);
+        for segment in batch {
+            inputs.extend_from_slice(&segment.observations);
         }
-        for chunk in batch {
-            inputs.extend_from_slice(&chunk.truncated_observations);
+        for segment in batch {
+            inputs.extend_from_slice(&segment.truncated_observations);
         }
         let values = tch::no_grad(|| {
             let x = self.normalizer.normalize(&matrix(&inputs, o, self.device));
             to_vec_f32(&self.value.forward(&x))
         });
-        let steps: usize = batch.iter().map(|c| c.steps as usize).sum();
+        let steps: usize = batch.iter().map(|c| c.rewards.len()).sum();
         let mut prepared = PreparedBatch {
             observations: Vec::with_capacity(steps * o),
             actions: Vec::with_capacity(steps * a),
@@ -241,9 +239,9 @@ impl Ppo {
             values: Vec::with_capacity(steps),
         };
         let mut row = 0;
-        let mut truncated_row: usize = batch.iter().map(|c| c.steps as usize + 1).sum();
+        let mut truncated_row: usize = batch.iter().map(|c| c.rewards.len() + 1).sum();
         for chunk in batch {
-            let t = chunk.steps as usize;
+            let t = chunk.rewards.len();
             let truncated = chunk.truncated_observations.len() / o;
             let chunk_values = &values[row..row + t + 1];
             let (advantages, returns) = gae(
@@ -259,7 +257,7 @@ impl Ppo {
             truncated_row += truncated;
             prepared
                 .observations
-                .extend_from_slice(step_observations(chunk, o));
+                .extend_from_slice(&chunk.observations[..t * o]);
             prepared.actions.extend_from_slice(&chunk.actions);
             prepared.log_probs.extend_from_slice(&chunk.log_probs);
             prepared.advantages.extend(advantages);
@@ -303,28 +301,25 @@ fn explained_variance(predicted: &[f32], targets: &[f32]) -> f64 {
 }
 
 impl Algorithm for Ppo {
-    fn ingest(&mut self, chunk: &TrajectoryChunk) -> Ingest {
-        let steps = chunk.steps as usize;
-        let lag = self.version.saturating_sub(chunk.policy_version);
+    fn ingest(&mut self, trajectory: Trajectory) -> Ingest {
+        let steps = trajectory.steps();
+        let lag = trajectory.policy_lag(self.version);
         if lag > self.config.max_policy_lag {
-            return self.counters.reject(steps, lag);
+            return Ingest::Stale { steps, lag };
         }
-        self.normalizer
-            .observe(step_observations(chunk, self.observation_size));
-        self.batch.push(chunk.clone());
-        self.batch_steps += steps;
-        self.counters.accept(steps, lag)
+        self.normalizer.observe(trajectory.step_observations());
+        self.batch.push(trajectory.into_parts());
+        Ingest::Accepted { steps, lag }
     }
 
     fn ready(&self) -> bool {
-        self.batch_steps >= self.config.batch_steps
+        self.batch.steps() >= self.config.batch_steps
     }
 
     fn update(&mut self) -> UpdateStats {
         let start = Instant::now();
         self.normalizer.commit();
-        let batch = std::mem::take(&mut self.batch);
-        self.batch_steps = 0;
+        let batch = self.batch.take();
         let prepared = self.prepare_batch(&batch);
         let n = prepared.log_probs.len();
         let device = self.device;
@@ -419,16 +414,16 @@ impl Algorithm for Ppo {
         self.version
     }
 
-    fn policy(&self) -> PolicyUpdate {
-        PolicyUpdate {
+    fn policy(&self) -> PolicySnapshot {
+        PolicySnapshot {
             version: self.version,
-            weights: to_proto_tensors(&Self::policy_parameters(&self.policy, &self.log_std)),
-            normalizer: Some(self.normalizer.to_proto()),
+            tensors: named_tensors(&Self::policy_parameters(&self.policy, &self.log_std)),
+            normalizer: self.normalizer.snapshot(),
         }
     }
 
-    fn architecture(&self) -> PolicyArchitecture {
-        wire_architecture(
+    fn architecture(&self) -> PolicyShape {
+        PolicyShape::new(
             self.observation_size,
             self.action_size,
             &self.network,
@@ -447,13 +442,8 @@ impl Algorithm for Ppo {
         optimizer.extend(self.value_optimizer.state("value"));
         checkpoint::write_tensors(dir, "optimizer.safetensors", &optimizer)?;
         checkpoint::write_tensors(dir, "normalizer.safetensors", &self.normalizer.tensors())?;
-        let mut batch = Vec::new();
-        for chunk in &self.batch {
-            chunk
-                .encode_length_delimited(&mut batch)
-                .map_err(|e| error(dir, "batch.pb", e.to_string()))?;
-        }
-        checkpoint::write_bytes(dir, "batch.pb", &batch)?;
+        self.batch
+            .save(dir, self.observation_size, self.action_size)?;
         checkpoint::write_json(dir, "state.json", &self.common_state())
     }
 
@@ -495,23 +485,9 @@ impl Algorithm for Ppo {
             .load(&tensors)
             .map_err(|e| error(dir, file, e))?;
 
-        let bytes = checkpoint::read_bytes(dir, "batch.pb")?;
-        let mut cursor: &[u8] = &bytes;
-        let mut batch = Vec::new();
-        while !cursor.is_empty() {
-            let chunk = TrajectoryChunk::decode_length_delimited(&mut cursor)
-                .map_err(|e| error(dir, "batch.pb", format!("chunk {}: {e}", batch.len())))?;
-            batch.push(chunk);
-        }
-        self.batch_steps = batch.iter().map(|c| c.steps as usize).sum();
-        self.batch = batch;
+        self.batch = Batch::load(dir, self.observation_size, self.action_size)?;
         self.rng = rng;
         self.version = state.version;
-        self.counters = state.counters;
         Ok(())
-    }
-
-    fn counters(&self) -> Counters {
-        self.counters
     }
 }
