@@ -161,118 +161,145 @@ fn is_rigid(joint: &sim_core::model::description::JointDescription) -> bool {
         .all(|axis| axis.as_ref().is_none_or(|a| a.coordinate.is_none()))
 }
 
+/// The joint that carries a body: its point (on the body's side), whether it is rigid, and
+/// the parent body (`None` on ground).
+type Attachment = (BodyPoint, bool, Option<usize>);
+
+/// How the bodies of `model` hang together: per body, the joint that carries it (`None` for
+/// the root) and the points of the joints it carries.
+fn joint_tree(model: &Model) -> (Vec<Option<Attachment>>, Vec<Vec<BodyPoint>>) {
+    let bodies = model.bodies();
+    let mut attachment: Vec<Option<Attachment>> = vec![None; bodies.len()];
+    let mut carried: Vec<Vec<BodyPoint>> = vec![Vec::new(); bodies.len()];
+    for joint in &model.description().joints {
+        let Some(child) = model.body_index(&joint.child) else {
+            continue;
+        };
+        let point = BodyPoint {
+            body: child,
+            local: Vector3::from(joint.location_in_child_m),
+        };
+        let parent = model.body_index(&joint.parent);
+        attachment[child] = Some((point, is_rigid(joint), parent));
+        if let Some(p) = parent {
+            carried[p].push(point);
+        }
+    }
+    (attachment, carried)
+}
+
+/// The side of body `b` by its ground z.
+fn side_of(model: &Model, b: usize) -> Side {
+    Side::of_z(model.bodies()[b].z_m)
+}
+
+/// The bones of every body: from its attachment to each joint it carries, or, for a body that
+/// carries nothing, through its centre of mass to twice that distance.
+fn bones(
+    model: &Model,
+    attachment: &[Option<Attachment>],
+    carried: &[Vec<BodyPoint>],
+) -> Vec<Bone> {
+    let mut bones = Vec::new();
+    for (b, body) in model.bodies().iter().enumerate() {
+        let from = match attachment[b] {
+            Some((point, _, Some(_))) => point,
+            // The root (or a body on ground): its origin.
+            _ => BodyPoint {
+                body: b,
+                local: Vector3::zeros(),
+            },
+        };
+        for to in &carried[b] {
+            bones.push(Bone {
+                side: side_of(model, b),
+                from,
+                to: *to,
+                head: false,
+            });
+        }
+        if carried[b].is_empty() {
+            let reach = body.mass_center_m - from.local;
+            if reach.xy().norm() > 0.01 {
+                let name = body.name.to_ascii_lowercase();
+                bones.push(Bone {
+                    side: side_of(model, b),
+                    from,
+                    to: BodyPoint {
+                        body: b,
+                        local: from.local + reach * 2.0,
+                    },
+                    head: ["torso", "trunk", "head"].iter().any(|n| name.contains(n)),
+                });
+            }
+        }
+    }
+    bones
+}
+
+/// The feet: the spheres of each Hunt–Crossley force, with the joints of the rigid chain that
+/// holds them up to the first joint that moves.
+fn feet(model: &Model, attachment: &[Option<Attachment>]) -> Vec<Foot> {
+    let mut feet: Vec<(String, Foot)> = Vec::new();
+    for pair in model.contact_pairs() {
+        let Some(geometry) = model
+            .description()
+            .contact_geometry
+            .iter()
+            .find(|g| g.name == pair.sphere_name)
+        else {
+            continue;
+        };
+        let sphere = (
+            BodyPoint {
+                body: pair.body,
+                local: Vector3::from(geometry.location_m),
+            },
+            pair.radius_m,
+        );
+        let index = match feet.iter().position(|(name, _)| *name == pair.force_name) {
+            Some(i) => i,
+            None => {
+                feet.push((
+                    pair.force_name.clone(),
+                    Foot {
+                        side: side_of(model, pair.body),
+                        spheres: Vec::new(),
+                        joints: Vec::new(),
+                    },
+                ));
+                feet.len() - 1
+            }
+        };
+        let foot = &mut feet[index].1;
+        foot.spheres.push(sphere);
+        // Up the rigid chain to the first moving joint.
+        let mut body = pair.body;
+        for _ in 0..model.bodies().len() {
+            let Some((point, rigid, parent)) = attachment[body] else {
+                break;
+            };
+            foot.joints.push(point);
+            match (rigid, parent) {
+                (true, Some(p)) => body = p,
+                _ => break,
+            }
+        }
+    }
+    feet.into_iter().map(|(_, foot)| foot).collect()
+}
+
 impl Skeleton {
     /// The parts of `model`.
     pub fn new(model: &Model) -> Self {
-        let description = model.description();
-        let bodies = model.bodies();
-        // Per body: the joint that carries it (its point, on the child side, and whether rigid)
-        // and the parent body.
-        let mut attachment: Vec<Option<(BodyPoint, bool, Option<usize>)>> =
-            vec![None; bodies.len()];
-        let mut carried: Vec<Vec<BodyPoint>> = vec![Vec::new(); bodies.len()];
-        for joint in &description.joints {
-            let Some(child) = model.body_index(&joint.child) else {
-                continue;
-            };
-            let point = BodyPoint {
-                body: child,
-                local: Vector3::from(joint.location_in_child_m),
-            };
-            let parent = model.body_index(&joint.parent);
-            attachment[child] = Some((point, is_rigid(joint), parent));
-            if let Some(p) = parent {
-                carried[p].push(point);
-            }
-        }
-        let side_of = |b: usize| Side::of_z(bodies[b].z_m);
-        let mut bones = Vec::new();
-        for (b, body) in bodies.iter().enumerate() {
-            let from = match attachment[b] {
-                Some((point, _, Some(_))) => point,
-                // The root (or a body on ground): its origin.
-                _ => BodyPoint {
-                    body: b,
-                    local: Vector3::zeros(),
-                },
-            };
-            for to in &carried[b] {
-                bones.push(Bone {
-                    side: side_of(b),
-                    from,
-                    to: *to,
-                    head: false,
-                });
-            }
-            if carried[b].is_empty() {
-                let reach = body.mass_center_m - from.local;
-                if reach.xy().norm() > 0.01 {
-                    let name = body.name.to_ascii_lowercase();
-                    bones.push(Bone {
-                        side: side_of(b),
-                        from,
-                        to: BodyPoint {
-                            body: b,
-                            local: from.local + reach * 2.0,
-                        },
-                        head: ["torso", "trunk", "head"].iter().any(|n| name.contains(n)),
-                    });
-                }
-            }
-        }
-        // Feet: the spheres of each Hunt–Crossley force.
-        let mut feet: Vec<(String, Foot)> = Vec::new();
-        for pair in model.contact_pairs() {
-            let Some(geometry) = description
-                .contact_geometry
-                .iter()
-                .find(|g| g.name == pair.sphere_name)
-            else {
-                continue;
-            };
-            let sphere = (
-                BodyPoint {
-                    body: pair.body,
-                    local: Vector3::from(geometry.location_m),
-                },
-                pair.radius_m,
-            );
-            let index = match feet.iter().position(|(name, _)| *name == pair.force_name) {
-                Some(i) => i,
-                None => {
-                    feet.push((
-                        pair.force_name.clone(),
-                        Foot {
-                            side: side_of(pair.body),
-                            spheres: Vec::new(),
-                            joints: Vec::new(),
-                        },
-                    ));
-                    feet.len() - 1
-                }
-            };
-            let foot = &mut feet[index].1;
-            foot.spheres.push(sphere);
-            // Up the rigid chain to the first moving joint.
-            let mut body = pair.body;
-            for _ in 0..bodies.len() {
-                let Some((point, rigid, parent)) = attachment[body] else {
-                    break;
-                };
-                foot.joints.push(point);
-                match (rigid, parent) {
-                    (true, Some(p)) => body = p,
-                    _ => break,
-                }
-            }
-        }
+        let (attachment, carried) = joint_tree(model);
         let ground_y = model
             .contact_pairs()
             .first()
             .map_or(0.0, |pair| pair.plane_point.y);
         Self {
-            bones,
-            feet: feet.into_iter().map(|(_, foot)| foot).collect(),
+            bones: bones(model, &attachment, &carried),
+            feet: feet(model, &attachment),
             root: model
                 .body_index(&model.root_body().name)
                 .unwrap_or_default(),

@@ -71,18 +71,48 @@ fn tick_label(value: f64, step: f64) -> String {
     }
 }
 
-impl Plot<'_> {
-    /// Draws the plot into `svg`.
-    pub fn draw(&self, svg: &mut Svg) {
-        let (x0, y0) = self.origin;
-        let (w, h) = self.size;
+/// The plot frame's scales: time (s) across, value (the plot's unit) up, to px.
+#[derive(Clone, Copy)]
+struct Axes {
+    /// Top-left corner of the frame, px.
+    origin: (f64, f64),
+    /// Size of the frame, px.
+    size: (f64, f64),
+    /// Time range across the frame, s.
+    time_range: (f64, f64),
+    /// Value range up the frame.
+    value_range: (f64, f64),
+}
+
+impl Axes {
+    /// The pixel column of time `t` (s).
+    fn x(&self, t: f64) -> f64 {
+        let (x0, w) = (self.origin.0, self.size.0);
         let (t0, t1) = self.time_range;
-        let in_range = |t: f64| t >= t0 - 1e-9 && t <= t1 + 1e-9;
-        // Value range over the shown part of every curve, padded.
+        x0 + (t - t0) / (t1 - t0).max(1e-12) * w
+    }
+
+    /// The pixel row of value `v`.
+    fn y(&self, v: f64) -> f64 {
+        let (y0, h) = (self.origin.1, self.size.1);
+        let (low, high) = self.value_range;
+        y0 + h - (v - low) / (high - low) * h
+    }
+}
+
+impl Plot<'_> {
+    /// Whether time `t` (s) lies in the plotted range.
+    fn in_range(&self, t: f64) -> bool {
+        let (t0, t1) = self.time_range;
+        t >= t0 - 1e-9 && t <= t1 + 1e-9
+    }
+
+    /// Value range over the shown part of every curve, at least 2 wide and padded by 6 %.
+    fn value_range(&self) -> (f64, f64) {
         let (mut low, mut high) = (f64::INFINITY, f64::NEG_INFINITY);
         for curve in &self.curves {
             for (t, v) in curve.times.iter().zip(&curve.values) {
-                if in_range(*t) && v.is_finite() {
+                if self.in_range(*t) && v.is_finite() {
                     low = low.min(*v);
                     high = high.max(*v);
                 }
@@ -96,11 +126,33 @@ impl Plot<'_> {
             (low, high) = (mid - 1.0, mid + 1.0);
         }
         let pad = 0.06 * (high - low);
-        (low, high) = (low - pad, high + pad);
-        let tx = |t: f64| x0 + (t - t0) / (t1 - t0).max(1e-12) * w;
-        let vy = |v: f64| y0 + h - (v - low) / (high - low) * h;
+        (low - pad, high + pad)
+    }
+
+    /// Draws the plot into `svg`: title and frame, value and time axes, frame marks, curves.
+    pub fn draw(&self, svg: &mut Svg) {
+        let axes = Axes {
+            origin: self.origin,
+            size: self.size,
+            time_range: self.time_range,
+            value_range: self.value_range(),
+        };
         let group = self.group.as_str();
         svg.open("g", &[("class", &"plot"), ("data-group", &group)]);
+        self.draw_frame(svg);
+        draw_value_axis(svg, &axes);
+        self.draw_time_axis(svg, &axes);
+        self.draw_frame_marks(svg, &axes);
+        for curve in &self.curves {
+            self.draw_curve(svg, curve, &axes);
+        }
+        svg.close();
+    }
+
+    /// The title above the frame and the frame.
+    fn draw_frame(&self, svg: &mut Svg) {
+        let (x0, y0) = self.origin;
+        let (w, h) = self.size;
         svg.text(
             x0 + w / 2.0,
             y0 - 8.0,
@@ -122,33 +174,17 @@ impl Plot<'_> {
                 ("stroke", &"#9e9e9e"),
             ],
         );
-        // Value ticks and grid.
-        let value_ticks = ticks(low, high, 5);
-        let value_step = value_ticks.windows(2).next().map_or(1.0, |p| p[1] - p[0]);
-        for v in &value_ticks {
-            let y = vy(*v);
-            let zero = v.abs() < 1e-9;
-            svg.line(
-                (x0, y),
-                (x0 + w, y),
-                &[
-                    ("stroke", &if zero { "#9e9e9e" } else { "#e0e0e0" }),
-                    ("stroke-width", &"1"),
-                ],
-            );
-            svg.line((x0 - 4.0, y), (x0, y), &[("stroke", &"#616161")]);
-            svg.text(
-                x0 - 6.0,
-                y + 4.0,
-                &[("text-anchor", &"end"), ("font-size", &"11")],
-                &tick_label(*v, value_step),
-            );
-        }
-        // Time ticks.
+    }
+
+    /// Time ticks and labels below the frame, and the labels of both axes.
+    fn draw_time_axis(&self, svg: &mut Svg, axes: &Axes) {
+        let (x0, y0) = self.origin;
+        let (w, h) = self.size;
+        let (t0, t1) = self.time_range;
         let time_ticks = ticks(t0, t1, 6);
         let time_step = time_ticks.windows(2).next().map_or(1.0, |p| p[1] - p[0]);
         for t in &time_ticks {
-            let x = tx(*t);
+            let x = axes.x(*t);
             svg.line((x, y0 + h), (x, y0 + h + 4.0), &[("stroke", &"#616161")]);
             svg.text(
                 x,
@@ -176,9 +212,14 @@ impl Plot<'_> {
             ],
             self.unit,
         );
-        // Frame marks.
+    }
+
+    /// A dashed vertical line at each mark, numbered from 1 when there are at most 30.
+    fn draw_frame_marks(&self, svg: &mut Svg, axes: &Axes) {
+        let y0 = self.origin.1;
+        let h = self.size.1;
         for (k, t) in self.marks.iter().enumerate() {
-            let x = tx(*t);
+            let x = axes.x(*t);
             svg.line(
                 (x, y0),
                 (x, y0 + h),
@@ -202,42 +243,70 @@ impl Plot<'_> {
                 );
             }
         }
-        for curve in &self.curves {
-            let shown: Vec<(f64, f64)> = curve
-                .times
-                .iter()
-                .zip(&curve.values)
-                .filter(|(t, v)| in_range(**t) && v.is_finite())
-                .map(|(t, v)| (tx(*t), vy(*v)))
-                .collect();
-            // At most ~2 points per pixel.
-            let stride = (shown.len() as f64 / (2.0 * w)).ceil().max(1.0) as usize;
-            let mut kept: Vec<(f64, f64)> = shown.iter().step_by(stride).copied().collect();
-            if let Some(last) = shown.last()
-                && kept.last() != Some(last)
-            {
-                kept.push(*last);
-            }
-            if kept.len() < 2 {
-                continue;
-            }
-            let coordinate = curve.coordinate.as_str();
-            let mut attrs: Vec<(&str, &dyn std::fmt::Display)> = vec![
-                ("class", &curve.class),
-                ("data-coordinate", &coordinate),
-                ("fill", &"none"),
-                ("stroke", &curve.colour),
-                ("stroke-width", &"1.6"),
-                ("stroke-linejoin", &"round"),
-            ];
-            if curve.dashed {
-                attrs.push(("stroke-dasharray", &"6 3"));
-            }
-            let pts = points(&kept);
-            attrs.push(("points", &pts));
-            svg.empty("polyline", &attrs);
+    }
+
+    /// `curve`'s points within the time range, at most ~2 per pixel (its last one kept).
+    fn draw_curve(&self, svg: &mut Svg, curve: &Curve, axes: &Axes) {
+        let shown: Vec<(f64, f64)> = curve
+            .times
+            .iter()
+            .zip(&curve.values)
+            .filter(|(t, v)| self.in_range(**t) && v.is_finite())
+            .map(|(t, v)| (axes.x(*t), axes.y(*v)))
+            .collect();
+        let stride = (shown.len() as f64 / (2.0 * self.size.0)).ceil().max(1.0) as usize;
+        let mut kept: Vec<(f64, f64)> = shown.iter().step_by(stride).copied().collect();
+        if let Some(last) = shown.last()
+            && kept.last() != Some(last)
+        {
+            kept.push(*last);
         }
-        svg.close();
+        if kept.len() < 2 {
+            return;
+        }
+        let coordinate = curve.coordinate.as_str();
+        let mut attrs: Vec<(&str, &dyn std::fmt::Display)> = vec![
+            ("class", &curve.class),
+            ("data-coordinate", &coordinate),
+            ("fill", &"none"),
+            ("stroke", &curve.colour),
+            ("stroke-width", &"1.6"),
+            ("stroke-linejoin", &"round"),
+        ];
+        if curve.dashed {
+            attrs.push(("stroke-dasharray", &"6 3"));
+        }
+        let pts = points(&kept);
+        attrs.push(("points", &pts));
+        svg.empty("polyline", &attrs);
+    }
+}
+
+/// Value ticks and labels left of the frame, with grid lines across it (darker at zero).
+fn draw_value_axis(svg: &mut Svg, axes: &Axes) {
+    let (x0, _) = axes.origin;
+    let w = axes.size.0;
+    let (low, high) = axes.value_range;
+    let value_ticks = ticks(low, high, 5);
+    let value_step = value_ticks.windows(2).next().map_or(1.0, |p| p[1] - p[0]);
+    for v in &value_ticks {
+        let y = axes.y(*v);
+        let zero = v.abs() < 1e-9;
+        svg.line(
+            (x0, y),
+            (x0 + w, y),
+            &[
+                ("stroke", &if zero { "#9e9e9e" } else { "#e0e0e0" }),
+                ("stroke-width", &"1"),
+            ],
+        );
+        svg.line((x0 - 4.0, y), (x0, y), &[("stroke", &"#616161")]);
+        svg.text(
+            x0 - 6.0,
+            y + 4.0,
+            &[("text-anchor", &"end"), ("font-size", &"11")],
+            &tick_label(*v, value_step),
+        );
     }
 }
 
