@@ -4,12 +4,15 @@ use sim_core::Model;
 use sim_core::model::Motion;
 use sim_core::model::description::{ContactShape, JointDescription};
 
+/// Prints the built-in models, one line each.
 pub fn list() {
     for (name, summary) in Model::builtin_models() {
         println!("{name:<12} {summary}");
     }
 }
 
+/// `name=<coordinate>` (with its spline or linear map) or `name=<constant>`; `None` without the
+/// axis.
 fn axis(name: &str, axis: &Option<sim_core::model::description::AxisFunction>) -> Option<String> {
     let axis = axis.as_ref()?;
     Some(match (&axis.coordinate, axis.constant) {
@@ -23,6 +26,7 @@ fn axis(name: &str, axis: &Option<sim_core::model::description::AxisFunction>) -
     })
 }
 
+/// What drives a joint's axes, or `weld`.
 fn joint_kind(joint: &JointDescription) -> String {
     let axes: Vec<String> = [
         axis("rotation", &joint.rotation),
@@ -39,6 +43,7 @@ fn joint_kind(joint: &JointDescription) -> String {
     }
 }
 
+/// A coordinate value in degrees (rotational, from radians) or metres.
 fn value(motion: Motion, v: f64) -> String {
     match motion {
         Motion::Rotational => format!("{:.2}°", v.to_degrees()),
@@ -46,8 +51,23 @@ fn value(motion: Motion, v: f64) -> String {
     }
 }
 
+/// Prints what `gait model inspect` shows of the model `source` (a file or a built-in name),
+/// section by section.
 pub fn run(source: &str) -> anyhow::Result<()> {
     let model = Model::load(source)?;
+    print_summary(&model);
+    print_bodies(&model);
+    print_joints(&model);
+    print_coordinates(&model);
+    print_contact(&model);
+    print_passive_forces(&model);
+    print_pd_actuators(&model);
+    print_muscles(&model);
+    Ok(())
+}
+
+/// Name, source, actuation, mass, degrees of freedom and gravity.
+fn print_summary(model: &Model) {
     let description = model.description();
     println!("model      {}", model.name());
     println!("source     {}", model.origin());
@@ -62,7 +82,10 @@ pub fn run(source: &str) -> anyhow::Result<()> {
         "gravity    ({}, {}) m/s²",
         description.gravity_m_per_s2[0], description.gravity_m_per_s2[1]
     );
+}
 
+/// Bodies: mass, centre of mass in the body frame, rotational inertia.
+fn print_bodies(model: &Model) {
     println!("\nbodies ({})", model.bodies().len());
     println!(
         "  {:<14} {:>9} {:>28} {:>12}",
@@ -78,7 +101,11 @@ pub fn run(source: &str) -> anyhow::Result<()> {
             body.inertia_zz_kg_m2
         );
     }
+}
 
+/// Joints: parent → child, location in the parent, and what drives each axis.
+fn print_joints(model: &Model) {
+    let description = model.description();
     println!("\njoints ({})", description.joints.len());
     for joint in &description.joints {
         let [x, y, z] = joint.location_in_parent_m;
@@ -90,7 +117,10 @@ pub fn run(source: &str) -> anyhow::Result<()> {
             joint_kind(joint)
         );
     }
+}
 
+/// Coordinates: motion, range, default value and speed; locked ones marked.
+fn print_coordinates(model: &Model) {
     println!(
         "\ncoordinates ({}, {} free)",
         model.coordinates().len(),
@@ -125,7 +155,11 @@ pub fn run(source: &str) -> anyhow::Result<()> {
             c.default_speed
         );
     }
+}
 
+/// Contact geometry and the Hunt–Crossley parameters of each force.
+fn print_contact(model: &Model) {
+    let description = model.description();
     println!(
         "\ncontact ({} sphere–ground pairs)",
         model.contact_pairs().len()
@@ -163,7 +197,10 @@ pub fn run(source: &str) -> anyhow::Result<()> {
             );
         }
     }
+}
 
+/// Coordinate limit forces and springs.
+fn print_passive_forces(model: &Model) {
     if !model.coordinate_limits().is_empty() || !model.springs().is_empty() {
         println!("\npassive forces");
     }
@@ -191,7 +228,11 @@ pub fn run(source: &str) -> anyhow::Result<()> {
             spring.viscosity
         );
     }
+}
 
+/// PD actuators: the model's, or the study's set that `--torque` adds.
+fn print_pd_actuators(model: &Model) {
+    let description = model.description();
     let generated;
     let pd_actuators = if description.pd_actuators.is_empty() {
         generated = sim_core::model::variant::study_pd_actuators(description);
@@ -223,7 +264,11 @@ pub fn run(source: &str) -> anyhow::Result<()> {
             }
         );
     }
+}
 
+/// Muscles in the file and how many this actuation simulates, with their parameters.
+fn print_muscles(model: &Model) {
+    let description = model.description();
     println!(
         "\nmuscles ({} in the file, {} simulated with this actuation)",
         description.muscles.len(),
@@ -248,5 +293,4 @@ pub fn run(source: &str) -> anyhow::Result<()> {
             m.path.len()
         );
     }
-    Ok(())
 }

@@ -12,6 +12,7 @@ use crate::columns;
 use crate::energy::EnergyLedger;
 use crate::{BenchSimArgs, IntegrationArgs, IntegratorArg, ModelArgs, SimArgs};
 
+/// The model of `--model`, with `--torque` or `--passive` applied.
 fn load_model(args: &ModelArgs) -> anyhow::Result<Model> {
     let model = Model::load(&args.model)?;
     Ok(match (args.torque, args.passive) {
@@ -21,6 +22,7 @@ fn load_model(args: &ModelArgs) -> anyhow::Result<Model> {
     })
 }
 
+/// The integration parameters of the options; `--dt` and `--control-dt` must be positive.
 fn parameters(args: &IntegrationArgs) -> anyhow::Result<IntegrationParameters> {
     if !(args.dt.is_finite() && args.dt > 0.0) {
         bail!("--dt must be a positive number of seconds, got {}", args.dt);
@@ -56,6 +58,7 @@ fn note_list(what: &str, items: &[String]) {
     eprintln!("note: {what} ({}): {list}", items.len());
 }
 
+/// The first row of `init` (time reset to 0), or the model's default state.
 fn initial_state(model: &Model, init: Option<&Path>) -> anyhow::Result<State> {
     let Some(path) = init else {
         return Ok(model.default_state());
@@ -81,6 +84,8 @@ fn initial_state(model: &Model, init: Option<&Path>) -> anyhow::Result<State> {
     Ok(state)
 }
 
+/// The controls of `--controls`: one constant for all, a file's columns by name, or the model's
+/// defaults without it.
 fn control_schedule(model: &Model, controls: Option<&str>) -> anyhow::Result<ControlSchedule> {
     let n = model.control_names().len();
     let fallback = model.default_controls();
@@ -125,6 +130,22 @@ fn control_schedule(model: &Model, controls: Option<&str>) -> anyhow::Result<Con
     Ok(read.schedule)
 }
 
+/// Writes the state table to `--out` and, with `--outputs`, the per-step outputs there.
+fn write_tables(args: &SimArgs, table: &Table, outputs: &Table) -> anyhow::Result<()> {
+    table
+        .write(&args.out)
+        .with_context(|| format!("cannot write {}", args.out.display()))?;
+    if let Some(path) = &args.outputs {
+        outputs
+            .write(path)
+            .with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    Ok(())
+}
+
+/// Runs `gait sim`: simulates `--duration` s from the initial state under the controls,
+/// records a row every control step, writes the tables even when the simulation stops early,
+/// and prints the metabolic report of a muscle-driven model.
 pub fn run(args: &SimArgs) -> anyhow::Result<()> {
     if !(args.duration.is_finite() && args.duration > 0.0) {
         bail!(
@@ -148,17 +169,6 @@ pub fn run(args: &SimArgs) -> anyhow::Result<()> {
     let mut controls = vec![0.0; model.control_names().len()];
     let control_dt = args.integration.control_dt;
     let steps = (args.duration / control_dt).round().max(1.0) as usize;
-    let write_all = |table: &Table, outputs: &Table| -> anyhow::Result<()> {
-        table
-            .write(&args.out)
-            .with_context(|| format!("cannot write {}", args.out.display()))?;
-        if let Some(path) = &args.outputs {
-            outputs
-                .write(path)
-                .with_context(|| format!("cannot write {}", path.display()))?;
-        }
-        Ok(())
-    };
     let mut energy = EnergyLedger::new(&model);
     let muscles = !model.muscles().is_empty();
     table.push_row(columns::state_row(&model, &state));
@@ -177,7 +187,7 @@ pub fn run(args: &SimArgs) -> anyhow::Result<()> {
             break;
         }
         if let Err(error) = simulator.step(&mut state, &controls, control_dt) {
-            write_all(&table, &outputs)?;
+            write_tables(args, &table, &outputs)?;
             return Err(error).with_context(|| {
                 format!(
                     "simulation stopped after {:.3} s; {} rows kept in {}",
@@ -190,7 +200,7 @@ pub fn run(args: &SimArgs) -> anyhow::Result<()> {
         state.time_s = (k + 1) as f64 * control_dt;
         table.push_row(columns::state_row(&model, &state));
     }
-    write_all(&table, &outputs)?;
+    write_tables(args, &table, &outputs)?;
     if let Some(path) = &args.outputs {
         eprintln!(
             "wrote {} ({} columns)",
@@ -209,6 +219,8 @@ pub fn run(args: &SimArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// Runs `gait bench sim`: `--episodes` episodes of `--duration` s on one core (a failed step
+/// restarts the episode from the initial state), then prints the speed.
 pub fn bench(args: &BenchSimArgs) -> anyhow::Result<()> {
     if !(args.duration.is_finite() && args.duration > 0.0) {
         bail!(

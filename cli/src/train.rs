@@ -141,10 +141,57 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
     for signal in [signal_hook::consts::SIGTERM, signal_hook::consts::SIGINT] {
         signal_hook::flag::register(signal, Arc::clone(&stop_requested))?;
     }
-    let mut command = Command::new(&learner_bin);
+    let mut learner = learner_command(&learner_bin, args, &run_dir, resume)
+        .stdin(Stdio::null())
+        .spawn()
+        .with_context(|| format!("starting {}", learner_bin.display()))?;
+    let address = match learner_address(&run_dir, &mut learner) {
+        Ok(address) => address,
+        Err(error) => {
+            stop(&mut learner, "the learner");
+            return Err(error);
+        }
+    };
+    println!(
+        "gait train: learner at {address}, run directory {}; starting {} actor(s)",
+        run_dir.display(),
+        args.actors
+    );
+    let actors = Actors {
+        bin: actor_bin,
+        url: format!("http://{address}"),
+        args,
+        run_dir: &run_dir,
+    };
+    let mut children = Vec::with_capacity(args.actors);
+    for k in 0..args.actors {
+        children.push(actors.start(k)?);
+    }
+    let learner_status = actors.supervise(&mut learner, &mut children, &stop_requested)?;
+    if learner_status.is_none() {
+        println!("gait train: stopping (checkpointing the learner)");
+        stop(&mut learner, "the learner");
+    }
+    for actor in &mut children {
+        stop(actor, "an actor");
+    }
+    println!(
+        "gait train: done; run directory {} (metrics.csv, checkpoints/)",
+        run_dir.display()
+    );
+    Ok(match learner_status {
+        Some(status) if !status.success() => ExitCode::FAILURE,
+        _ => ExitCode::SUCCESS,
+    })
+}
+
+/// The learner's command line: the config (or run directory to resume), loopback ports chosen
+/// by the system, the budget and the token.
+fn learner_command(bin: &Path, args: &TrainArgs, run_dir: &Path, resume: bool) -> Command {
+    let mut command = Command::new(bin);
     command.arg(&args.config);
     if !resume {
-        command.arg("--run-dir").arg(&run_dir);
+        command.arg("--run-dir").arg(run_dir);
     }
     command
         .arg("--listen")
@@ -163,94 +210,85 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
     if let Some(token) = &args.token {
         command.env("GAIT_TOKEN", token);
     }
-    let mut learner = command
-        .stdin(Stdio::null())
-        .spawn()
-        .with_context(|| format!("starting {}", learner_bin.display()))?;
-    let address = match learner_address(&run_dir, &mut learner) {
-        Ok(address) => address,
-        Err(error) => {
-            stop(&mut learner, "the learner");
-            return Err(error);
+    command
+}
+
+/// How the actors of a run are started: each one logs to `actor-<k>.log` in the run directory.
+struct Actors<'a> {
+    /// The `gait-actor` binary.
+    bin: PathBuf,
+    /// The learner, http://127.0.0.1:port.
+    url: String,
+    args: &'a TrainArgs,
+    run_dir: &'a Path,
+}
+
+impl Actors<'_> {
+    fn log_path(&self, k: usize) -> PathBuf {
+        self.run_dir.join(format!("actor-{k}.log"))
+    }
+
+    /// An actor process; `name` is its `--name` (the actor's own default without one).
+    fn spawn(&self, name: Option<&str>, log: std::fs::File) -> anyhow::Result<Child> {
+        let mut command = Command::new(&self.bin);
+        command.arg("--learner").arg(&self.url);
+        if let Some(name) = name {
+            command.arg("--name").arg(name);
         }
-    };
-    println!(
-        "gait train: learner at {address}, run directory {}; starting {} actor(s)",
-        run_dir.display(),
-        args.actors
-    );
-    let url = format!("http://{address}");
-    let mut actors = Vec::with_capacity(args.actors);
-    for k in 0..args.actors {
-        let log = std::fs::File::create(run_dir.join(format!("actor-{k}.log")))
-            .context("creating the actor log")?;
-        let mut command = Command::new(&actor_bin);
-        command
-            .arg("--learner")
-            .arg(&url)
-            .arg("--name")
-            .arg(format!("local-{k}"));
-        if let Some(envs) = args.envs {
+        if let Some(envs) = self.args.envs {
             command.arg("--envs").arg(envs.to_string());
         }
-        if let Some(token) = &args.token {
+        if let Some(token) = &self.args.token {
             command.env("GAIT_TOKEN", token);
         }
-        let child = command
+        Ok(command
             .stdin(Stdio::null())
             .stdout(log.try_clone()?)
             .stderr(log)
-            .spawn()
-            .with_context(|| format!("starting {}", actor_bin.display()))?;
-        actors.push(child);
+            .spawn()?)
     }
-    let learner_status = loop {
-        if let Some(status) = learner.try_wait()? {
-            break Some(status);
-        }
-        if stop_requested.load(Ordering::Relaxed) {
-            break None;
-        }
-        for (k, actor) in actors.iter_mut().enumerate() {
-            if let Some(status) = actor.try_wait()? {
-                eprintln!(
-                    "gait train: actor {k} exited ({status}); restarting it (see actor-{k}.log)"
-                );
-                let log = std::fs::OpenOptions::new()
-                    .append(true)
-                    .open(run_dir.join(format!("actor-{k}.log")))?;
-                let mut command = Command::new(&actor_bin);
-                command.arg("--learner").arg(&url);
-                if let Some(envs) = args.envs {
-                    command.arg("--envs").arg(envs.to_string());
-                }
-                if let Some(token) = &args.token {
-                    command.env("GAIT_TOKEN", token);
-                }
-                *actor = command
-                    .stdin(Stdio::null())
-                    .stdout(log.try_clone()?)
-                    .stderr(log)
-                    .spawn()?;
+
+    /// Actor `k`, named `local-<k>`, with a new log.
+    fn start(&self, k: usize) -> anyhow::Result<Child> {
+        let log = std::fs::File::create(self.log_path(k)).context("creating the actor log")?;
+        self.spawn(Some(&format!("local-{k}")), log)
+            .with_context(|| format!("starting {}", self.bin.display()))
+    }
+
+    /// Actor `k` again after it exited, appending to its log.
+    fn restart(&self, k: usize) -> anyhow::Result<Child> {
+        let log = std::fs::OpenOptions::new()
+            .append(true)
+            .open(self.log_path(k))?;
+        self.spawn(None, log)
+    }
+
+    /// Waits for the learner to exit (its status) or a stop to be requested (`None`),
+    /// restarting every actor that exits meanwhile.
+    fn supervise(
+        &self,
+        learner: &mut Child,
+        actors: &mut [Child],
+        stop_requested: &AtomicBool,
+    ) -> anyhow::Result<Option<std::process::ExitStatus>> {
+        loop {
+            if let Some(status) = learner.try_wait()? {
+                return Ok(Some(status));
             }
+            if stop_requested.load(Ordering::Relaxed) {
+                return Ok(None);
+            }
+            for (k, actor) in actors.iter_mut().enumerate() {
+                if let Some(status) = actor.try_wait()? {
+                    eprintln!(
+                        "gait train: actor {k} exited ({status}); restarting it (see actor-{k}.log)"
+                    );
+                    *actor = self.restart(k)?;
+                }
+            }
+            std::thread::sleep(Duration::from_millis(100));
         }
-        std::thread::sleep(Duration::from_millis(100));
-    };
-    if learner_status.is_none() {
-        println!("gait train: stopping (checkpointing the learner)");
-        stop(&mut learner, "the learner");
     }
-    for actor in &mut actors {
-        stop(actor, "an actor");
-    }
-    println!(
-        "gait train: done; run directory {} (metrics.csv, checkpoints/)",
-        run_dir.display()
-    );
-    Ok(match learner_status {
-        Some(status) if !status.success() => ExitCode::FAILURE,
-        _ => ExitCode::SUCCESS,
-    })
 }
 
 /// `runs/<config stem>-<UTC timestamp>`.
