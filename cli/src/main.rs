@@ -400,18 +400,28 @@ enum IntegratorArg {
     ImplicitEuler,
 }
 
+/// Where a simulation starts and what drives it (`gait sim`, `gait bench sim`).
+#[derive(Args)]
+struct StartArgs {
+    /// Initial state (`gait bench sim`: of every episode): OpenSim .sto/.mot or CSV, its first
+    /// row, time reset to 0; model defaults otherwise.
+    #[arg(long)]
+    init: Option<PathBuf>,
+    /// Controls: a .sto/.mot/CSV file with one column per actuator or muscle (named as the
+    /// model names them; muscle columns may also be `<muscle>.excitation` or
+    /// `/forceset/<muscle>`), or one constant for all. PD controls are target angles (rad),
+    /// muscle controls excitations in [0, 1].
+    #[arg(long)]
+    controls: Option<String>,
+}
+
+/// `gait bench sim`.
 #[derive(Args)]
 struct BenchSimArgs {
     #[command(flatten)]
     model: ModelArgs,
-    /// Initial state of every episode: OpenSim .sto/.mot or CSV (first row); model defaults
-    /// otherwise.
-    #[arg(long)]
-    init: Option<PathBuf>,
-    /// Controls: a .sto/.mot/CSV file with one column per actuator or muscle, or one constant
-    /// for all (muscle excitations, or PD targets in rad).
-    #[arg(long)]
-    controls: Option<String>,
+    #[command(flatten)]
+    start: StartArgs,
     /// Simulated duration of one episode, s.
     #[arg(long, default_value_t = 10.0)]
     duration: f64,
@@ -422,19 +432,13 @@ struct BenchSimArgs {
     integration: IntegrationArgs,
 }
 
+/// `gait sim`.
 #[derive(Args)]
 struct SimArgs {
     #[command(flatten)]
     model: ModelArgs,
-    /// Initial state: OpenSim .sto/.mot or CSV (first row is used); model defaults otherwise.
-    #[arg(long)]
-    init: Option<PathBuf>,
-    /// Controls: a .sto/.mot/CSV file with one column per actuator or muscle (named as the
-    /// model names them; muscle columns may also be `<muscle>.excitation` or
-    /// `/forceset/<muscle>`), or one constant for all. PD controls are target angles (rad),
-    /// muscle controls excitations in [0, 1].
-    #[arg(long)]
-    controls: Option<String>,
+    #[command(flatten)]
+    start: StartArgs,
     /// Simulated duration, s.
     #[arg(long)]
     duration: f64,

@@ -10,7 +10,7 @@ use sim_core::{Actuation, IntegrationParameters, Integrator, Model, Simulator, S
 
 use crate::columns;
 use crate::energy::EnergyLedger;
-use crate::{BenchSimArgs, IntegrationArgs, IntegratorArg, ModelArgs, SimArgs};
+use crate::{BenchSimArgs, IntegrationArgs, IntegratorArg, ModelArgs, SimArgs, StartArgs};
 
 /// The model of `--model`, with `--torque` or `--passive` applied.
 fn load_model(args: &ModelArgs) -> anyhow::Result<Model> {
@@ -130,6 +130,54 @@ fn control_schedule(model: &Model, controls: Option<&str>) -> anyhow::Result<Con
     Ok(read.schedule)
 }
 
+/// Refuses a `--duration` that is not a positive number of seconds.
+fn check_duration(duration_s: f64) -> anyhow::Result<()> {
+    if !(duration_s.is_finite() && duration_s > 0.0) {
+        bail!("--duration must be a positive number of seconds, got {duration_s}");
+    }
+    Ok(())
+}
+
+/// A simulation ready to run: the model and its simulator, the initial state, the controls
+/// and the control steps of the duration.
+struct Setup {
+    model: Arc<Model>,
+    parameters: IntegrationParameters,
+    simulator: Simulator,
+    initial: State,
+    schedule: ControlSchedule,
+    /// Control (and output) interval, s.
+    control_dt: f64,
+    /// Control steps in the duration (at least 1).
+    steps: usize,
+}
+
+impl Setup {
+    /// The setup of the options for `duration_s` seconds.
+    fn new(
+        model: &ModelArgs,
+        start: &StartArgs,
+        integration: &IntegrationArgs,
+        duration_s: f64,
+    ) -> anyhow::Result<Self> {
+        let model = Arc::new(load_model(model)?);
+        let parameters = parameters(integration)?;
+        let initial = initial_state(&model, start.init.as_deref())?;
+        let schedule = control_schedule(&model, start.controls.as_deref())?;
+        let simulator = Simulator::with_parameters(model.clone(), parameters);
+        let control_dt = integration.control_dt;
+        Ok(Self {
+            model,
+            parameters,
+            simulator,
+            initial,
+            schedule,
+            control_dt,
+            steps: (duration_s / control_dt).round().max(1.0) as usize,
+        })
+    }
+}
+
 /// Writes the state table to `--out` and, with `--outputs`, the per-step outputs there.
 fn write_tables(args: &SimArgs, table: &Table, outputs: &Table) -> anyhow::Result<()> {
     table
@@ -147,17 +195,16 @@ fn write_tables(args: &SimArgs, table: &Table, outputs: &Table) -> anyhow::Resul
 /// records a row every control step, writes the tables even when the simulation stops early,
 /// and prints the metabolic report of a muscle-driven model.
 pub fn run(args: &SimArgs) -> anyhow::Result<()> {
-    if !(args.duration.is_finite() && args.duration > 0.0) {
-        bail!(
-            "--duration must be a positive number of seconds, got {}",
-            args.duration
-        );
-    }
-    let model = Arc::new(load_model(&args.model)?);
-    let parameters = parameters(&args.integration)?;
-    let mut state = initial_state(&model, args.init.as_deref())?;
-    let schedule = control_schedule(&model, args.controls.as_deref())?;
-    let mut simulator = Simulator::with_parameters(model.clone(), parameters);
+    check_duration(args.duration)?;
+    let Setup {
+        model,
+        mut simulator,
+        initial: mut state,
+        schedule,
+        control_dt,
+        steps,
+        ..
+    } = Setup::new(&args.model, &args.start, &args.integration, args.duration)?;
     let mut table = Table::new(
         &format!("gait sim: {}", model.name()),
         columns::state_labels(&model),
@@ -167,8 +214,6 @@ pub fn run(args: &SimArgs) -> anyhow::Result<()> {
         columns::outputs_labels(&model),
     );
     let mut controls = vec![0.0; model.control_names().len()];
-    let control_dt = args.integration.control_dt;
-    let steps = (args.duration / control_dt).round().max(1.0) as usize;
     let mut energy = EnergyLedger::new(&model);
     let muscles = !model.muscles().is_empty();
     table.push_row(columns::state_row(&model, &state));
@@ -222,23 +267,20 @@ pub fn run(args: &SimArgs) -> anyhow::Result<()> {
 /// Runs `gait bench sim`: `--episodes` episodes of `--duration` s on one core (a failed step
 /// restarts the episode from the initial state), then prints the speed.
 pub fn bench(args: &BenchSimArgs) -> anyhow::Result<()> {
-    if !(args.duration.is_finite() && args.duration > 0.0) {
-        bail!(
-            "--duration must be a positive number of seconds, got {}",
-            args.duration
-        );
-    }
+    check_duration(args.duration)?;
     if args.episodes == 0 {
         bail!("--episodes must be at least 1");
     }
-    let model = Arc::new(load_model(&args.model)?);
-    let parameters = parameters(&args.integration)?;
-    let initial = initial_state(&model, args.init.as_deref())?;
-    let schedule = control_schedule(&model, args.controls.as_deref())?;
-    let mut simulator = Simulator::with_parameters(model.clone(), parameters);
+    let Setup {
+        model,
+        parameters,
+        mut simulator,
+        initial,
+        schedule,
+        control_dt,
+        steps,
+    } = Setup::new(&args.model, &args.start, &args.integration, args.duration)?;
     let mut controls = vec![0.0; model.control_names().len()];
-    let control_dt = args.integration.control_dt;
-    let steps = (args.duration / control_dt).round().max(1.0) as usize;
     let mut restarts = 0;
     let start = Instant::now();
     for _ in 0..args.episodes {
