@@ -1,8 +1,10 @@
 //! `gait`: the user-facing command of gait-rl.
 //!
-//! Today it inspects models, runs forward simulations (torque- or muscle-driven) for people and
-//! for outside checks, analyses motions (inverse dynamics, static optimisation) and benchmarks
-//! the simulator; training and evaluation join it with the distributed service.
+//! It inspects models, runs forward simulations (torque- or muscle-driven) for people and for
+//! outside checks, analyses motions (inverse dynamics, static optimisation), exports and inspects
+//! reference motions, shows scenarios, draws motions (`gait view`), benchmarks the simulator and
+//! the task environments, and drives the distributed service: a local training run (`gait
+//! train`), evaluation of a policy (`gait eval`) and a learner's status (`gait status`).
 
 mod analyze;
 mod bench_env;
@@ -133,7 +135,8 @@ struct TrainArgs {
     /// Budget: env steps (2000000, 500k, 2M) or wall time (90s, 30m, 1h); default: the config's.
     #[arg(long)]
     budget: Option<train::Budget>,
-    /// Run directory (default: `runs/<config name>-<time>`).
+    /// Run directory (default: `runs/<config file stem>-<Unix time, s>`); a resumed run keeps
+    /// its own.
     #[arg(long)]
     run_dir: Option<PathBuf>,
     /// Shared secret for actors and clients (a GAIT_TOKEN in the environment is passed on too).
@@ -156,7 +159,7 @@ enum ScenarioCommand {
 enum ReferenceCommand {
     /// Names, periods, speeds and sources of the built-in motions.
     List,
-    /// Write a built-in motion as an OpenSim .mot (radians, `inDegrees=no`) or .csv.
+    /// Write a built-in motion as an OpenSim .mot/.sto (radians, `inDegrees=no`) or .csv.
     Export(ReferenceExportArgs),
     /// Duration, rate, detected cycle period and speed of a .mot/.sto/.csv motion.
     Inspect(ReferenceInspectArgs),
@@ -200,8 +203,8 @@ struct ReferenceInspectArgs {
 #[derive(Subcommand)]
 enum AnalyzeCommand {
     /// Joint moments of a motion (.mot/.sto/.csv) with the model's foot contact; writes an
-    /// OpenSim-style .sto of `<coordinate>_moment` (N·m), `<coordinate>_force` (N) and the ground
-    /// forces.
+    /// OpenSim-style .sto of `<coordinate>_moment` (N·m), `<coordinate>_force` (N), the ground
+    /// force (N) and each foot's force (N) and centre of pressure (`<foot>_cop_x`, m).
     InverseDynamics(InverseDynamicsArgs),
     /// Muscle activations reproducing the inverse-dynamics moments (min Σ aᵖ, 0 ≤ a ≤ 1, with
     /// reserve actuators); writes `<muscle>` activation columns as OpenSim's
@@ -298,9 +301,10 @@ struct StaticOptimizationArgs {
 #[derive(Args)]
 struct ViewArgs {
     /// Motion: OpenSim .mot/.sto (degrees when `inDegrees=yes`) or CSV with the model's
-    /// coordinates; `<muscle>_activation` or `<muscle>.activation` columns colour the muscles.
+    /// coordinates; `<muscle>_activation`, `<muscle>.activation` or
+    /// `/forceset/<muscle>/activation` columns colour the muscles.
     motion: PathBuf,
-    /// A motion drawn over it in green (e.g. the recording a controller imitates).
+    /// A motion drawn with it in green, behind it (e.g. the recording a controller imitates).
     #[arg(long)]
     reference: Option<PathBuf>,
     /// Output: .svg or .png.
@@ -309,7 +313,7 @@ struct ViewArgs {
     /// Model: an OpenSim .osim file, a gait-rl .toml file, or a built-in name.
     #[arg(long, default_value = "default")]
     model: String,
-    /// Stick figures in the filmstrip, evenly spaced in time from --start to --end.
+    /// Stick figures in the filmstrip (1 to 200), evenly spaced in time from --start to --end.
     #[arg(long, default_value_t = 12)]
     frames: usize,
     /// Treadmill belt speed, m/s: adds v·t to pelvis_tx, so the ground marks show the progress.

@@ -38,8 +38,8 @@ fn first_sentence(text: &str) -> &str {
         .trim_end_matches('.')
 }
 
-/// Writes a built-in motion over K cycles as `.mot` (OpenSim: radians, `inDegrees=no`) or
-/// `.csv`.
+/// Writes a built-in motion over `--cycles` cycles as `.mot` or `.sto` (OpenSim: radians,
+/// `inDegrees=no`) or `.csv`.
 pub fn export(args: &ReferenceExportArgs) -> anyhow::Result<()> {
     let Some(motion) = sim_core::task::reference::builtin::builtin_motion(&args.name) else {
         let names: Vec<&str> = builtin_motions().iter().map(|m| m.name).collect();

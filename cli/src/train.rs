@@ -291,7 +291,7 @@ impl Actors<'_> {
     }
 }
 
-/// `runs/<config stem>-<UTC timestamp>`.
+/// `runs/<config stem>-<Unix time, s>`.
 fn default_run_dir(config: &Path) -> anyhow::Result<PathBuf> {
     let stem = config
         .file_stem()
