@@ -11,7 +11,9 @@ use sim_core::analysis::{
 use sim_core::model::Motion;
 use sim_core::{Model, Table};
 
-use crate::{AnalysisArgs, ContactArg, ForefootArg, InverseDynamicsArgs, StaticOptimizationArgs};
+use crate::args::{
+    AnalysisArgs, ContactArg, ForefootArg, InverseDynamicsArgs, StaticOptimizationArgs,
+};
 
 /// The model, the trajectory read from `--motion` (filtered, on the model's ground) and its
 /// inverse dynamics.

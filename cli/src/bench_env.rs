@@ -9,7 +9,7 @@ use rand_chacha::ChaCha8Rng;
 use sim_core::Simulator;
 use sim_core::task::{Environment, TaskEnv, VectorEnv, load_scenario};
 
-use crate::BenchEnvArgs;
+use crate::args::BenchEnvArgs;
 
 /// Runs `--envs` environments of the scenario for `--steps` batch steps with uniform random
 /// actions (episodes end and reset as in training), then the bare simulator for as many control

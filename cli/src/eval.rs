@@ -12,7 +12,7 @@ use prost::Message;
 use sim_core::Table;
 use sim_core::task::ScenarioConfig;
 
-use crate::EvalArgs;
+use crate::args::EvalArgs;
 
 /// The files a checkpoint keeps the actors' policy in (written by the learner's
 /// `checkpoint_store`).

@@ -9,7 +9,7 @@ use sim_core::Table;
 use sim_core::task::reference::builtin::builtin_motions;
 use sim_core::task::reference::{ReferenceMotion, ReferenceOptions};
 
-use crate::{ReferenceExportArgs, ReferenceInspectArgs};
+use crate::args::{ReferenceExportArgs, ReferenceInspectArgs};
 
 /// Lists the built-in motions with their period, speed and source.
 pub fn list() -> anyhow::Result<()> {

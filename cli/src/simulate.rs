@@ -8,9 +8,9 @@ use anyhow::{Context, bail};
 use sim_core::state_file::{ControlSchedule, state_from_table};
 use sim_core::{Actuation, IntegrationParameters, Integrator, Model, Simulator, State, Table};
 
+use crate::args::{BenchSimArgs, IntegrationArgs, IntegratorArg, ModelArgs, SimArgs, StartArgs};
 use crate::columns;
 use crate::energy::EnergyLedger;
-use crate::{BenchSimArgs, IntegrationArgs, IntegratorArg, ModelArgs, SimArgs, StartArgs};
 
 /// The model of `--model`, with `--torque` or `--passive` applied.
 fn load_model(args: &ModelArgs) -> anyhow::Result<Model> {

@@ -10,7 +10,7 @@ use tonic_health::pb::HealthCheckRequest;
 use tonic_health::pb::health_check_response::ServingStatus;
 use tonic_health::pb::health_client::HealthClient;
 
-use crate::StatusArgs;
+use crate::args::StatusArgs;
 
 /// The service name the learner reports health under.
 const LEARNER_SERVICE: &str = "gait.v1.Learner";

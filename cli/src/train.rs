@@ -15,7 +15,7 @@ use anyhow::{Context, bail};
 use nix::sys::signal::{Signal, kill};
 use nix::unistd::Pid;
 
-use crate::TrainArgs;
+use crate::args::TrainArgs;
 
 /// How long the learner may take to bind its port and write `learner.addr`.
 const LEARNER_START_TIMEOUT: Duration = Duration::from_secs(120);

@@ -27,7 +27,7 @@ mod svg;
 
 use anyhow::bail;
 
-use crate::ViewArgs;
+use crate::args::ViewArgs;
 use filmstrip::Filmstrip;
 use inputs::Inputs;
 use layout::Layout;

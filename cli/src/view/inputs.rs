@@ -6,7 +6,7 @@ use sim_core::Model;
 
 use super::figure::Skeleton;
 use super::recording::Recording;
-use crate::ViewArgs;
+use crate::args::ViewArgs;
 
 /// Lowest foot points farther than this from the ground are reported, m.
 const GROUND_TOLERANCE_M: f64 = 0.02;

@@ -1,0 +1,442 @@
+//! The command line of `gait`: every subcommand and its options, as clap parses them.
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+
+#[derive(Parser)]
+#[command(
+    name = "gait",
+    version,
+    about = "gait-rl: learn and study controllers that imitate human gaits"
+)]
+pub(crate) struct Cli {
+    #[command(subcommand)]
+    pub(crate) command: Command,
+}
+
+#[derive(Subcommand)]
+pub(crate) enum Command {
+    /// Inspect models.
+    #[command(subcommand)]
+    Model(ModelCommand),
+    /// Run a forward simulation and write the motion as an OpenSim .sto (or .csv); with muscles,
+    /// also print each muscle's mean metabolic rate in its four parts.
+    Sim(SimArgs),
+    /// Benchmarks.
+    #[command(subcommand)]
+    Bench(BenchCommand),
+    /// Analyse a recorded or simulated motion: inverse dynamics, static optimisation.
+    #[command(subcommand)]
+    Analyze(AnalyzeCommand),
+    /// Reference motions for imitation: list the built-in ones, export one, inspect a file.
+    #[command(subcommand)]
+    Reference(ReferenceCommand),
+    /// Train a policy locally: a learner and N actor processes on loopback, with progress, until
+    /// the budget is spent (then everything stops and the run directory stays).
+    Train(TrainArgs),
+    /// Evaluate a policy: deterministic episodes from a running learner or a checkpoint, with
+    /// falls, returns per reward term, joint-angle RMSE, cost of transport, cadence and step
+    /// length; `--out` writes the motion as OpenSim .mot and CSV.
+    Eval(EvalArgs),
+    /// A running learner's health and progress: policy version, env steps, actors, returns,
+    /// rejected / stale / broken uploads; `--watch` repeats, `--health` is a probe (exit 0 when
+    /// SERVING), `--json` prints one object per line.
+    Status(StatusArgs),
+    /// Task scenarios (the study's gaits, the kick, the pendulum check): list them, or show one's
+    /// configuration, observation layout, actions and reward terms.
+    #[command(subcommand)]
+    Scenario(ScenarioCommand),
+    /// Draw a motion (.mot/.sto/.csv) as a stick-figure filmstrip above its joint-angle curves,
+    /// as SVG or PNG: the motion in red, `--reference` in green, muscles coloured from blue
+    /// (activation 0) to red (1) when the file has activations.
+    View(ViewArgs),
+}
+
+/// `gait eval`.
+#[derive(Args)]
+pub(crate) struct EvalArgs {
+    /// A running learner, e.g. http://127.0.0.1:50051.
+    #[arg(long, conflicts_with = "checkpoint")]
+    pub(crate) learner: Option<String>,
+    /// A run directory (its newest checkpoint) or one checkpoint directory.
+    #[arg(long)]
+    pub(crate) checkpoint: Option<PathBuf>,
+    /// Episodes.
+    #[arg(long, default_value_t = 5)]
+    pub(crate) episodes: u32,
+    /// Episode length, s (0: the scenario's horizon).
+    #[arg(long, default_value_t = 0.0)]
+    pub(crate) duration: f64,
+    /// Seed of the episodes.
+    #[arg(long, default_value_t = 0)]
+    pub(crate) seed: u64,
+    /// Write the first episode's motion to FILE.mot and FILE.csv.
+    #[arg(long)]
+    pub(crate) out: Option<PathBuf>,
+    /// Token of the learner (default: GAIT_TOKEN).
+    #[arg(long)]
+    pub(crate) token: Option<String>,
+}
+
+/// `gait status`.
+#[derive(Args)]
+pub(crate) struct StatusArgs {
+    /// The learner, e.g. http://127.0.0.1:50051.
+    #[arg(long, env = "GAIT_LEARNER")]
+    pub(crate) learner: String,
+    /// Only the gRPC health check: exit 0 when the learner is SERVING (no token needed).
+    #[arg(long, conflicts_with_all = ["watch", "json"])]
+    pub(crate) health: bool,
+    /// Print again every SECONDS until interrupted.
+    #[arg(long, value_name = "SECONDS")]
+    pub(crate) watch: Option<f64>,
+    /// One JSON object per line instead of text.
+    #[arg(long)]
+    pub(crate) json: bool,
+    /// Token of the learner (default: GAIT_TOKEN).
+    #[arg(long)]
+    pub(crate) token: Option<String>,
+}
+
+/// `gait train`.
+#[derive(Args)]
+pub(crate) struct TrainArgs {
+    /// Experiment config (configs/*.toml), or a run directory to resume.
+    #[arg(default_value = "configs/walk_torque_ppo.toml")]
+    pub(crate) config: PathBuf,
+    /// Actor processes.
+    #[arg(long, default_value_t = 2)]
+    pub(crate) actors: usize,
+    /// Environments per actor (default: the config's).
+    #[arg(long)]
+    pub(crate) envs: Option<u32>,
+    /// Budget: env steps (2000000, 500k, 2M) or wall time (90s, 30m, 1h); default: the config's.
+    #[arg(long)]
+    pub(crate) budget: Option<crate::train::Budget>,
+    /// Run directory (default: `runs/<config file stem>-<Unix time, s>`); a resumed run keeps
+    /// its own.
+    #[arg(long)]
+    pub(crate) run_dir: Option<PathBuf>,
+    /// Shared secret for actors and clients (a GAIT_TOKEN in the environment is passed on too).
+    #[arg(long)]
+    pub(crate) token: Option<String>,
+}
+
+#[derive(Subcommand)]
+pub(crate) enum ScenarioCommand {
+    /// Names and descriptions of the built-in scenarios.
+    List,
+    /// Configuration, observation indices, actions and reward terms of a scenario.
+    Show {
+        /// Built-in scenario name or scenario .toml file.
+        scenario: String,
+    },
+}
+
+#[derive(Subcommand)]
+pub(crate) enum ReferenceCommand {
+    /// Names, periods, speeds and sources of the built-in motions.
+    List,
+    /// Write a built-in motion as an OpenSim .mot/.sto (radians, `inDegrees=no`) or .csv.
+    Export(ReferenceExportArgs),
+    /// Duration, rate, detected cycle period and speed of a .mot/.sto/.csv motion.
+    Inspect(ReferenceInspectArgs),
+}
+
+/// `gait reference export`.
+#[derive(Args)]
+pub(crate) struct ReferenceExportArgs {
+    /// Built-in motion: walk, run, high_jump, repeated_jumps.
+    pub(crate) name: String,
+    /// Output file: .mot, .sto or .csv.
+    #[arg(long)]
+    pub(crate) out: PathBuf,
+    /// Cycles to write (a one-off motion is written once).
+    #[arg(long, default_value_t = 1)]
+    pub(crate) cycles: usize,
+    /// Sample rate, Hz.
+    #[arg(long, default_value_t = 100.0)]
+    pub(crate) rate_hz: f64,
+    /// Model whose kinematics place the feet on the ground.
+    #[arg(long, default_value = "default")]
+    pub(crate) model: String,
+    /// Put the lowest foot point on the ground at every sample (as the walking scenarios do).
+    #[arg(long)]
+    pub(crate) ground_every_sample: bool,
+}
+
+/// `gait reference inspect`.
+#[derive(Args)]
+pub(crate) struct ReferenceInspectArgs {
+    /// Motion file: OpenSim .mot/.sto or CSV.
+    pub(crate) file: PathBuf,
+    /// Model whose coordinates are looked for.
+    #[arg(long, default_value = "default")]
+    pub(crate) model: String,
+    /// Treadmill belt speed, m/s, added to pelvis_tx.
+    #[arg(long)]
+    pub(crate) treadmill_speed: Option<f64>,
+}
+
+#[derive(Subcommand)]
+pub(crate) enum AnalyzeCommand {
+    /// Joint moments of a motion (.mot/.sto/.csv) with the model's foot contact; writes an
+    /// OpenSim-style .sto of `<coordinate>_moment` (N·m), `<coordinate>_force` (N), the ground
+    /// force (N) and each foot's force (N) and centre of pressure (`<foot>_cop_x`, m).
+    InverseDynamics(InverseDynamicsArgs),
+    /// Muscle activations reproducing the inverse-dynamics moments (min Σ aᵖ, 0 ≤ a ≤ 1, with
+    /// reserve actuators); writes `<muscle>` activation columns as OpenSim's
+    /// `_StaticOptimization_activation.sto`.
+    StaticOptimization(StaticOptimizationArgs),
+}
+
+/// The motion to analyse and how its kinematics are prepared.
+#[derive(Args)]
+pub(crate) struct AnalysisArgs {
+    /// Model: an OpenSim .osim file, a gait-rl .toml file, or a built-in name.
+    #[arg(long, default_value = "default")]
+    pub(crate) model: String,
+    /// Motion: OpenSim .mot/.sto (degrees when `inDegrees=yes`) or CSV, one column per free
+    /// coordinate of the model.
+    #[arg(long)]
+    pub(crate) motion: PathBuf,
+    /// Zero-lag 4th-order Butterworth cutoff applied to the coordinates before differentiating,
+    /// Hz.
+    #[arg(long, default_value_t = 6.0)]
+    pub(crate) filter_hz: f64,
+    /// Do not filter the coordinates.
+    #[arg(long, conflicts_with = "filter_hz")]
+    pub(crate) no_filter: bool,
+    /// Treadmill belt speed, m/s: adds v·t to pelvis_tx so the stance feet stand still.
+    #[arg(long)]
+    pub(crate) treadmill_speed: Option<f64>,
+    /// First time analysed, s (default: the motion's first). The whole motion is filtered and
+    /// differentiated first, so a window of complete gait cycles (heel strike to heel strike)
+    /// avoids the recording's less accurate ends.
+    #[arg(long)]
+    pub(crate) start: Option<f64>,
+    /// Last time analysed, s (default: the motion's last).
+    #[arg(long)]
+    pub(crate) end: Option<f64>,
+    /// Where the foot–ground forces come from.
+    #[arg(long, value_enum, default_value_t = ContactArg::WholeBody)]
+    pub(crate) contact: ContactArg,
+    /// With `--contact whole-body`: where a foot's forefoot load acts when its toes are welded
+    /// (a locked metatarsophalangeal joint).
+    #[arg(long, value_enum, default_value_t = ForefootArg::MetatarsalHeads)]
+    pub(crate) forefoot: ForefootArg,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub(crate) enum ForefootArg {
+    /// Below the metatarsophalangeal joint, where a human forefoot's load centre lies.
+    MetatarsalHeads,
+    /// Below the toe sphere, as the contact model applies it in a forward simulation.
+    ToeSphere,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub(crate) enum ContactArg {
+    /// Whole-body ground force (zero pelvis translation residuals), shared among the feet and
+    /// spheres the contact model says support the body.
+    WholeBody,
+    /// The contact model's Hunt–Crossley forces at the recorded kinematics, as a forward
+    /// simulation would apply them.
+    ContactLaw,
+}
+
+#[derive(Args)]
+pub(crate) struct InverseDynamicsArgs {
+    #[command(flatten)]
+    pub(crate) analysis: AnalysisArgs,
+    /// Output .sto (or .csv).
+    #[arg(long)]
+    pub(crate) out: PathBuf,
+}
+
+#[derive(Args)]
+pub(crate) struct StaticOptimizationArgs {
+    #[command(flatten)]
+    pub(crate) analysis: AnalysisArgs,
+    /// Output of the activations, .sto (or .csv).
+    #[arg(long)]
+    pub(crate) out: PathBuf,
+    /// Also write muscle forces (N) and reserve actuators (`<coordinate>_reserve`, N·m) here.
+    #[arg(long)]
+    pub(crate) forces: Option<PathBuf>,
+    /// Exponent p of the effort Σ aᵖ (> 1).
+    #[arg(long, default_value_t = 2.0)]
+    pub(crate) exponent: f64,
+    /// Optimal force of the reserve actuators, N·m (their cost is (r/r_opt)²).
+    #[arg(long, default_value_t = 1.0)]
+    pub(crate) reserve_optimal_force: f64,
+    /// Bound activations below by each muscle's minimum activation instead of 0.
+    #[arg(long)]
+    pub(crate) minimum_activation: bool,
+}
+
+/// What `gait view` draws and where.
+#[derive(Args)]
+pub(crate) struct ViewArgs {
+    /// Motion: OpenSim .mot/.sto (degrees when `inDegrees=yes`) or CSV with the model's
+    /// coordinates; `<muscle>_activation`, `<muscle>.activation` or
+    /// `/forceset/<muscle>/activation` columns colour the muscles.
+    pub(crate) motion: PathBuf,
+    /// A motion drawn with it in green, behind it (e.g. the recording a controller imitates).
+    #[arg(long)]
+    pub(crate) reference: Option<PathBuf>,
+    /// Output: .svg or .png.
+    #[arg(long)]
+    pub(crate) out: PathBuf,
+    /// Model: an OpenSim .osim file, a gait-rl .toml file, or a built-in name.
+    #[arg(long, default_value = "default")]
+    pub(crate) model: String,
+    /// Stick figures in the filmstrip (1 to 200), evenly spaced in time from --start to --end.
+    #[arg(long, default_value_t = 12)]
+    pub(crate) frames: usize,
+    /// Treadmill belt speed, m/s: adds v·t to pelvis_tx, so the ground marks show the progress.
+    #[arg(long)]
+    pub(crate) treadmill_speed: Option<f64>,
+    /// Shift each motion's pelvis_ty so its lowest foot point touches the ground (recordings made
+    /// with another model's pelvis).
+    #[arg(long)]
+    pub(crate) on_ground: bool,
+    /// First time drawn, s (default: the motion's first).
+    #[arg(long)]
+    pub(crate) start: Option<f64>,
+    /// Last time drawn, s (default: the motion's last).
+    #[arg(long)]
+    pub(crate) end: Option<f64>,
+}
+
+#[derive(Subcommand)]
+pub(crate) enum ModelCommand {
+    /// Print bodies, joints, coordinates with ranges, contacts, forces, actuators, muscles, mass.
+    Inspect {
+        /// Model: an OpenSim .osim file, a gait-rl .toml file, or a built-in name (see `gait model list`).
+        model: String,
+    },
+    /// List the built-in models.
+    List,
+}
+
+#[derive(Subcommand)]
+pub(crate) enum BenchCommand {
+    /// Simulate on one core and report the speed; ends with `realtime_factor=X`.
+    Sim(BenchSimArgs),
+    /// Step a batch of task environments (observation and reward included) on one core with
+    /// random actions; ends with `env_steps_per_s=X ratio_to_simulator=Y`.
+    Env(BenchEnvArgs),
+}
+
+/// `gait bench env`.
+#[derive(Args)]
+pub(crate) struct BenchEnvArgs {
+    /// Scenario: a built-in name (walk_torque, walk_muscle, ...) or a scenario .toml file.
+    #[arg(default_value = "walk_torque")]
+    pub(crate) scenario: String,
+    /// Environments in the batch.
+    #[arg(long, default_value_t = 8)]
+    pub(crate) envs: usize,
+    /// Batch steps.
+    #[arg(long, default_value_t = 500)]
+    pub(crate) steps: usize,
+}
+
+/// Which model, and how it is actuated.
+#[derive(Args, Clone)]
+pub(crate) struct ModelArgs {
+    /// Model: an OpenSim .osim file, a gait-rl .toml file, or a built-in name.
+    #[arg(long, default_value = "default")]
+    pub(crate) model: String,
+    /// Drive the model with the study's PD target-angle actuators (muscles off).
+    #[arg(long, conflicts_with = "passive")]
+    pub(crate) torque: bool,
+    /// Remove every actuator and muscle force.
+    #[arg(long)]
+    pub(crate) passive: bool,
+}
+
+#[derive(Args, Clone)]
+pub(crate) struct IntegrationArgs {
+    /// Integration method.
+    #[arg(long, value_enum, default_value_t = IntegratorArg::ImplicitEuler)]
+    pub(crate) integrator: IntegratorArg,
+    /// Longest integration step, s.
+    #[arg(long, default_value_t = 0.001)]
+    pub(crate) dt: f64,
+    /// Control (and output) interval, s.
+    #[arg(long, default_value_t = 0.01)]
+    pub(crate) control_dt: f64,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub(crate) enum IntegratorArg {
+    /// Classical 4th-order Runge–Kutta.
+    Rk4,
+    /// Semi-implicit (symplectic) Euler.
+    Euler,
+    /// ROS2 Rosenbrock W-method, linearly implicit in contact and actuator damping.
+    Ros2,
+    /// Euler linearly implicit in contact and actuator damping (MuJoCo's "implicitfast").
+    ImplicitEuler,
+}
+
+/// Where a simulation starts and what drives it (`gait sim`, `gait bench sim`).
+#[derive(Args)]
+pub(crate) struct StartArgs {
+    /// Initial state (`gait bench sim`: of every episode): OpenSim .sto/.mot or CSV, its first
+    /// row, time reset to 0; model defaults otherwise.
+    #[arg(long)]
+    pub(crate) init: Option<PathBuf>,
+    /// Controls: a .sto/.mot/CSV file with one column per actuator or muscle (named as the
+    /// model names them; muscle columns may also be `<muscle>.excitation` or
+    /// `/forceset/<muscle>`), or one constant for all. PD controls are target angles (rad),
+    /// muscle controls excitations in [0, 1].
+    #[arg(long)]
+    pub(crate) controls: Option<String>,
+}
+
+/// `gait bench sim`.
+#[derive(Args)]
+pub(crate) struct BenchSimArgs {
+    #[command(flatten)]
+    pub(crate) model: ModelArgs,
+    #[command(flatten)]
+    pub(crate) start: StartArgs,
+    /// Simulated duration of one episode, s.
+    #[arg(long, default_value_t = 10.0)]
+    pub(crate) duration: f64,
+    /// Episodes, each from the initial state; the speed is over all of them.
+    #[arg(long, default_value_t = 1)]
+    pub(crate) episodes: usize,
+    #[command(flatten)]
+    pub(crate) integration: IntegrationArgs,
+}
+
+/// `gait sim`.
+#[derive(Args)]
+pub(crate) struct SimArgs {
+    #[command(flatten)]
+    pub(crate) model: ModelArgs,
+    #[command(flatten)]
+    pub(crate) start: StartArgs,
+    /// Simulated duration, s.
+    #[arg(long)]
+    pub(crate) duration: f64,
+    /// Output file (.sto, or .csv): time, coordinates, speeds, and each muscle's activation and
+    /// fibre length.
+    #[arg(long)]
+    pub(crate) out: PathBuf,
+    /// Also write every per-step output (accelerations, body and COM positions and velocities,
+    /// absolute and relative to the pelvis, contact wrenches, limit forces, actuator torques and
+    /// powers; per muscle excitation, activation, path length and speed, fibre length and
+    /// velocity, pennation, tendon length and force, active and passive fibre force, moment
+    /// arms and the four Wang 2012 metabolic rates; muscle moments per coordinate and the
+    /// whole-body metabolic rate) to this .csv or .sto file.
+    #[arg(long)]
+    pub(crate) outputs: Option<PathBuf>,
+    #[command(flatten)]
+    pub(crate) integration: IntegrationArgs,
+}
