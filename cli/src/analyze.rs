@@ -23,7 +23,12 @@ struct Analysed {
     moments: InverseDynamicsResult,
 }
 
-fn analyse(args: &AnalysisArgs) -> anyhow::Result<Analysed> {
+/// The first and last time analysed, s.
+type Window = (f64, f64);
+
+/// The filter cutoff (Hz, `None` with `--no-filter`) and the `--start`/`--end` window (s) of
+/// the options, refused when not positive, not a number or empty.
+fn checked_options(args: &AnalysisArgs) -> anyhow::Result<(Option<f64>, Option<Window>)> {
     let filter_hz = (!args.no_filter).then_some(args.filter_hz);
     if let Some(hz) = filter_hz
         && !(hz.is_finite() && hz > 0.0)
@@ -46,6 +51,13 @@ fn analyse(args: &AnalysisArgs) -> anyhow::Result<Analysed> {
     {
         bail!("--start {start} s must be before --end {end} s");
     }
+    Ok((filter_hz, window))
+}
+
+/// Reads `--motion`, places it on the model's ground and computes its inverse dynamics (over
+/// the whole motion, then kept within the window).
+fn analyse(args: &AnalysisArgs) -> anyhow::Result<Analysed> {
+    let (filter_hz, window) = checked_options(args)?;
     let model = Model::load(&args.model)?;
     let path = &args.motion;
     if !path.exists() {
@@ -105,6 +117,7 @@ fn analyse(args: &AnalysisArgs) -> anyhow::Result<Analysed> {
     })
 }
 
+/// Writes `table` to `path` (.sto or .csv) and says so.
 fn write(table: &Table, path: &Path) -> anyhow::Result<()> {
     table
         .write(path)
@@ -127,6 +140,8 @@ fn generalized_force_label(model: &Model, i: usize) -> String {
     }
 }
 
+/// Runs `gait analyze inverse-dynamics`: writes the moments, ground forces and centres of
+/// pressure per frame and prints each coordinate's peaks.
 pub fn inverse_dynamics_command(args: &InverseDynamicsArgs) -> anyhow::Result<()> {
     let Analysed { model, moments, .. } = analyse(&args.analysis)?;
     let n = model.dof();
@@ -188,6 +203,8 @@ pub fn inverse_dynamics_command(args: &InverseDynamicsArgs) -> anyhow::Result<()
     Ok(())
 }
 
+/// Runs `gait analyze static-optimization`: writes the activations (and, with `--forces`, the
+/// muscle forces and reserves) and prints how well they reproduce the moments.
 pub fn static_optimization_command(args: &StaticOptimizationArgs) -> anyhow::Result<()> {
     let Analysed {
         model,

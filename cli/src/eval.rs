@@ -39,6 +39,7 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// The episodes run by the learner at `url` (`Evaluate`).
 fn remote(args: &EvalArgs, url: &str) -> anyhow::Result<EvaluateResponse> {
     let runtime = tokio::runtime::Builder::new_current_thread()
         .enable_all()
@@ -95,6 +96,7 @@ fn locate(dir: &Path) -> anyhow::Result<(PathBuf, PathBuf)> {
     Ok((newest, dir.join("scenario.toml")))
 }
 
+/// The episodes run here with the policy of the checkpoint in `dir` and its run's scenario.
 fn local(args: &EvalArgs, dir: &Path) -> anyhow::Result<EvaluateResponse> {
     let (checkpoint, scenario_file) = locate(dir)?;
     let read = |name: &str| {
@@ -126,7 +128,15 @@ fn local(args: &EvalArgs, dir: &Path) -> anyhow::Result<EvaluateResponse> {
     )?)
 }
 
+/// Prints the evaluation: a row per episode, the means, and the first episode's joint-angle
+/// errors.
 fn print(response: &EvaluateResponse) {
+    print_episodes(response);
+    print_means(response);
+}
+
+/// The policy version and a row per episode.
+fn print_episodes(response: &EvaluateResponse) {
     println!(
         "policy version {}, {} episode(s)",
         response.policy_version,
@@ -166,6 +176,11 @@ fn print(response: &EvaluateResponse) {
             e.distance_m
         );
     }
+}
+
+/// Mean episode length, falls, mean return (per reward term too), and the first episode's
+/// joint-angle RMSE and metabolic rate.
+fn print_means(response: &EvaluateResponse) {
     let n = response.episodes.len().max(1) as f64;
     let falls = response.episodes.iter().filter(|e| e.fell).count();
     let mean_length = response.episodes.iter().map(|e| e.duration_s).sum::<f64>() / n;
