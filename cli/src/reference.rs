@@ -9,7 +9,7 @@ use sim_core::Table;
 use sim_core::task::reference::builtin::builtin_motions;
 use sim_core::task::reference::{ReferenceMotion, ReferenceOptions};
 
-use crate::{ReferenceExportArgs, ReferenceInspectArgs};
+use crate::args::{ReferenceExportArgs, ReferenceInspectArgs};
 
 /// Lists the built-in motions with their period, speed and source.
 pub fn list() -> anyhow::Result<()> {
@@ -38,8 +38,8 @@ fn first_sentence(text: &str) -> &str {
         .trim_end_matches('.')
 }
 
-/// Writes a built-in motion over K cycles as `.mot` (OpenSim: radians, `inDegrees=no`) or
-/// `.csv`.
+/// Writes a built-in motion over `--cycles` cycles as `.mot` or `.sto` (OpenSim: radians,
+/// `inDegrees=no`) or `.csv`.
 pub fn export(args: &ReferenceExportArgs) -> anyhow::Result<()> {
     let Some(motion) = sim_core::task::reference::builtin::builtin_motion(&args.name) else {
         let names: Vec<&str> = builtin_motions().iter().map(|m| m.name).collect();
