@@ -7,8 +7,8 @@
 //!   about 0.9 ms of CPU per 64-step chunk: most of a core at 50,000 env steps/s (measured on
 //!   loopback, 2×256 networks: 52,000 env steps/s uncompressed, 21,000 with gzip; the ignored
 //!   test `walk_torque_end_to_end_steps_per_second` in `actor/tests/client.rs`).
-//! - Back-pressure: the queue holds two rounds of chunks (2 × envs); when the learner reads
-//!   slower than the environments produce, the rollout thread blocks on it.
+//! - Back-pressure: the queue holds one round of chunks (one per environment); when the
+//!   learner reads slower than the environments produce, the rollout thread blocks on it.
 //! - Resilience: any end of a session (learner restart, network loss, a chunk the learner
 //!   rejects, a policy stream that ends) is logged and followed by a reconnection after a
 //!   [`Backoff`] delay; every session registers anew (a new actor_id) and builds its
@@ -273,6 +273,48 @@ enum Event {
     Shutdown,
 }
 
+/// What ended a session means: Ok after a shutdown (once the learner has taken the queued
+/// chunks, or [`DRAIN_TIMEOUT`] has passed), Err for anything that calls for a reconnection.
+async fn conclude<F>(event: Event, stream: std::pin::Pin<&mut F>) -> anyhow::Result<()>
+where
+    F: std::future::Future<
+            Output = Result<tonic::Response<gait_proto::v1::StreamSummary>, tonic::Status>,
+        >,
+{
+    match event {
+        Event::Shutdown => {
+            // The rollout stops, drops its sender, and the stream ends after the queued chunks.
+            match tokio::time::timeout(DRAIN_TIMEOUT, stream).await {
+                Ok(Ok(summary)) => {
+                    let s = summary.into_inner();
+                    info!(
+                        accepted_chunks = s.accepted_chunks,
+                        accepted_steps = s.accepted_steps,
+                        "trajectory stream closed"
+                    );
+                }
+                Ok(Err(status)) => warn!(
+                    "the learner ended the trajectory stream at shutdown: {} ({:?})",
+                    status.message(),
+                    status.code()
+                ),
+                Err(_) => warn!("the learner did not take the queued chunks in time"),
+            }
+            Ok(())
+        }
+        Event::Stream(Ok(summary)) => Err(anyhow!(
+            "the learner closed the trajectory stream ({} chunks accepted)",
+            summary.into_inner().accepted_chunks
+        )),
+        Event::Stream(Err(status)) => Err(anyhow!(
+            "trajectory stream: {} ({:?})",
+            status.message(),
+            status.code()
+        )),
+        Event::Policy(e) | Event::Rollout(e) => Err(e),
+    }
+}
+
 /// A registered session: the policy watch, the rollout thread and the trajectory stream.
 /// Returns Ok after a shutdown, Err for anything that calls for a reconnection.
 async fn serve(
@@ -349,38 +391,7 @@ async fn serve(
     };
     let _ = stop_tx.send(true);
     let rollout_awaited = matches!(event, Event::Rollout(_));
-    let result = match event {
-        Event::Shutdown => {
-            // The rollout stops, drops its sender, and the stream ends after the queued chunks.
-            match tokio::time::timeout(DRAIN_TIMEOUT, &mut stream).await {
-                Ok(Ok(summary)) => {
-                    let s = summary.into_inner();
-                    info!(
-                        accepted_chunks = s.accepted_chunks,
-                        accepted_steps = s.accepted_steps,
-                        "trajectory stream closed"
-                    );
-                }
-                Ok(Err(status)) => warn!(
-                    "the learner ended the trajectory stream at shutdown: {} ({:?})",
-                    status.message(),
-                    status.code()
-                ),
-                Err(_) => warn!("the learner did not take the queued chunks in time"),
-            }
-            Ok(())
-        }
-        Event::Stream(Ok(summary)) => Err(anyhow!(
-            "the learner closed the trajectory stream ({} chunks accepted)",
-            summary.into_inner().accepted_chunks
-        )),
-        Event::Stream(Err(status)) => Err(anyhow!(
-            "trajectory stream: {} ({:?})",
-            status.message(),
-            status.code()
-        )),
-        Event::Policy(e) | Event::Rollout(e) => Err(e),
-    };
+    let result = conclude(event, stream.as_mut()).await;
     drop(stream);
     if !rollout_awaited {
         // The thread ends now (stopped, or its queue is gone): wait for it, so two rollouts

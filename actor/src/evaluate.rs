@@ -26,7 +26,8 @@ use crate::policy::PolicyNetwork;
 use gait_proto::v1::{CoordinateError, EpisodeEvaluation, EvaluateResponse, Trajectory};
 use sim_core::model::Motion;
 use sim_core::task::{
-    Environment, EpisodeStatus, ScenarioConfig, ScenarioKind, TaskEnv, Termination, episode_seed,
+    ActionSpace, Environment, EpisodeStatus, ScenarioConfig, ScenarioKind, TaskEnv, Termination,
+    episode_seed,
 };
 use sim_core::{Model, Simulator, State};
 
@@ -79,16 +80,7 @@ pub fn evaluate_policy(
     policy: &mut PolicyNetwork,
     options: &EvaluateOptions,
 ) -> Result<EvaluateResponse, EvaluateError> {
-    let mut config = config.clone();
-    config.episode.random_phase = false;
-    config.episode.initial_phase = 0.0;
-    let requested_steps = (options.duration_s > 0.0).then(|| {
-        ((options.duration_s / config.episode.control_interval_s).round() as usize).max(1)
-    });
-    if let (Some(steps), false) = (requested_steps, config.kind == ScenarioKind::Pendulum) {
-        config.episode.horizon_steps = steps;
-    }
-    let mut env = TaskEnv::new(&config)?;
+    let env = evaluation_env(config, options)?;
     let (obs, act) = (env.observation_size(), env.action_space().len());
     if policy.observation_size() != obs || policy.action_size() != act {
         return Err(EvaluateError::Mismatch {
@@ -104,56 +96,114 @@ pub fn evaluate_policy(
     } else {
         usize::MAX
     };
-    let terms = env.reward_terms().to_vec();
-    let motor_term = terms.iter().position(|t| t == "motor_work_j");
-    let metabolic_term = terms.iter().position(|t| t == "metabolic_energy_j");
     let mut response = EvaluateResponse {
         policy_version: policy.version(),
-        reward_terms: terms.clone(),
+        reward_terms: env.reward_terms().to_vec(),
         ..Default::default()
     };
-    let mut observation = vec![0.0; obs];
-    let mut observation_f32 = vec![0.0f32; obs];
-    let mut normalised = vec![0.0f32; act];
-    let mut action = vec![0.0; act];
-    let mut step_terms = vec![0.0; terms.len()];
-    let space = env.action_space().clone();
+    let mut evaluation = Evaluation::new(env, policy, limit);
     for k in 0..options.episodes {
-        env.reset(
-            episode_seed(options.seed, 0, 0, u64::from(k)),
-            &mut observation,
-        );
-        let mut gait = body(&env).map(|(model, _, _)| GaitMeasures::new(model));
-        let mut trajectory = (options.trajectory && k == 0).then(|| TrajectoryRecorder::new(&env));
-        if let (Some(gait), Some((_, state, _))) = (gait.as_mut(), body(&env)) {
+        let seed = episode_seed(options.seed, 0, 0, u64::from(k));
+        let (result, trajectory) = evaluation.episode(seed, options.trajectory && k == 0);
+        response.episodes.push(result);
+        if trajectory.is_some() {
+            response.trajectory = trajectory;
+        }
+    }
+    Ok(response)
+}
+
+/// The scenario's environment for evaluation: from phase 0, the horizon set to the requested
+/// duration (the pendulum keeps its own).
+fn evaluation_env(
+    config: &ScenarioConfig,
+    options: &EvaluateOptions,
+) -> Result<TaskEnv, EvaluateError> {
+    let mut config = config.clone();
+    config.episode.random_phase = false;
+    config.episode.initial_phase = 0.0;
+    let requested_steps = (options.duration_s > 0.0).then(|| {
+        ((options.duration_s / config.episode.control_interval_s).round() as usize).max(1)
+    });
+    if let (Some(steps), false) = (requested_steps, config.kind == ScenarioKind::Pendulum) {
+        config.episode.horizon_steps = steps;
+    }
+    Ok(TaskEnv::new(&config)?)
+}
+
+/// One environment, the policy and the buffers of its deterministic episodes.
+struct Evaluation<'a> {
+    env: TaskEnv,
+    policy: &'a mut PolicyNetwork,
+    space: ActionSpace,
+    limit: usize,
+    motor_term: Option<usize>,
+    metabolic_term: Option<usize>,
+    observation: Vec<f64>,
+    observation_f32: Vec<f32>,
+    normalised: Vec<f32>,
+    action: Vec<f64>,
+    step_terms: Vec<f64>,
+}
+
+impl<'a> Evaluation<'a> {
+    fn new(env: TaskEnv, policy: &'a mut PolicyNetwork, limit: usize) -> Self {
+        let (obs, act) = (env.observation_size(), env.action_space().len());
+        let terms = env.reward_terms();
+        Self {
+            motor_term: terms.iter().position(|t| t == "motor_work_j"),
+            metabolic_term: terms.iter().position(|t| t == "metabolic_energy_j"),
+            step_terms: vec![0.0; terms.len()],
+            space: env.action_space().clone(),
+            observation: vec![0.0; obs],
+            observation_f32: vec![0.0; obs],
+            normalised: vec![0.0; act],
+            action: vec![0.0; act],
+            env,
+            policy,
+            limit,
+        }
+    }
+
+    /// One episode from `seed` with the policy's deterministic action, its measures and, with
+    /// `record`, its coordinates.
+    fn episode(&mut self, seed: u64, record: bool) -> (EpisodeEvaluation, Option<Trajectory>) {
+        let env = &mut self.env;
+        let dt = env.control_interval_s();
+        env.reset(seed, &mut self.observation);
+        let mut gait = body(env).map(|(model, _, _)| GaitMeasures::new(model));
+        let mut trajectory = record.then(|| TrajectoryRecorder::new(env));
+        if let (Some(gait), Some((_, state, _))) = (gait.as_mut(), body(env)) {
             gait.observe(state, None, 0.0);
         }
         if let Some(recorder) = trajectory.as_mut() {
-            recorder.record(&env, 0.0);
+            recorder.record(env, 0.0);
         }
         let mut result = EpisodeEvaluation::default();
-        let mut term_returns = vec![0.0; terms.len()];
+        let mut term_returns = vec![0.0; self.step_terms.len()];
         let mut steps = 0usize;
         let mut end = "truncated".to_string();
         let mut fell = false;
-        while steps < limit {
-            for (f, &o) in observation_f32.iter_mut().zip(&observation) {
+        while steps < self.limit {
+            for (f, &o) in self.observation_f32.iter_mut().zip(&self.observation) {
                 *f = o as f32;
             }
-            policy.forward(&observation_f32, 1, &mut normalised);
-            space.from_normalized(&normalised, &mut action);
-            let step = env.step(&action, &mut observation, &mut step_terms);
+            self.policy
+                .forward(&self.observation_f32, 1, &mut self.normalised);
+            self.space
+                .from_normalized(&self.normalised, &mut self.action);
+            let step = env.step(&self.action, &mut self.observation, &mut self.step_terms);
             steps += 1;
             result.total_return += step.reward;
-            for (sum, v) in term_returns.iter_mut().zip(&step_terms) {
+            for (sum, v) in term_returns.iter_mut().zip(&self.step_terms) {
                 *sum += v;
             }
             let time = steps as f64 * dt;
-            if let (Some(gait), Some((_, state, reference))) = (gait.as_mut(), body(&env)) {
+            if let (Some(gait), Some((_, state, reference))) = (gait.as_mut(), body(env)) {
                 gait.observe(state, reference, time);
             }
             if let Some(recorder) = trajectory.as_mut() {
-                recorder.record(&env, time);
+                recorder.record(env, time);
             }
             match step.status {
                 EpisodeStatus::Running => {}
@@ -170,22 +220,18 @@ pub fn evaluate_policy(
         result.fell = fell;
         result.end = end;
         result.term_returns = term_returns.clone();
-        if let (Some(gait), Some((model, _, _))) = (gait, body(&env)) {
+        if let (Some(gait), Some((model, _, _))) = (gait, body(env)) {
             let energy_term = if model.muscles().is_empty() {
-                motor_term
+                self.motor_term
             } else {
-                metabolic_term
+                self.metabolic_term
             };
             let energy = energy_term.map(|i| term_returns[i]).unwrap_or(0.0);
-            let metabolic = metabolic_term.map(|i| term_returns[i]).unwrap_or(0.0);
+            let metabolic = self.metabolic_term.map(|i| term_returns[i]).unwrap_or(0.0);
             gait.finish(model, energy, metabolic, result.duration_s, &mut result);
         }
-        if let Some(recorder) = trajectory {
-            response.trajectory = Some(recorder.finish());
-        }
-        response.episodes.push(result);
+        (result, trajectory.map(TrajectoryRecorder::finish))
     }
-    Ok(response)
 }
 
 /// The model, state and current reference frame of an environment with a body.
@@ -369,11 +415,15 @@ struct TrajectoryRecorder {
 impl TrajectoryRecorder {
     fn new(env: &TaskEnv) -> Self {
         let mut columns = vec!["time".to_string()];
-        match body(env) {
-            Some((model, _, _)) => {
-                columns.extend((0..model.dof()).map(|i| model.free_coordinate(i).name.clone()))
-            }
-            None => columns.extend(["theta".to_string(), "theta_dot".to_string()]),
+        let coordinates = |model: &Model| {
+            (0..model.dof())
+                .map(|i| model.free_coordinate(i).name.clone())
+                .collect::<Vec<_>>()
+        };
+        match env {
+            TaskEnv::Imitation(e) => columns.extend(coordinates(e.model())),
+            TaskEnv::Kick(e) => columns.extend(coordinates(e.model())),
+            TaskEnv::Pendulum(_) => columns.extend(["theta".to_string(), "theta_dot".to_string()]),
         }
         Self {
             columns,
@@ -383,12 +433,10 @@ impl TrajectoryRecorder {
 
     fn record(&mut self, env: &TaskEnv, time_s: f64) {
         self.values.push(time_s);
-        match (env, body(env)) {
-            (_, Some((_, state, _))) => self.values.extend_from_slice(&state.q),
-            (TaskEnv::Pendulum(p), None) => {
-                self.values.extend([p.angle_rad, p.speed_rad_per_s]);
-            }
-            _ => {}
+        match env {
+            TaskEnv::Imitation(e) => self.values.extend_from_slice(&e.state().q),
+            TaskEnv::Kick(e) => self.values.extend_from_slice(&e.state().q),
+            TaskEnv::Pendulum(p) => self.values.extend([p.angle_rad, p.speed_rad_per_s]),
         }
     }
 

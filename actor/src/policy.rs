@@ -215,6 +215,49 @@ pub struct PolicyNetwork {
     buffers: [Vec<f32>; 2],
 }
 
+/// The normaliser's (mean, std, clip) for `observation_size` observations, checked (absent:
+/// the identity, mean 0, std 1, no clipping); errors name the field.
+fn checked_normalizer(
+    normalizer: Option<&gait_proto::v1::ObservationNormalizer>,
+    observation_size: usize,
+) -> Result<(Vec<f32>, Vec<f32>, f32), PolicyError> {
+    let Some(n) = normalizer else {
+        return Ok((
+            vec![0.0; observation_size],
+            vec![1.0; observation_size],
+            f32::INFINITY,
+        ));
+    };
+    for (name, values) in [("normalizer.mean", &n.mean), ("normalizer.std", &n.std)] {
+        if values.len() != observation_size {
+            return Err(PolicyError::Shape {
+                name: name.into(),
+                found: vec![values.len()],
+                expected: vec![observation_size],
+            });
+        }
+        finite(name, values)?;
+    }
+    if let Some(index) = n.std.iter().position(|&s| s <= 0.0) {
+        return Err(PolicyError::Value {
+            name: "normalizer.std".into(),
+            index,
+            value: n.std[index],
+            expected: "a positive standard deviation",
+        });
+    }
+    if n.clip.is_nan() || n.clip <= 0.0 {
+        return Err(PolicyError::Value {
+            name: "normalizer.clip".into(),
+            index: 0,
+            value: n.clip,
+            expected: "a positive bound (infinity: no clipping)",
+        });
+    }
+    Ok((n.mean.clone(), n.std.clone(), n.clip))
+}
+
+
 /// A tensor's name, shape and data, checked against an expected shape.
 fn checked<'a>(
     tensors: &mut HashMap<&'a str, &'a gait_proto::v1::Tensor>,
@@ -329,42 +372,7 @@ impl PolicyNetwork {
                 last,
             });
         }
-        let (mean, std, clip) = match &update.normalizer {
-            None => (
-                vec![0.0; observation_size],
-                vec![1.0; observation_size],
-                f32::INFINITY,
-            ),
-            Some(n) => {
-                for (name, values) in [("normalizer.mean", &n.mean), ("normalizer.std", &n.std)] {
-                    if values.len() != observation_size {
-                        return Err(PolicyError::Shape {
-                            name: name.into(),
-                            found: vec![values.len()],
-                            expected: vec![observation_size],
-                        });
-                    }
-                    finite(name, values)?;
-                }
-                if let Some(index) = n.std.iter().position(|&s| s <= 0.0) {
-                    return Err(PolicyError::Value {
-                        name: "normalizer.std".into(),
-                        index,
-                        value: n.std[index],
-                        expected: "a positive standard deviation",
-                    });
-                }
-                if n.clip.is_nan() || n.clip <= 0.0 {
-                    return Err(PolicyError::Value {
-                        name: "normalizer.clip".into(),
-                        index: 0,
-                        value: n.clip,
-                        expected: "a positive bound (infinity: no clipping)",
-                    });
-                }
-                (n.mean.clone(), n.std.clone(), n.clip)
-            }
-        };
+        let (mean, std, clip) = checked_normalizer(update.normalizer.as_ref(), observation_size)?;
         Ok(Self {
             version: update.version,
             observation_size,

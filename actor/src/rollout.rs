@@ -87,16 +87,16 @@ impl RolloutSpec {
             .exploration
             .and_then(|e| e.noise)
             .ok_or_else(|| error("no exploration"))?;
-        match (spec.algorithm(), noise) {
-            (Algorithm::Ppo, Noise::Gaussian(_))
-            | (Algorithm::Ddpg, Noise::OrnsteinUhlenbeck(_)) => {}
-            (Algorithm::Unspecified, _) => return Err(error("algorithm unspecified")),
-            (algorithm, _) => {
-                return Err(RolloutError::Spec(format!(
-                    "exploration {noise:?} does not belong to {}",
-                    algorithm.as_str_name()
-                )));
-            }
+        let fits = match spec.algorithm() {
+            Algorithm::Ppo => matches!(noise, Noise::Gaussian(_)),
+            Algorithm::Ddpg => matches!(noise, Noise::OrnsteinUhlenbeck(_)),
+            Algorithm::Unspecified => return Err(error("algorithm unspecified")),
+        };
+        if !fits {
+            return Err(RolloutError::Spec(format!(
+                "exploration {noise:?} does not belong to {}",
+                spec.algorithm().as_str_name()
+            )));
         }
         Ok(Self {
             architecture,

@@ -7,17 +7,12 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, bail};
 use gait_actor::PolicyNetwork;
 use gait_actor::evaluate::{EvaluateOptions, evaluate_policy};
-use gait_proto::v1::{EvaluateRequest, EvaluateResponse, PolicyArchitecture, PolicyUpdate};
-use prost::Message;
+use gait_proto::policy_file::{holds_policy, read_policy};
+use gait_proto::v1::{EvaluateRequest, EvaluateResponse};
 use sim_core::Table;
 use sim_core::task::ScenarioConfig;
 
 use crate::args::EvalArgs;
-
-/// The files a checkpoint keeps the actors' policy in (written by the learner's
-/// `checkpoint_store`).
-const POLICY_FILE: &str = "policy_update.pb";
-const ARCHITECTURE_FILE: &str = "policy_architecture.pb";
 
 /// Runs the evaluation and prints it.
 pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
@@ -65,7 +60,7 @@ fn remote(args: &EvalArgs, url: &str) -> anyhow::Result<EvaluateResponse> {
 /// The checkpoint directory and the run's scenario for `dir`: a checkpoint itself, or a run
 /// directory (its newest checkpoint).
 fn locate(dir: &Path) -> anyhow::Result<(PathBuf, PathBuf)> {
-    if dir.join(POLICY_FILE).exists() {
+    if holds_policy(dir) {
         let run = dir
             .parent()
             .and_then(Path::parent)
@@ -83,7 +78,7 @@ fn locate(dir: &Path) -> anyhow::Result<(PathBuf, PathBuf)> {
         .filter_map(Result::ok)
         .map(|e| e.path())
         .filter(|p| {
-            p.join(POLICY_FILE).exists()
+            holds_policy(p)
                 && p.file_name()
                     .and_then(|n| n.to_str())
                     .is_some_and(|n| n.bytes().all(|b| b.is_ascii_digit()))
@@ -99,14 +94,7 @@ fn locate(dir: &Path) -> anyhow::Result<(PathBuf, PathBuf)> {
 /// The episodes run here with the policy of the checkpoint in `dir` and its run's scenario.
 fn local(args: &EvalArgs, dir: &Path) -> anyhow::Result<EvaluateResponse> {
     let (checkpoint, scenario_file) = locate(dir)?;
-    let read = |name: &str| {
-        let path = checkpoint.join(name);
-        std::fs::read(&path).with_context(|| format!("reading {}", path.display()))
-    };
-    let architecture = PolicyArchitecture::decode(read(ARCHITECTURE_FILE)?.as_slice())
-        .with_context(|| format!("decoding {ARCHITECTURE_FILE} in {}", checkpoint.display()))?;
-    let update = PolicyUpdate::decode(read(POLICY_FILE)?.as_slice())
-        .with_context(|| format!("decoding {POLICY_FILE} in {}", checkpoint.display()))?;
+    let (architecture, update) = read_policy(&checkpoint)?;
     let mut policy = PolicyNetwork::from_update(&architecture, &update)
         .with_context(|| format!("the policy in {}", checkpoint.display()))?;
     let scenario = ScenarioConfig::read(&scenario_file)?;

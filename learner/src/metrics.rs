@@ -172,13 +172,15 @@ impl Metrics {
         lock(&self.recent).means(self.reward_terms.len())
     }
 
-    /// The Prometheus text exposition (format 0.0.4).
-    pub fn render(&self) -> String {
-        let mut out = String::new();
+    /// (name, type, help, value) of each single-valued metric.
+    #[allow(
+        clippy::too_many_lines,
+        reason = "a table of the metrics, one row each"
+    )]
+    fn samples(&self) -> [(&'static str, &'static str, &'static str, f64); 14] {
         let load = |a: &AtomicU64| a.load(Ordering::Relaxed);
-        let (mean_return, terms) = self.mean_returns();
-        // (name, type, help, value) of each single-valued metric.
-        let samples = [
+        let (mean_return, _) = self.mean_returns();
+        [
             (
                 "env_steps_total",
                 "counter",
@@ -263,8 +265,14 @@ impl Metrics {
                 "Trajectory streams ended by a transport error; their chunk in flight was dropped.",
                 load(&self.broken_streams) as f64,
             ),
-        ];
-        for (name, kind, help, value) in samples {
+        ]
+    }
+
+    /// The Prometheus text exposition (format 0.0.4).
+    pub fn render(&self) -> String {
+        let mut out = String::new();
+        let (_, terms) = self.mean_returns();
+        for (name, kind, help, value) in self.samples() {
             let _ = writeln!(out, "# HELP gait_{name} {help}");
             let _ = writeln!(out, "# TYPE gait_{name} {kind}");
             let _ = writeln!(out, "gait_{name} {}", number(value));

@@ -177,6 +177,7 @@ impl Session {
             options.print_progress,
         )?;
         let stop = Arc::new(AtomicBool::new(false));
+        let on_end = end_of_run(reporter.clone(), channels.stopping.clone());
         let trainer = Trainer {
             algorithm,
             chunks: channels.chunks,
@@ -185,19 +186,11 @@ impl Session {
             metrics: Arc::clone(&metrics),
             store,
             state,
-            budget: Budget {
-                env_steps: e.budget_env_steps,
-                seconds: e.budget_seconds,
-            },
-            schedule: Schedule {
-                checkpoint_every_updates: e.checkpoint_every_updates,
-                checkpoint_every_seconds: e.checkpoint_every_seconds,
-                include_replay: e.save_replay,
-                progress_interval: Duration::from_secs_f64(e.progress_interval_s),
-            },
+            budget: Budget::of(e),
+            schedule: Schedule::of(e),
             progress,
             stop: Arc::clone(&stop),
-            on_end: Some(end_of_run(reporter.clone(), channels.stopping.clone())),
+            on_end: Some(on_end),
         };
         let done = spawn_trainer(trainer)?;
         let (address, metrics_address) = (endpoints.address, endpoints.metrics_address);

@@ -13,6 +13,7 @@ use tokio::sync::{mpsc, watch};
 
 use crate::algo::Algorithm;
 use crate::checkpoint_store::{CheckpointStore, TrainingState};
+use crate::config::ExperimentSection;
 use crate::metrics::Metrics;
 use crate::progress::{ProgressRow, ProgressWriter, bottleneck};
 use crate::trajectory::Trajectory;
@@ -30,6 +31,16 @@ pub struct Budget {
     pub seconds: f64,
 }
 
+impl Budget {
+    /// The budget of `[experiment]`.
+    pub fn of(experiment: &ExperimentSection) -> Self {
+        Self {
+            env_steps: experiment.budget_env_steps,
+            seconds: experiment.budget_seconds,
+        }
+    }
+}
+
 /// When to checkpoint and report.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Schedule {
@@ -41,6 +52,18 @@ pub struct Schedule {
     pub include_replay: bool,
     /// Between progress reports.
     pub progress_interval: Duration,
+}
+
+impl Schedule {
+    /// The schedule of `[experiment]`.
+    pub fn of(experiment: &ExperimentSection) -> Self {
+        Self {
+            checkpoint_every_updates: experiment.checkpoint_every_updates,
+            checkpoint_every_seconds: experiment.checkpoint_every_seconds,
+            include_replay: experiment.save_replay,
+            progress_interval: Duration::from_secs_f64(experiment.progress_interval_s),
+        }
+    }
 }
 
 /// Why the loop ended.

@@ -268,6 +268,83 @@ impl Ppo {
     }
 }
 
+impl Ppo {
+    /// The prepared batch on the device, observations normalised.
+    fn batch_tensors(&self, prepared: &PreparedBatch) -> BatchTensors {
+        let device = self.device;
+        let vector = |v: &[f32]| Tensor::from_slice(v).to_device(device);
+        BatchTensors {
+            observations: self.normalizer.normalize(&matrix(
+                &prepared.observations,
+                self.observation_size,
+                device,
+            )),
+            actions: matrix(&prepared.actions, self.action_size, device),
+            old_log_probs: vector(&prepared.log_probs),
+            advantages: vector(&prepared.advantages),
+            returns: vector(&prepared.returns),
+        }
+    }
+
+    /// One gradient step on the minibatch `index` (`size` samples) of the batch; returns its
+    /// policy loss, value loss, entropy, approximate KL and clip fraction.
+    fn minibatch_step(&mut self, batch: &BatchTensors, index: &Tensor, size: usize) -> [f64; 5] {
+        let clip = self.config.clip;
+        let o = batch.observations.index_select(0, index);
+        let mean = self.policy.forward(&o);
+        let log_prob = gaussian_log_prob(&batch.actions.index_select(0, index), &mean, &self.log_std);
+        let old = batch.old_log_probs.index_select(0, index);
+        let mut advantage = batch.advantages.index_select(0, index);
+        if self.config.normalize_advantages && size > 1 {
+            advantage = (&advantage - advantage.mean(Kind::Float)) / (advantage.std(true) + 1e-8);
+        }
+        let policy_loss = clipped_surrogate(&log_prob, &old, &advantage, clip);
+        let entropy = gaussian_entropy(&self.log_std);
+        let value = self.value.forward(&o).squeeze_dim(-1);
+        let value_loss = (value - batch.returns.index_select(0, index))
+            .square()
+            .mean(Kind::Float)
+            * 0.5;
+        let loss = &policy_loss - &entropy * self.config.entropy_coef
+            + &value_loss * self.config.value_coef;
+        self.policy_optimizer.zero_grad();
+        self.value_optimizer.zero_grad();
+        loss.backward();
+        self.policy_optimizer
+            .clip_grad_norm(self.config.max_grad_norm);
+        self.value_optimizer
+            .clip_grad_norm(self.config.max_grad_norm);
+        self.policy_optimizer.step();
+        self.value_optimizer.step();
+        let (approx_kl, clip_fraction) = tch::no_grad(|| {
+            let log_ratio = log_prob.detach() - &old;
+            let ratio = log_ratio.exp();
+            let kl = ((&ratio - 1.0) - &log_ratio).mean(Kind::Float);
+            let clipped = (ratio - 1.0).abs().gt(clip).to_kind(Kind::Float);
+            (
+                kl.double_value(&[]),
+                clipped.mean(Kind::Float).double_value(&[]),
+            )
+        });
+        [
+            policy_loss.double_value(&[]),
+            value_loss.double_value(&[]),
+            entropy.double_value(&[]),
+            approx_kl,
+            clip_fraction,
+        ]
+    }
+}
+
+/// A prepared batch as tensors on the learner's device.
+struct BatchTensors {
+    observations: Tensor,
+    actions: Tensor,
+    old_log_probs: Tensor,
+    advantages: Tensor,
+    returns: Tensor,
+}
+
 /// A batch flattened over its chunks, with GAE applied.
 struct PreparedBatch {
     observations: Vec<f32>,
@@ -322,72 +399,19 @@ impl Algorithm for Ppo {
         let batch = self.batch.take();
         let prepared = self.prepare_batch(&batch);
         let n = prepared.log_probs.len();
-        let device = self.device;
-        let observations = self.normalizer.normalize(&matrix(
-            &prepared.observations,
-            self.observation_size,
-            device,
-        ));
-        let actions = matrix(&prepared.actions, self.action_size, device);
-        let vector = |v: &[f32]| Tensor::from_slice(v).to_device(device);
-        let (old_log_probs, advantages, returns) = (
-            vector(&prepared.log_probs),
-            vector(&prepared.advantages),
-            vector(&prepared.returns),
-        );
         let explained_variance = explained_variance(&prepared.values, &prepared.returns);
-
-        let clip = self.config.clip;
+        let tensors = self.batch_tensors(&prepared);
         let mut sums = [0.0f64; 5]; // policy loss, value loss, entropy, approx KL, clip fraction
         let mut gradient_steps = 0;
         for _ in 0..self.config.epochs {
             let order = random::permutation(&mut self.rng, n);
             for minibatch in order.chunks(self.config.minibatch_size) {
                 let index: Vec<i64> = minibatch.iter().map(|&i| i as i64).collect();
-                let index = Tensor::from_slice(&index).to_device(device);
-                let o = observations.index_select(0, &index);
-                let mean = self.policy.forward(&o);
-                let log_prob =
-                    gaussian_log_prob(&actions.index_select(0, &index), &mean, &self.log_std);
-                let old = old_log_probs.index_select(0, &index);
-                let mut advantage = advantages.index_select(0, &index);
-                if self.config.normalize_advantages && minibatch.len() > 1 {
-                    advantage =
-                        (&advantage - advantage.mean(Kind::Float)) / (advantage.std(true) + 1e-8);
+                let index = Tensor::from_slice(&index).to_device(self.device);
+                let step = self.minibatch_step(&tensors, &index, minibatch.len());
+                for (sum, value) in sums.iter_mut().zip(step) {
+                    *sum += value;
                 }
-                let policy_loss = clipped_surrogate(&log_prob, &old, &advantage, clip);
-                let entropy = gaussian_entropy(&self.log_std);
-                let value = self.value.forward(&o).squeeze_dim(-1);
-                let value_loss = (value - returns.index_select(0, &index))
-                    .square()
-                    .mean(Kind::Float)
-                    * 0.5;
-                let loss = &policy_loss - &entropy * self.config.entropy_coef
-                    + &value_loss * self.config.value_coef;
-                self.policy_optimizer.zero_grad();
-                self.value_optimizer.zero_grad();
-                loss.backward();
-                self.policy_optimizer
-                    .clip_grad_norm(self.config.max_grad_norm);
-                self.value_optimizer
-                    .clip_grad_norm(self.config.max_grad_norm);
-                self.policy_optimizer.step();
-                self.value_optimizer.step();
-                let (approx_kl, clip_fraction) = tch::no_grad(|| {
-                    let log_ratio = log_prob.detach() - &old;
-                    let ratio = log_ratio.exp();
-                    let kl = ((&ratio - 1.0) - &log_ratio).mean(Kind::Float);
-                    let clipped = (ratio - 1.0).abs().gt(clip).to_kind(Kind::Float);
-                    (
-                        kl.double_value(&[]),
-                        clipped.mean(Kind::Float).double_value(&[]),
-                    )
-                });
-                sums[0] += policy_loss.double_value(&[]);
-                sums[1] += value_loss.double_value(&[]);
-                sums[2] += entropy.double_value(&[]);
-                sums[3] += approx_kl;
-                sums[4] += clip_fraction;
                 gradient_steps += 1;
             }
         }
