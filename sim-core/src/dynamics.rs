@@ -16,20 +16,7 @@ use crate::kinematics::{Kinematics, perp};
 use crate::model::Model;
 use crate::muscle::path::{PathForce, PathScratch};
 use crate::muscle::{Contraction, PathMotion};
-
-/// The state the equations of motion are evaluated at: coordinates and speeds (state order),
-/// muscle activations and fibre lengths (muscle order; empty without muscles).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct StateView<'a> {
-    /// Coordinates, rad or m.
-    pub q: &'a [f64],
-    /// Speeds, rad/s or m/s.
-    pub qd: &'a [f64],
-    /// Muscle activations.
-    pub activation: &'a [f64],
-    /// Muscle fibre lengths, m.
-    pub fiber_length: &'a [f64],
-}
+use crate::state::{State, StateView};
 
 /// One muscle at the last evaluation.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -347,7 +334,7 @@ impl Dynamics {
     pub fn equilibrate_muscles(
         &mut self,
         model: &Model,
-        state: &mut crate::State,
+        state: &mut State,
     ) -> Result<(), crate::muscle::MuscleError> {
         self.kinematics.update(model, &state.q, &state.qd);
         for (m, muscle) in model.muscles.iter().enumerate() {

@@ -5,42 +5,14 @@ use std::sync::Arc;
 use nalgebra::{DMatrix, DVector, Vector2, Vector3};
 use thiserror::Error;
 
-use crate::dynamics::{Dynamics, ExternalLoad, ForceSelection, SingularMassMatrix, StateView};
+use crate::dynamics::{Dynamics, ExternalLoad, ForceSelection, SingularMassMatrix};
 use crate::integrator::{IntegrationParameters, Integrator};
 use crate::kinematics::PointKinematics;
 use crate::math::CholeskyFactor;
 use crate::model::Model;
 use crate::muscle::metabolics::BASAL_W_PER_KG;
 use crate::muscle::{Contraction, MetabolicRate, PathMotion};
-
-/// Simulation state: time, the free coordinates with their speeds (state order of
-/// [`Model::free_coordinate`]; rad, m, rad/s, m/s) and the muscle states (order of
-/// [`Model::muscles`]).
-#[derive(Debug, Clone, PartialEq)]
-pub struct State {
-    /// Time, s.
-    pub time_s: f64,
-    /// Coordinate values q.
-    pub q: Vec<f64>,
-    /// Coordinate speeds q̇.
-    pub qd: Vec<f64>,
-    /// Muscle activations a (dimensionless, in [a_min, 1]).
-    pub activation: Vec<f64>,
-    /// Muscle fibre lengths l_M, m (unused for a rigid tendon).
-    pub fiber_length: Vec<f64>,
-}
-
-impl State {
-    /// The state as the equations of motion read it.
-    pub fn view(&self) -> StateView<'_> {
-        StateView {
-            q: &self.q,
-            qd: &self.qd,
-            activation: &self.activation,
-            fiber_length: &self.fiber_length,
-        }
-    }
-}
+use crate::state::{State, StateView};
 
 /// Why a step was refused or stopped. The state is left as it was before the step.
 #[derive(Debug, Error, Clone, PartialEq)]
@@ -817,5 +789,31 @@ impl Outputs {
             position: point.position - self.root.position,
             velocity: point.velocity - self.root.velocity,
         }
+    }
+}
+
+impl Model {
+    /// The default state: every free coordinate at its default value and speed, every muscle at
+    /// its default activation with its fibre in equilibrium with its tendon, time 0. (Defined
+    /// here, above the dynamics it runs; the model itself is data.)
+    pub fn default_state(&self) -> State {
+        let activation: Vec<f64> = self.muscles.iter().map(|m| m.default_activation).collect();
+        let mut state = State {
+            time_s: 0.0,
+            q: self.default_q(),
+            qd: self.default_qd(),
+            activation,
+            fiber_length: vec![0.0; self.muscles.len()],
+        };
+        // A default state with an unbalanced fibre would start with a force transient; fibres in
+        // equilibrium with their tendons are what OpenSim's equilibrateMuscles gives. A muscle
+        // that cannot be balanced keeps its optimal fibre length.
+        let mut dynamics = Dynamics::new(self);
+        if dynamics.equilibrate_muscles(self, &mut state).is_err() {
+            for (length, muscle) in state.fiber_length.iter_mut().zip(&self.muscles) {
+                *length = muscle.contraction.parameters().optimal_fiber_length_m;
+            }
+        }
+        state
     }
 }

@@ -7,8 +7,8 @@
 //! `vasti_r_activation`, `/forceset/vasti_r/activation`, and `…fiber_length`. Columns the model
 //! has no use for are ignored and listed.
 
-use crate::State;
 use crate::model::{Model, Motion};
+use crate::state::State;
 use crate::storage::Table;
 
 /// What a column of a state table means.

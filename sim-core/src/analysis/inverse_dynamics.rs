@@ -51,9 +51,10 @@ use nalgebra::{DMatrix, DVector, Vector2};
 
 use super::AnalysisError;
 use super::trajectory::KinematicTrajectory;
-use crate::dynamics::{Dynamics, ForceSelection, StateView};
+use crate::dynamics::{Dynamics, ForceSelection};
 use crate::kinematics::perp;
 use crate::model::{Model, Motion};
+use crate::state::StateView;
 
 /// Where inverse dynamics takes the foot–ground forces from (see the [module](self) docs).
 #[derive(Debug, Clone, Copy, PartialEq)]

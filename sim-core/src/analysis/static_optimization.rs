@@ -34,8 +34,9 @@ use super::AnalysisError;
 use super::inverse_dynamics::InverseDynamicsResult;
 use super::qp::ConvexProgram;
 use super::trajectory::KinematicTrajectory;
-use crate::dynamics::{Dynamics, ForceSelection, StateView};
+use crate::dynamics::{Dynamics, ForceSelection};
 use crate::model::Model;
+use crate::state::StateView;
 
 /// Options of [`static_optimization`].
 #[derive(Debug, Clone, Copy, PartialEq)]

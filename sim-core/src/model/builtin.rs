@@ -25,7 +25,7 @@ const BUILTIN: &[(&str, &str, &str)] = &[
 ];
 
 /// The file text of built-in model `name`.
-pub(super) fn text(name: &str) -> Option<&'static str> {
+pub(crate) fn text(name: &str) -> Option<&'static str> {
     BUILTIN
         .iter()
         .find(|(n, _, _)| *n == name)
@@ -33,7 +33,7 @@ pub(super) fn text(name: &str) -> Option<&'static str> {
 }
 
 /// Names of the built-in models.
-pub(super) fn names() -> Vec<&'static str> {
+pub(crate) fn names() -> Vec<&'static str> {
     BUILTIN.iter().map(|(n, _, _)| *n).collect()
 }
 

@@ -7,7 +7,7 @@
 
 use std::collections::HashMap;
 
-use nalgebra::{Isometry2, Vector2, Vector3};
+use nalgebra::{Isometry2, Point2, Vector2, Vector3};
 
 use super::description::{
     Actuation, AxisFunction, ContactShape, ModelDescription, MuscleDescription, MuscleModel,
@@ -40,7 +40,7 @@ struct Compiler<'a> {
     coordinates: Vec<Coordinate>,
 }
 
-pub(super) fn compile(description: ModelDescription, origin: &str) -> Result<Model, ModelError> {
+pub(crate) fn compile(description: ModelDescription, origin: &str) -> Result<Model, ModelError> {
     let mut compiler = Compiler {
         origin,
         description: &description,
@@ -86,7 +86,6 @@ pub(super) fn compile(description: ModelDescription, origin: &str) -> Result<Mod
         root_body,
         description,
     };
-    check_mass_matrix(&model)?;
     Ok(model)
 }
 
@@ -900,10 +899,10 @@ impl Compiler<'_> {
                     None => location[axis] = value,
                 }
             }
-            points.push(PathPoint::new(
+            points.push(path_point(
                 point.name.clone(),
                 body,
-                &structure.bodies,
+                &structure.bodies[body],
                 location,
                 moving,
                 condition,
@@ -949,6 +948,31 @@ impl Compiler<'_> {
     }
 }
 
+/// A path point at `location` (frame of `body`, index `body_index`, m), with the
+/// coordinate-dependent components `moving` (which replace those of `location`), placed in the
+/// body's segment.
+fn path_point(
+    name: String,
+    body_index: usize,
+    body: &Body,
+    location: Vector3<f64>,
+    moving: Vec<MovingComponent>,
+    condition: Condition,
+) -> PathPoint {
+    let in_segment = (body.pose_in_segment * Point2::new(location.x, location.y)).coords;
+    PathPoint {
+        name,
+        body: body_index,
+        location,
+        moving,
+        condition,
+        segment: body.segment,
+        body_rotation: body.pose_in_segment.rotation,
+        in_segment,
+        z_m: body.z_m + location.z,
+    }
+}
+
 /// Sums the bodies of each segment into one rigid body (mass, centre of mass, I_zz about it).
 fn lump_mass_properties(segments: &mut [Segment], bodies: &[Body]) {
     for (s, segment) in segments.iter_mut().enumerate() {
@@ -956,8 +980,7 @@ fn lump_mass_properties(segments: &mut [Segment], bodies: &[Body]) {
             .iter()
             .filter(|b| b.segment == Some(s))
             .map(|b| {
-                let com =
-                    b.pose_in_segment * nalgebra::Point2::new(b.mass_center_m.x, b.mass_center_m.y);
+                let com = b.pose_in_segment * Point2::new(b.mass_center_m.x, b.mass_center_m.y);
                 (b.mass_kg, com.coords, b.inertia_zz_kg_m2)
             })
             .collect();
@@ -974,18 +997,4 @@ fn lump_mass_properties(segments: &mut [Segment], bodies: &[Body]) {
             .map(|(m, c, i)| i + m * (c - center).norm_squared())
             .sum();
     }
-}
-
-/// Refuses models whose mass matrix is singular (a coordinate that moves no mass).
-fn check_mass_matrix(model: &Model) -> Result<(), ModelError> {
-    let state = model.default_state();
-    let matrix = crate::dynamics::mass_matrix(model, &state.q);
-    if nalgebra::Cholesky::new(matrix).is_none() {
-        return Err(ModelError::Invalid {
-            path: model.origin.clone(),
-            context: "mass matrix".into(),
-            reason: "not positive definite at the default pose: some coordinate moves no mass or inertia".into(),
-        });
-    }
-    Ok(())
 }

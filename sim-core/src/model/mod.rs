@@ -1,5 +1,8 @@
-//! Models: the file format ([`ModelDescription`]), built-in models, variants, and the runnable
-//! [`Model`] that the dynamics evaluate.
+//! Models as data: the file format ([`ModelDescription`]), built-in models, variants, and the
+//! runnable [`Model`] that the dynamics evaluate. This module depends on nothing above it (the
+//! force elements and muscles it is compiled into); loading from files, which reaches the
+//! OpenSim import and the dynamics, is [`crate::loader`]'s, and the equilibrated default state
+//! [`crate::simulator`]'s (`tests/module_layers.rs` checks the layering).
 //!
 //! A model is loaded from a gait-rl TOML file, from an OpenSim `.osim` file (through
 //! [`crate::osim`]) or from a built-in name (`default`), optionally changed by a
@@ -8,20 +11,19 @@
 //! and locked bodies are merged into rigid *segments*, every joint axis becomes a function of one
 //! free coordinate, and contact pairs get their combined Hunt–Crossley material.
 
-mod builtin;
+pub(crate) mod builtin;
 mod compile;
 pub mod description;
 mod error;
-mod file;
 pub mod variant;
-
-use std::path::Path;
 
 use nalgebra::{Isometry2, Vector2, Vector3};
 
 pub use description::{Actuation, ModelDescription, Motion};
 pub use error::ModelError;
 pub use variant::Variant;
+
+pub(crate) use compile::compile;
 
 use crate::actuation::PdActuator;
 use crate::contact::ContactPair;
@@ -136,50 +138,9 @@ pub struct Model {
 }
 
 impl Model {
-    /// Loads a model from a path (`.osim`, `.toml`) or a built-in name (`default`, see
-    /// [`Model::builtin_models`]).
-    pub fn load(source: &str) -> Result<Self, ModelError> {
-        let (description, origin) = file::load_description(source)?;
-        Self::from_description(description, &origin)
-    }
-
-    /// Loads a model file from a path.
-    pub fn load_path(path: &Path) -> Result<Self, ModelError> {
-        let (description, origin) = file::load_description_path(path)?;
-        Self::from_description(description, &origin)
-    }
-
-    /// The built-in default model: Human0914, 9 DoF, sagittal plane (`models/gait9dof.toml`).
-    pub fn load_default() -> Result<Self, ModelError> {
-        Self::load("default")
-    }
-
     /// (name, one-line summary) of every built-in model.
     pub fn builtin_models() -> Vec<(&'static str, &'static str)> {
         builtin::summaries()
-    }
-
-    /// Compiles a description. `origin` names its source in error messages.
-    pub fn from_description(
-        description: ModelDescription,
-        origin: &str,
-    ) -> Result<Self, ModelError> {
-        compile::compile(description, origin)
-    }
-
-    /// This model with another actuation (`torque` adds the PD actuators, `passive` removes every
-    /// actuator and muscle force).
-    pub fn with_actuation(&self, actuation: Actuation) -> Result<Self, ModelError> {
-        self.with_variant(&Variant {
-            actuation: Some(actuation),
-            ..Variant::default()
-        })
-    }
-
-    /// This model changed by a variant.
-    pub fn with_variant(&self, variant: &Variant) -> Result<Self, ModelError> {
-        let description = variant.apply(self.description.clone(), &self.origin)?;
-        Self::from_description(description, &self.origin)
     }
 
     /// Where the model came from (path or built-in name).
@@ -290,41 +251,25 @@ impl Model {
             .collect()
     }
 
-    /// The default state: every free coordinate at its default value and speed, time 0.
-    pub fn default_state(&self) -> crate::State {
-        let q: Vec<f64> = self
-            .free_coordinates
+    /// Default value of every free coordinate, state order (rad or m).
+    pub(crate) fn default_q(&self) -> Vec<f64> {
+        self.free_coordinates
             .iter()
             .map(|&c| self.coordinates[c].default_value)
-            .collect();
-        let qd: Vec<f64> = self
-            .free_coordinates
+            .collect()
+    }
+
+    /// Default speed of every free coordinate, state order (rad/s or m/s).
+    pub(crate) fn default_qd(&self) -> Vec<f64> {
+        self.free_coordinates
             .iter()
             .map(|&c| self.coordinates[c].default_speed)
-            .collect();
-        let activation: Vec<f64> = self.muscles.iter().map(|m| m.default_activation).collect();
-        let mut state = crate::State {
-            time_s: 0.0,
-            q,
-            qd,
-            activation,
-            fiber_length: vec![0.0; self.muscles.len()],
-        };
-        // A default state with an unbalanced fibre would start with a force transient; fibres in
-        // equilibrium with their tendons are what OpenSim's equilibrateMuscles gives. A muscle
-        // that cannot be balanced keeps its optimal fibre length.
-        let mut dynamics = crate::dynamics::Dynamics::new(self);
-        if dynamics.equilibrate_muscles(self, &mut state).is_err() {
-            for (length, muscle) in state.fiber_length.iter_mut().zip(&self.muscles) {
-                *length = muscle.contraction.parameters().optimal_fiber_length_m;
-            }
-        }
-        state
+            .collect()
     }
 
     /// Default controls (see [`Self::control_names`]): each PD actuator targets its
     /// coordinate's default value; each muscle is excited at its default activation, so that
-    /// its activation stays where [`Self::default_state`] puts it.
+    /// its activation stays where `Model::default_state` (in [`crate::simulator`]) puts it.
     pub fn default_controls(&self) -> Vec<f64> {
         self.actuators
             .iter()

@@ -12,12 +12,9 @@
 //! `r = −∂L/∂q` (OpenSim's sign: positive tension on a muscle with r > 0 makes a positive
 //! generalized torque).
 
-use nalgebra::{Point2, UnitComplex, Vector2, Vector3};
+use nalgebra::{UnitComplex, Vector2, Vector3};
 
-use super::PathMotion;
-use crate::kinematics::Kinematics;
 use crate::math::CoordinateFunction;
-use crate::model::Model;
 
 /// When a path point takes part in the path.
 #[derive(Debug, Clone, PartialEq)]
@@ -44,7 +41,7 @@ pub(crate) struct MovingComponent {
 pub struct PathPoint {
     /// OpenSim point name.
     pub name: String,
-    /// Body index in [`Model::bodies`].
+    /// Body index in [`crate::Model::bodies`].
     pub(crate) body: usize,
     /// Location in the body frame (the non-moving components), m.
     pub(crate) location: Vector3<f64>,
@@ -61,33 +58,6 @@ pub struct PathPoint {
     pub(crate) in_segment: Vector2<f64>,
     /// z of the point in ground, m (without a moving z component).
     pub(crate) z_m: f64,
-}
-
-impl PathPoint {
-    /// A point at `location` (body frame, m) of body `body` of `bodies`, with the
-    /// coordinate-dependent components `moving` (which replace those of `location`).
-    pub(crate) fn new(
-        name: String,
-        body: usize,
-        bodies: &[crate::model::Body],
-        location: Vector3<f64>,
-        moving: Vec<MovingComponent>,
-        condition: Condition,
-    ) -> Self {
-        let b = &bodies[body];
-        let in_segment = (b.pose_in_segment * Point2::new(location.x, location.y)).coords;
-        Self {
-            name,
-            body,
-            location,
-            moving,
-            condition,
-            segment: b.segment,
-            body_rotation: b.pose_in_segment.rotation,
-            in_segment,
-            z_m: b.z_m + location.z,
-        }
-    }
 }
 
 /// A muscle path.
@@ -120,29 +90,29 @@ pub(crate) enum PathForce {
 
 /// An active point at the last evaluation.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-struct ActivePoint {
-    segment: Option<usize>,
-    position: Vector3<f64>,
-    velocity: Vector3<f64>,
+pub(crate) struct ActivePoint {
+    pub segment: Option<usize>,
+    pub position: Vector3<f64>,
+    pub velocity: Vector3<f64>,
     /// nᵢ = eᵢ₋₁ − eᵢ.
-    direction: Vector3<f64>,
+    pub direction: Vector3<f64>,
 }
 
 /// ∂Pᵢ/∂q_c in ground of a coordinate-dependent location component of an active point.
 #[derive(Debug, Clone, Copy, PartialEq)]
-struct MovingDerivative {
+pub(crate) struct MovingDerivative {
     /// Index in the active points.
-    point: usize,
+    pub point: usize,
     /// State index of q_c.
-    coordinate: usize,
-    derivative: Vector3<f64>,
+    pub coordinate: usize,
+    pub derivative: Vector3<f64>,
 }
 
 /// Workspace of one path: its active points at the last evaluation.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct PathScratch {
-    active: Vec<ActivePoint>,
-    moving: Vec<MovingDerivative>,
+    pub(crate) active: Vec<ActivePoint>,
+    pub(crate) moving: Vec<MovingDerivative>,
 }
 
 impl PathScratch {
@@ -161,87 +131,6 @@ impl PathScratch {
 }
 
 impl MusclePath {
-    /// Path length and lengthening speed at the kinematics `kinematics` (already updated to q,
-    /// q̇); fills `scratch` for the forces of the tension and [`Self::moment_arms`].
-    pub fn evaluate(
-        &self,
-        kinematics: &Kinematics,
-        q: &[f64],
-        qd: &[f64],
-        scratch: &mut PathScratch,
-    ) -> PathMotion {
-        scratch.active.clear();
-        scratch.moving.clear();
-        for point in &self.points {
-            let active = match point.condition {
-                Condition::Always => true,
-                Condition::InRange { coordinate, range } => {
-                    (range[0]..=range[1]).contains(&q[coordinate])
-                }
-            };
-            if !active {
-                continue;
-            }
-            let motion = kinematics.segment_motion_ref(point.segment);
-            let index = scratch.active.len();
-            let mut in_segment = point.in_segment;
-            let mut z = point.z_m;
-            let mut moving_velocity = Vector3::zeros();
-            for component in &point.moving {
-                let f = component.function.eval(q[component.coordinate]);
-                // The function replaces the location's component: shift by the difference.
-                let mut shift = Vector3::zeros();
-                shift[component.axis] = f.value - point.location[component.axis];
-                let mut in_body = Vector3::zeros();
-                in_body[component.axis] = f.slope;
-                in_segment += point.body_rotation * shift.xy();
-                z += shift.z;
-                let planar = motion.pose.rotation * (point.body_rotation * in_body.xy());
-                let derivative = Vector3::new(planar.x, planar.y, in_body.z);
-                moving_velocity += derivative * qd[component.coordinate];
-                scratch.moving.push(MovingDerivative {
-                    point: index,
-                    coordinate: component.coordinate,
-                    derivative,
-                });
-            }
-            let planar = motion.pose * Point2::from(in_segment);
-            let velocity = motion.point_velocity(planar.coords);
-            scratch.active.push(ActivePoint {
-                segment: point.segment,
-                position: Vector3::new(planar.x, planar.y, z),
-                velocity: Vector3::new(velocity.x, velocity.y, 0.0) + moving_velocity,
-                direction: Vector3::zeros(),
-            });
-        }
-        let mut length = 0.0;
-        let mut speed = 0.0;
-        let mut previous = Vector3::zeros();
-        let count = scratch.active.len();
-        for i in 0..count {
-            let next = if i + 1 < count {
-                let delta = scratch.active[i + 1].position - scratch.active[i].position;
-                let distance = delta.norm();
-                length += distance;
-                let unit = if distance > 0.0 {
-                    delta / distance
-                } else {
-                    Vector3::zeros()
-                };
-                speed += unit.dot(&(scratch.active[i + 1].velocity - scratch.active[i].velocity));
-                unit
-            } else {
-                Vector3::zeros()
-            };
-            scratch.active[i].direction = previous - next;
-            previous = next;
-        }
-        PathMotion {
-            length_m: length,
-            lengthening_speed_m_per_s: speed,
-        }
-    }
-
     /// Calls `apply` with every force of tension `tension_n` (N) on the path: the in-plane force
     /// on each active point fixed to a moving segment, and the generalized force through the
     /// coordinate-dependent locations of moving points.
@@ -267,29 +156,5 @@ impl MusclePath {
                 force: -tension_n * direction.dot(&moving.derivative),
             });
         }
-    }
-
-    /// Moment arms r = −∂L/∂q for every free coordinate (written into `out`, m or
-    /// dimensionless for translations), from the last [`Self::evaluate`].
-    pub fn moment_arms(
-        &self,
-        model: &Model,
-        kinematics: &Kinematics,
-        scratch: &PathScratch,
-        out: &mut [f64],
-    ) {
-        out.fill(0.0);
-        self.for_each_force(scratch, 1.0, |f| match f {
-            PathForce::Point {
-                segment,
-                point,
-                force,
-            } => {
-                for &k in &model.segments[segment].path {
-                    out[k] += kinematics.twists[k].point_jacobian(point).dot(&force);
-                }
-            }
-            PathForce::Coordinate { coordinate, force } => out[coordinate] += force,
-        });
     }
 }

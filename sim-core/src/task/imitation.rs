@@ -18,7 +18,8 @@ use super::reward::{
 };
 use super::termination::TerminationConfig;
 use crate::model::{Model, Motion};
-use crate::simulator::{Simulator, State, StepError};
+use crate::simulator::{Simulator, StepError};
+use crate::state::State;
 
 /// The imitation task on one simulator.
 #[derive(Debug, Clone)]

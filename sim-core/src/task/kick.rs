@@ -100,7 +100,8 @@ use crate::contact::PairMaterial;
 use crate::dynamics::ExternalLoad;
 use crate::kinematics::Kinematics;
 use crate::model::{Model, Motion};
-use crate::simulator::{Simulator, State, StepError};
+use crate::simulator::{Simulator, StepError};
+use crate::state::State;
 
 /// The root's vertical translation, set at reset so that the stance foot touches the ground.
 pub const HEIGHT_COORDINATE: &str = "pelvis_ty";

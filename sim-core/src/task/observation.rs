@@ -28,7 +28,7 @@ use serde::Deserialize;
 
 use crate::dynamics::Dynamics;
 use crate::model::{Model, Motion};
-use crate::simulator::State;
+use crate::state::State;
 
 /// A group of observation values.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]

@@ -9,6 +9,8 @@
 //! curvature of coupled joint functions such as the knee splines); with them the equations of
 //! motion read `M q̈ = Σ Jᵀ(m·(g − a₀)) − Σ J_ωᵀ I α₀ + Q_applied` (no gyroscopic term in 2-D).
 
+mod muscle_path;
+
 use nalgebra::{Isometry2, Point2, Translation2, UnitComplex, Vector2, Vector3};
 
 use crate::model::{JointAxis, Model};

@@ -5,7 +5,8 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
-use super::{ModelDescription, ModelError, Variant, builtin};
+use crate::model::builtin;
+use crate::model::{ModelDescription, ModelError, Variant};
 
 /// Variants may extend variants; this bounds the chain (and catches cycles).
 const MAX_EXTENDS_DEPTH: usize = 8;
