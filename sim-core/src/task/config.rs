@@ -7,11 +7,14 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
-use super::kick::KickConfig;
+use super::episode::EpisodeConfig;
+use super::error::ScenarioError;
+use super::kick::config::KickConfig;
+use super::kick::environment::KickScenario;
 use super::observation::ObservationConfig;
 use super::reward::RewardConfig;
 use super::termination::TerminationConfig;
-use crate::model::Variant;
+use crate::model::{Model, Variant};
 
 /// A complete scenario.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -159,35 +162,6 @@ impl Default for ReferenceConfig {
     }
 }
 
-/// Episode timing and initialisation.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct EpisodeConfig {
-    /// Control interval, s (the study: 100 Hz).
-    pub control_interval_s: f64,
-    /// Steps before truncation.
-    pub horizon_steps: usize,
-    /// Reference-state initialisation at a random phase (training); otherwise at
-    /// `initial_phase` (evaluation).
-    pub random_phase: bool,
-    /// Phase of the first state when `random_phase` is off, in [0, 1).
-    pub initial_phase: f64,
-    /// Muscle activation of the first state (fibres start at equilibrium).
-    pub initial_activation: f64,
-}
-
-impl Default for EpisodeConfig {
-    fn default() -> Self {
-        Self {
-            control_interval_s: 0.01,
-            horizon_steps: 1000,
-            random_phase: true,
-            initial_phase: 0.0,
-            initial_activation: 0.05,
-        }
-    }
-}
-
 /// Why a scenario could not be read.
 #[derive(Debug, thiserror::Error)]
 pub enum ConfigError {
@@ -246,5 +220,31 @@ impl ScenarioConfig {
         };
         resolve(&mut self.model.source);
         resolve(&mut self.reference.motion);
+    }
+
+    /// The sections a kick environment is built from.
+    pub fn kick_scenario(&self) -> KickScenario<'_> {
+        KickScenario {
+            name: &self.name,
+            kick: &self.kick,
+            episode: &self.episode,
+            observation: &self.observation,
+            height_m: self.model.height_m,
+            reward: &self.reward,
+            termination: &self.termination,
+        }
+    }
+}
+
+/// Loads the scenario's model with its variant.
+pub fn load_model(config: &ScenarioConfig) -> Result<Model, ScenarioError> {
+    let wrap = |source| ScenarioError::Model {
+        scenario: config.name.clone(),
+        source,
+    };
+    let model = Model::load(&config.model.source).map_err(wrap)?;
+    match &config.model.variant {
+        Some(variant) => model.with_variant(variant).map_err(wrap),
+        None => Ok(model),
     }
 }

@@ -8,8 +8,9 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use super::action::ActionMap;
-use super::config::ScenarioConfig;
+use super::config::{ScenarioConfig, load_model};
 use super::environment::{ActionSpace, Environment, EpisodeStatus, StepResult, Termination};
+use super::error::ScenarioError;
 use super::observation::{ObservationInput, ObservationLayout};
 use super::reference::ReferenceMotion;
 use super::reward::{
@@ -50,68 +51,6 @@ pub struct ImitationEnv {
     steps: usize,
     last_terms: RewardTerms,
     root: usize,
-}
-
-/// Why an environment could not be built.
-#[derive(Debug, thiserror::Error)]
-pub enum ScenarioError {
-    /// The model failed to load or to take the variant.
-    #[error("scenario '{scenario}': model: {source}")]
-    Model {
-        /// Scenario name.
-        scenario: String,
-        /// Cause.
-        source: crate::ModelError,
-    },
-    /// The reference motion failed to load.
-    #[error("scenario '{scenario}': reference: {message}")]
-    Reference {
-        /// Scenario name.
-        scenario: String,
-        /// Cause.
-        message: String,
-    },
-    /// The observation layout does not fit the model.
-    #[error("scenario '{scenario}': observation: {source}")]
-    Observation {
-        /// Scenario name.
-        scenario: String,
-        /// Cause.
-        source: super::observation::ObservationError,
-    },
-    /// A key has an unusable value.
-    #[error("scenario '{scenario}': {key} = {value}: {expected}")]
-    Invalid {
-        /// Scenario name.
-        scenario: String,
-        /// Config key.
-        key: &'static str,
-        /// Its value.
-        value: String,
-        /// What is expected.
-        expected: &'static str,
-    },
-    /// The muscles could not be brought to equilibrium at the initial state.
-    #[error("scenario '{scenario}': initial muscle equilibrium: {message}")]
-    Muscles {
-        /// Scenario name.
-        scenario: String,
-        /// Cause.
-        message: String,
-    },
-}
-
-/// Loads the scenario's model with its variant.
-pub fn load_model(config: &ScenarioConfig) -> Result<Model, ScenarioError> {
-    let wrap = |source| ScenarioError::Model {
-        scenario: config.name.clone(),
-        source,
-    };
-    let model = Model::load(&config.model.source).map_err(wrap)?;
-    match &config.model.variant {
-        Some(variant) => model.with_variant(variant).map_err(wrap),
-        None => Ok(model),
-    }
 }
 
 /// Prepares the scenario's reference motion for `model`.

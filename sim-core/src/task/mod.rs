@@ -16,6 +16,8 @@
 pub mod action;
 pub mod config;
 pub mod environment;
+pub mod episode;
+pub mod error;
 pub mod imitation;
 pub mod kick;
 pub mod observation;
@@ -28,6 +30,7 @@ pub mod vector;
 
 pub use config::{ConfigError, ScenarioConfig, ScenarioKind};
 pub use environment::{ActionSpace, Environment, EpisodeStatus, StepResult, Termination};
-pub use imitation::{ImitationEnv, ScenarioError};
+pub use error::ScenarioError;
+pub use imitation::ImitationEnv;
 pub use scenario::{DEFAULT_SCENARIO, TaskEnv, builtin_scenarios, load_scenario};
 pub use vector::{VectorEnv, episode_seed};

@@ -3,9 +3,12 @@
 
 use std::path::Path;
 
-use super::config::{ConfigError, ScenarioConfig, ScenarioKind};
+use std::sync::Arc;
+
+use super::config::{ConfigError, ScenarioConfig, ScenarioKind, load_model};
 use super::environment::{ActionSpace, Environment, StepResult};
-use super::imitation::{ImitationEnv, ScenarioError};
+use super::error::ScenarioError;
+use super::imitation::ImitationEnv;
 use super::kick::KickEnv;
 use super::pendulum::Pendulum;
 
@@ -93,7 +96,11 @@ impl TaskEnv {
         match config.kind {
             ScenarioKind::Imitation => Ok(Self::Imitation(Box::new(ImitationEnv::new(config)?))),
             ScenarioKind::Pendulum => Ok(Self::Pendulum(Pendulum::new())),
-            ScenarioKind::Kick => Ok(Self::Kick(Box::new(KickEnv::new(config)?))),
+            ScenarioKind::Kick => {
+                let model = Arc::new(load_model(config)?);
+                let env = KickEnv::with_model(&config.kick_scenario(), model)?;
+                Ok(Self::Kick(Box::new(env)))
+            }
         }
     }
 

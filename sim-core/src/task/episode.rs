@@ -1,0 +1,32 @@
+//! Episode timing and initialisation (`[episode]` of a scenario), shared by the environments.
+
+use serde::Deserialize;
+
+/// Episode timing and initialisation.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EpisodeConfig {
+    /// Control interval, s (the study: 100 Hz).
+    pub control_interval_s: f64,
+    /// Steps before truncation.
+    pub horizon_steps: usize,
+    /// Reference-state initialisation at a random phase (training); otherwise at
+    /// `initial_phase` (evaluation).
+    pub random_phase: bool,
+    /// Phase of the first state when `random_phase` is off, in [0, 1).
+    pub initial_phase: f64,
+    /// Muscle activation of the first state (fibres start at equilibrium).
+    pub initial_activation: f64,
+}
+
+impl Default for EpisodeConfig {
+    fn default() -> Self {
+        Self {
+            control_interval_s: 0.01,
+            horizon_steps: 1000,
+            random_phase: true,
+            initial_phase: 0.0,
+            initial_activation: 0.05,
+        }
+    }
+}
