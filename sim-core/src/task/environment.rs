@@ -39,7 +39,27 @@ pub enum EpisodeStatus {
 impl EpisodeStatus {
     /// Whether the episode is over (terminated or truncated).
     pub fn is_done(self) -> bool {
-        !matches!(self, Self::Running)
+        match self {
+            Self::Running => false,
+            Self::Terminated(_) | Self::Truncated => true,
+        }
+    }
+
+    /// Whether the step that ended in this status earns its reward: every step does except one
+    /// the simulator failed (its terms are not meaningful), which is rewarded 0. Every status is
+    /// named, so that a new one must decide.
+    pub fn earns_reward(self) -> bool {
+        match self {
+            Self::Terminated(Termination::SimulatorFailure) => false,
+            Self::Terminated(
+                Termination::PelvisTooLow
+                | Termination::LimitForce
+                | Termination::Acceleration
+                | Termination::TaskEnded,
+            )
+            | Self::Running
+            | Self::Truncated => true,
+        }
     }
 }
 

@@ -416,9 +416,10 @@ impl Environment for ImitationEnv {
             Ok(None) => EpisodeStatus::Running,
         };
         self.last_terms.write(&self.reward, reward_terms);
-        let reward = match status {
-            EpisodeStatus::Terminated(Termination::SimulatorFailure) => 0.0,
-            _ => self.last_terms.total(&self.reward),
+        let reward = if status.earns_reward() {
+            self.last_terms.total(&self.reward)
+        } else {
+            0.0
         };
         StepResult { reward, status }
     }

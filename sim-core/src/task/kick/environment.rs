@@ -555,17 +555,10 @@ impl Environment for KickEnv {
             t.motor_work_j,
             t.metabolic_energy_j,
         ]);
-        // Every status is named, so that a new one must decide whether it earns the reward.
-        let reward = match status {
-            EpisodeStatus::Terminated(Termination::SimulatorFailure) => 0.0,
-            EpisodeStatus::Terminated(
-                Termination::PelvisTooLow
-                | Termination::LimitForce
-                | Termination::Acceleration
-                | Termination::TaskEnded,
-            )
-            | EpisodeStatus::Running
-            | EpisodeStatus::Truncated => self.total(),
+        let reward = if status.earns_reward() {
+            self.total()
+        } else {
+            0.0
         };
         StepResult { reward, status }
     }
