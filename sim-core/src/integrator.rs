@@ -48,7 +48,7 @@ pub enum Integrator {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct IntegrationParameters {
-    /// Method (default ROS2).
+    /// Method (default linearly implicit Euler, [`Integrator::ImplicitEuler`]).
     #[serde(default)]
     pub integrator: Integrator,
     /// Longest integration step, s (default 0.001). A control step is split into equal steps

@@ -1,4 +1,6 @@
-//! Muscle paths: length, lengthening speed, moment arms and the generalized forces of tension.
+//! Muscle paths: their points and the generalized forces of tension. Length, lengthening speed
+//! and moment arms need the skeleton's kinematics and are computed there
+//! (`MusclePath::evaluate` and `MusclePath::moment_arms`, in `crate::kinematics`).
 //!
 //! A path is a polyline through points fixed in bodies (OpenSim `PathPoint`), points active
 //! only while a coordinate lies in a range (`ConditionalPathPoint`) and points whose location is
