@@ -257,7 +257,6 @@ fn checked_normalizer(
     Ok((n.mean.clone(), n.std.clone(), n.clip))
 }
 
-
 /// A tensor's name, shape and data, checked against an expected shape.
 fn checked<'a>(
     tensors: &mut HashMap<&'a str, &'a gait_proto::v1::Tensor>,

@@ -56,7 +56,12 @@ pub fn run(args: &BenchEnvArgs) -> anyhow::Result<()> {
     );
     // Baseline: the bare simulator step of the same model at the default state, same controls
     // interval, no observation or reward.
-    if let TaskEnv::Imitation(env) = &batch.envs()[0] {
+    // The kick's body–ball coupling and the pendulum have no bare-simulator equivalent.
+    let imitation = match &batch.envs()[0] {
+        TaskEnv::Imitation(env) => Some(env),
+        TaskEnv::Kick(_) | TaskEnv::Pendulum(_) => None,
+    };
+    if let Some(env) = imitation {
         let model = env.model().clone();
         let dt = env.control_interval_s();
         let mut sim = Simulator::new(model.clone());

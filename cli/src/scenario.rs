@@ -25,7 +25,11 @@ pub fn show(source: &str) -> anyhow::Result<()> {
         env.control_interval_s(),
         config.episode.horizon_steps
     );
-    if let TaskEnv::Imitation(imitation) = &env {
+    let imitation = match &env {
+        TaskEnv::Imitation(imitation) => Some(imitation),
+        TaskEnv::Kick(_) | TaskEnv::Pendulum(_) => None,
+    };
+    if let Some(imitation) = imitation {
         let reference = imitation.reference();
         println!(
             "reference: {} ({} samples, {:.3} s clip, {}, {:.2} m/s)",

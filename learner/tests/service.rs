@@ -747,9 +747,8 @@ fn gait_measures_of_a_walking_scenario() {
         (e.length as usize + 1) * trajectory.columns.len()
     );
     // The reference pose at phase 0 starts the episode: the first row matches it exactly.
-    let env = match TaskEnv::new(&scenario).unwrap() {
-        TaskEnv::Imitation(env) => env,
-        _ => unreachable!(),
+    let TaskEnv::Imitation(env) = TaskEnv::new(&scenario).unwrap() else {
+        panic!("walk_torque is an imitation scenario");
     };
     let frame = env.reference().frame(0);
     let hip = env.model().state_index("hip_flexion_r").unwrap();

@@ -292,7 +292,8 @@ impl Ppo {
         let clip = self.config.clip;
         let o = batch.observations.index_select(0, index);
         let mean = self.policy.forward(&o);
-        let log_prob = gaussian_log_prob(&batch.actions.index_select(0, index), &mean, &self.log_std);
+        let log_prob =
+            gaussian_log_prob(&batch.actions.index_select(0, index), &mean, &self.log_std);
         let old = batch.old_log_probs.index_select(0, index);
         let mut advantage = batch.advantages.index_select(0, index);
         if self.config.normalize_advantages && size > 1 {
