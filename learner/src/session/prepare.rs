@@ -1,0 +1,213 @@
+//! What a learner starts from: the run directory (new, or one to resume), its config with the
+//! command line's overrides, the scenario, and the algorithm restored from the newest
+//! checkpoint that loads.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use anyhow::{Context, bail};
+use gait_proto::chunk::ChunkLayout;
+use sim_core::task::Environment;
+
+use super::StartOptions;
+use crate::algo::{self, Algorithm};
+use crate::checkpoint_store::{CheckpointStore, TrainingState, fingerprint};
+use crate::config::{ExperimentConfig, ResolvedScenario};
+use crate::metrics::Metrics;
+use crate::run_dir::RunDir;
+use crate::service::ServiceConfig;
+use crate::wire::{self, ChunkShape};
+
+/// What a run's config, scenario and newest checkpoint give before anything listens.
+pub(super) struct Prepared {
+    pub(super) config: ExperimentConfig,
+    pub(super) algorithm: Box<dyn Algorithm>,
+    pub(super) state: TrainingState,
+    pub(super) resumed_from: Option<PathBuf>,
+    pub(super) store: CheckpointStore,
+    pub(super) metrics: Arc<Metrics>,
+    pub(super) service: ServiceConfig,
+    pub(super) reward_terms: Vec<String>,
+}
+
+/// Reads the run's config (with the options' overrides), loads the scenario, restores the
+/// algorithm from the newest complete checkpoint and describes the service.
+pub(super) fn prepare(run: &RunDir, options: &StartOptions) -> anyhow::Result<Prepared> {
+    let config_text = std::fs::read_to_string(run.config_path())?;
+    let mut config = ExperimentConfig::read(&run.config_path())?;
+    options.apply(&mut config);
+    config.validate()?;
+    let e = config.experiment.clone();
+    let scenario = ResolvedScenario::load(&e.scenario)?;
+    let env = scenario.build()?;
+    let (observation_size, action_size) = (env.observation_size(), env.action_space().len());
+    let reward_terms = env.reward_terms().to_vec();
+    let device = e.device.resolve()?;
+    let store = CheckpointStore::new(run.checkpoints(), e.keep_checkpoints);
+    store.recover().context("tidying the checkpoints")?;
+    let hash = fingerprint(&[&config_text, &scenario.text]);
+    let algorithm_config = config.algorithm();
+    let build = || {
+        algo::build(
+            algorithm_config.clone(),
+            &config.network,
+            observation_size,
+            action_size,
+            e.seed,
+            device,
+        )
+    };
+    let (algorithm, state, resumed_from) = restore(&store, &hash, build)?;
+    let metrics = Arc::new(Metrics::new(reward_terms.clone(), e.budget_env_steps));
+    metrics.set_counters(&state);
+    let service = ServiceConfig {
+        run_name: run.name(),
+        experiment_seed: e.seed,
+        envs_per_actor: e.envs_per_actor,
+        scenario_toml: scenario.text.clone(),
+        scenario_files: scenario.files.clone(),
+        scenario: scenario.config.clone(),
+        architecture: wire::policy_architecture(&algorithm.architecture()),
+        algorithm: wire::algorithm(&algorithm_config),
+        exploration: wire::exploration(&algorithm_config),
+        shape: ChunkShape {
+            layout: ChunkLayout {
+                observation_size,
+                action_size,
+                reward_terms: reward_terms.len(),
+                log_probs: algorithm_config.behaviour_log_probs(),
+            },
+            chunk_steps: e.chunk_steps,
+        },
+        actor_epoch: run.count_start()?,
+    };
+    Ok(Prepared {
+        config,
+        algorithm,
+        state,
+        resumed_from,
+        store,
+        metrics,
+        service,
+        reward_terms,
+    })
+}
+
+/// The run directory of `options`: the target itself, or a new one for a config.
+pub(super) fn open_or_create(options: &StartOptions) -> anyhow::Result<RunDir> {
+    let target = &options.target;
+    if RunDir::is_run_dir(target) {
+        if options.run_dir.is_some() {
+            bail!(
+                "--run-dir applies to a new run, not when resuming {}",
+                target.display()
+            );
+        }
+        return RunDir::open(target);
+    }
+    if target.is_dir() {
+        bail!(
+            "{}: a directory without {}: not a run directory",
+            target.display(),
+            crate::run_dir::CONFIG_FILE
+        );
+    }
+    let config = ExperimentConfig::read(target)?;
+    if let Some(existing) = options.run_dir.as_deref().filter(|p| RunDir::is_run_dir(p)) {
+        return resume_started(existing, target, &config.experiment.name);
+    }
+    let scenario = ResolvedScenario::load(&config.experiment.scenario)?;
+    scenario.build()?;
+    let path = match &options.run_dir {
+        Some(path) => path.clone(),
+        None => {
+            std::fs::create_dir_all(&options.runs_root)
+                .with_context(|| format!("creating {}", options.runs_root.display()))?;
+            RunDir::fresh_path(&options.runs_root, &config.experiment.name)
+        }
+    };
+    RunDir::create(
+        &path,
+        target,
+        &config.experiment.name,
+        &scenario,
+        &options.persisted(),
+    )
+}
+
+/// `--run-dir DIR` with a config when DIR already holds a run: the same command restarts a
+/// learner in a container (Kubernetes, docker-compose) and resumes. The run keeps the config it
+/// started with; one naming another experiment is refused rather than mixed in.
+fn resume_started(path: &Path, config_path: &Path, name: &str) -> anyhow::Result<RunDir> {
+    let run = RunDir::open(path)?;
+    let started = ExperimentConfig::read(&run.config_path())?;
+    if started.experiment.name != name {
+        bail!(
+            "{}: a run of experiment '{}', but {} names experiment '{name}'; give another \
+             --run-dir for a new run",
+            path.display(),
+            started.experiment.name,
+            config_path.display()
+        );
+    }
+    tracing::info!(
+        "{} already holds run '{name}': resuming it with the config it started with ({} is not \
+         re-read)",
+        path.display(),
+        config_path.display()
+    );
+    Ok(run)
+}
+
+/// The algorithm restored from the newest checkpoint that loads, with its counters, or a fresh
+/// one when the run has no complete checkpoint. Checkpoints newer than the one resumed that
+/// failed to load are set aside; when complete checkpoints exist but none loads (a config that
+/// no longer fits them, say), nothing is renamed and the start fails.
+fn restore(
+    store: &CheckpointStore,
+    hash: &str,
+    build: impl Fn() -> Box<dyn Algorithm>,
+) -> anyhow::Result<(Box<dyn Algorithm>, TrainingState, Option<PathBuf>)> {
+    let mut failed: Vec<(PathBuf, algo::AlgoError)> = Vec::new();
+    for checkpoint in store.complete()? {
+        let mut algorithm = build();
+        match algorithm.load(&checkpoint.path) {
+            Ok(()) => {
+                if checkpoint.state.config_hash != hash {
+                    tracing::warn!(
+                        "the run's config or scenario changed since checkpoint {} was written",
+                        checkpoint.path.display()
+                    );
+                }
+                tracing::info!(
+                    "resuming from {} (policy version {}, {} env steps)",
+                    checkpoint.path.display(),
+                    algorithm.version(),
+                    checkpoint.state.env_steps
+                );
+                for (path, _) in &failed {
+                    store.set_aside(path)?;
+                }
+                let mut state = checkpoint.state;
+                state.version = algorithm.version();
+                state.config_hash = hash.to_string();
+                return Ok((algorithm, state, Some(checkpoint.path)));
+            }
+            Err(e) => {
+                tracing::warn!("skipping checkpoint {}: {e}", checkpoint.path.display());
+                failed.push((checkpoint.path, e));
+            }
+        }
+    }
+    if let Some((path, error)) = failed.first() {
+        bail!(
+            "no checkpoint of this run loads (the newest, {}: {error}); has the config changed?              The checkpoints are left as they are",
+            path.display()
+        );
+    }
+    let state = TrainingState {
+        config_hash: hash.to_string(),
+        ..TrainingState::default()
+    };
+    Ok((build(), state, None))
+}
