@@ -166,7 +166,6 @@ pub fn inverse_dynamics(
     trajectory: &KinematicTrajectory,
     options: &InverseDynamicsOptions,
 ) -> Result<InverseDynamicsResult, AnalysisError> {
-    let n = model.dof();
     let frames = trajectory.len();
     let root_translations = root_translations(model);
     if matches!(options.contact, ContactEstimate::WholeBody { .. }) && root_translations.len() != 2
@@ -174,8 +173,74 @@ pub fn inverse_dynamics(
         return Err(AnalysisError::NoRootTranslations);
     }
     let mut dynamics = Dynamics::new(model);
-    // Pass 1, per frame: the contact law, the supporting spheres and τ₀ = M q̈ − h₀ (every
-    // force but contact).
+    let FrameTerms {
+        mut law,
+        supports,
+        mut tau,
+    } = frame_terms(model, trajectory, options, &mut dynamics);
+    // Pass 2: the contact forces and their generalized forces.
+    let forefoot_joints = forefoot_joints(model);
+    let transitions = if supports.is_empty() {
+        vec![None; frames]
+    } else {
+        support_transitions(model, &supports, &trajectory.times_s)
+    };
+    let mut vertical = Vec::with_capacity(frames);
+    for k in 0..frames {
+        dynamics
+            .kinematics
+            .update(model, &trajectory.q[k], &trajectory.qd[k]);
+        let forces = &mut law[k];
+        if let ContactEstimate::WholeBody {
+            forefoot: ForefootLoad::MetatarsalHeads,
+            ..
+        } = options.contact
+        {
+            move_to_metatarsal_heads(model, &dynamics, &forefoot_joints, forces);
+        }
+        if let Some(supports) = supports.get(k) {
+            whole_body_forces(
+                model,
+                &dynamics,
+                &root_translations,
+                &tau[k],
+                supports,
+                transitions[k],
+                forces,
+            );
+        }
+        subtract_contact_forces(model, &dynamics, forces, &mut tau[k]);
+        vertical.push(forces.iter().map(|f| f.force_n.y).sum());
+    }
+    Ok(InverseDynamicsResult {
+        times_s: trajectory.times_s.clone(),
+        generalized_forces: tau,
+        vertical_contact_force_n: vertical,
+        contact_forces: law,
+    })
+}
+
+/// What inverse dynamics needs of each frame before the contact forces are settled.
+struct FrameTerms {
+    /// The contact law's force on each contact pair.
+    law: Vec<Vec<ContactForce>>,
+    /// The normal force (N) of each pair that supports the body, 0 for the others; empty
+    /// unless the estimate is [`ContactEstimate::WholeBody`].
+    supports: Vec<Vec<f64>>,
+    /// τ₀ = M q̈ − h₀, every generalized force but contact, per free coordinate (N·m or N).
+    tau: Vec<Vec<f64>>,
+}
+
+/// Pass 1, per frame: the contact law, the supporting spheres and τ₀ = M q̈ − h₀ (every force
+/// but contact).
+fn frame_terms(
+    model: &Model,
+    trajectory: &KinematicTrajectory,
+    options: &InverseDynamicsOptions,
+    dynamics: &mut Dynamics,
+) -> FrameTerms {
+    let n = model.dof();
+    let frames = trajectory.len();
     let mut law = Vec::with_capacity(frames);
     let mut supports = Vec::with_capacity(frames);
     let mut tau = Vec::with_capacity(frames);
@@ -202,23 +267,7 @@ pub fn inverse_dynamics(
             ..
         } = options.contact
         {
-            supports.push(
-                model
-                    .contact_pairs
-                    .iter()
-                    .zip(&dynamics.contacts)
-                    .map(|(pair, c)| {
-                        let velocity =
-                            dynamics.kinematics.segments[pair.segment].point_velocity(c.point);
-                        let slip = velocity.dot(&perp(pair.plane_normal)).abs();
-                        if c.normal_force_n > 0.0 && slip <= max_support_slip_m_per_s {
-                            c.normal_force_n
-                        } else {
-                            0.0
-                        }
-                    })
-                    .collect::<Vec<f64>>(),
-            );
+            supports.push(support_loads(model, dynamics, max_support_slip_m_per_s));
         }
         dynamics.assemble(model, &state, &[], ForceSelection::unactuated(false, true));
         let (mass, h) = (dynamics.mass(), dynamics.generalized_forces());
@@ -229,68 +278,79 @@ pub fn inverse_dynamics(
                 .collect::<Vec<f64>>(),
         );
     }
-    // Pass 2: the contact forces and their generalized forces.
-    let forefoot_joints = forefoot_joints(model);
-    let transitions = if supports.is_empty() {
-        vec![None; frames]
-    } else {
-        let (names, foot_of) = feet(model);
-        let foot_count = names.len();
-        let foot_down: Vec<Vec<bool>> = supports
-            .iter()
-            .map(|frame| {
-                let mut down = vec![false; foot_count];
-                for (i, &f) in foot_of.iter().enumerate() {
-                    down[f] |= frame[i] > 0.0;
-                }
-                down
-            })
-            .collect();
-        transitions(&foot_down, &trajectory.times_s)
-    };
-    let mut vertical = Vec::with_capacity(frames);
-    for k in 0..frames {
-        dynamics
-            .kinematics
-            .update(model, &trajectory.q[k], &trajectory.qd[k]);
-        let forces = &mut law[k];
-        if let ContactEstimate::WholeBody {
-            forefoot: ForefootLoad::MetatarsalHeads,
-            ..
-        } = options.contact
-        {
-            for (f, body) in forces.iter_mut().zip(&forefoot_joints) {
-                if let Some(body) = *body {
-                    f.point_m.x = dynamics.kinematics.body_pose(model, body).translation.x;
-                }
+    FrameTerms { law, supports, tau }
+}
+
+/// Each contact pair's normal force (N) where the contact law presses it into the ground and
+/// its contact point slides no faster than `max_support_slip_m_per_s`, else 0.
+fn support_loads(model: &Model, dynamics: &Dynamics, max_support_slip_m_per_s: f64) -> Vec<f64> {
+    model
+        .contact_pairs
+        .iter()
+        .zip(&dynamics.contacts)
+        .map(|(pair, c)| {
+            let velocity = dynamics.kinematics.segments[pair.segment].point_velocity(c.point);
+            let slip = velocity.dot(&perp(pair.plane_normal)).abs();
+            if c.normal_force_n > 0.0 && slip <= max_support_slip_m_per_s {
+                c.normal_force_n
+            } else {
+                0.0
             }
-        }
-        if let Some(supports) = supports.get(k) {
-            whole_body_forces(
-                model,
-                &dynamics,
-                &root_translations,
-                &tau[k],
-                supports,
-                transitions[k],
-                forces,
-            );
-        }
-        for (pair, contact) in model.contact_pairs.iter().zip(forces.iter()) {
-            for &c in &model.segments[pair.segment].path {
-                tau[k][c] -= dynamics.kinematics.twists[c]
-                    .point_jacobian(contact.point_m)
-                    .dot(&contact.force_n);
+        })
+        .collect()
+}
+
+/// The double-support transitions of the trajectory, from which feet have a supporting
+/// sphere at each frame.
+fn support_transitions(
+    model: &Model,
+    supports: &[Vec<f64>],
+    times_s: &[f64],
+) -> Vec<Option<Transition>> {
+    let (names, foot_of) = feet(model);
+    let foot_count = names.len();
+    let foot_down: Vec<Vec<bool>> = supports
+        .iter()
+        .map(|frame| {
+            let mut down = vec![false; foot_count];
+            for (i, &f) in foot_of.iter().enumerate() {
+                down[f] |= frame[i] > 0.0;
             }
+            down
+        })
+        .collect();
+    transitions(&foot_down, times_s)
+}
+
+/// Moves the point of application of each forefoot sphere's force (those with a
+/// metatarsophalangeal joint in `forefoot_joints`) under that joint.
+fn move_to_metatarsal_heads(
+    model: &Model,
+    dynamics: &Dynamics,
+    forefoot_joints: &[Option<usize>],
+    forces: &mut [ContactForce],
+) {
+    for (f, body) in forces.iter_mut().zip(forefoot_joints) {
+        if let Some(body) = *body {
+            f.point_m.x = dynamics.kinematics.body_pose(model, body).translation.x;
         }
-        vertical.push(forces.iter().map(|f| f.force_n.y).sum());
     }
-    Ok(InverseDynamicsResult {
-        times_s: trajectory.times_s.clone(),
-        generalized_forces: tau,
-        vertical_contact_force_n: vertical,
-        contact_forces: law,
-    })
+}
+
+/// τ −= Σᵢ Jᵢᵀ fᵢ: takes the generalized forces of the contact forces out of `tau`.
+fn subtract_contact_forces(
+    model: &Model,
+    dynamics: &Dynamics,
+    forces: &[ContactForce],
+    tau: &mut [f64],
+) {
+    for (pair, contact) in model.contact_pairs.iter().zip(forces) {
+        for &c in &model.segments[pair.segment].path {
+            tau[c] -= dynamics.kinematics.twists[c]
+                .point_jacobian(contact.point_m)
+                .dot(&contact.force_n);
+        }
+    }
 }
 
 /// Free translational coordinates of the root segment (the pelvis's `pelvis_tx`, `pelvis_ty`).

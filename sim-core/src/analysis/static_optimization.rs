@@ -135,49 +135,15 @@ pub fn static_optimization(
     moments: &InverseDynamicsResult,
     options: &StaticOptimizationOptions,
 ) -> Result<StaticOptimizationResult, AnalysisError> {
-    let p = options.activation_exponent;
-    if !(p.is_finite() && p > 1.0) {
-        return Err(AnalysisError::InvalidOption {
-            name: "activation exponent",
-            value: p,
-            expected: "a number above 1",
-        });
-    }
-    let r_opt = options.reserve_optimal_force;
-    if !(r_opt.is_finite() && r_opt > 0.0) {
-        return Err(AnalysisError::InvalidOption {
-            name: "reserve optimal force",
-            value: r_opt,
-            expected: "a positive number of N·m",
-        });
-    }
-    if model.muscles.is_empty() {
-        return Err(AnalysisError::NoMuscles);
-    }
-    if moments.generalized_forces.len() != trajectory.len() {
-        return Err(AnalysisError::FrameMismatch {
-            trajectory: trajectory.len(),
-            moments: moments.generalized_forces.len(),
-        });
-    }
-    let muscles = model.muscles.len();
+    check_inputs(model, trajectory, moments, options)?;
+    let (p, r_opt) = (options.activation_exponent, options.reserve_optimal_force);
     let coordinates = actuated_coordinates(model);
     let f_max: Vec<f64> = model
         .muscles
         .iter()
         .map(|m| m.contraction.parameters().max_isometric_force_n)
         .collect();
-    let lower: Vec<f64> = model
-        .muscles
-        .iter()
-        .map(|m| {
-            if options.use_minimum_activation {
-                m.activation.minimum_activation
-            } else {
-                0.0
-            }
-        })
-        .collect();
+    let lower = lower_bounds(model, options);
     // Muscle states only feed the (unused) tendon forces of the path evaluation.
     let activation = lower.clone();
     let fiber_length: Vec<f64> = model
@@ -214,14 +180,7 @@ pub fn static_optimization(
             &[],
             selection,
         );
-        // strength[j][m] = R[j][m]·F_max,m, N·m per unit activation.
-        let mut strength = vec![vec![0.0; muscles]; coordinates.len()];
-        for m in 0..muscles {
-            dynamics.moment_arms(model, m, &mut arms);
-            for (j, &c) in coordinates.iter().enumerate() {
-                strength[j][m] = arms[c] * f_max[m];
-            }
-        }
+        let strength = strengths(model, &dynamics, &coordinates, &f_max, &mut arms);
         let tau: Vec<f64> = coordinates
             .iter()
             .map(|&c| moments.generalized_forces[k][c])
@@ -232,25 +191,105 @@ pub fn static_optimization(
                 status: format!("{:?}", status.0),
             }
         })?;
+        result.push_frame(&strength, &tau, &f_max, a, reserves);
+    }
+    Ok(result)
+}
+
+/// Refuses an exponent p ≤ 1, a reserve optimal force ≤ 0, a model without muscles and
+/// moments whose frames are not the trajectory's.
+fn check_inputs(
+    model: &Model,
+    trajectory: &KinematicTrajectory,
+    moments: &InverseDynamicsResult,
+    options: &StaticOptimizationOptions,
+) -> Result<(), AnalysisError> {
+    let p = options.activation_exponent;
+    if !(p.is_finite() && p > 1.0) {
+        return Err(AnalysisError::InvalidOption {
+            name: "activation exponent",
+            value: p,
+            expected: "a number above 1",
+        });
+    }
+    let r_opt = options.reserve_optimal_force;
+    if !(r_opt.is_finite() && r_opt > 0.0) {
+        return Err(AnalysisError::InvalidOption {
+            name: "reserve optimal force",
+            value: r_opt,
+            expected: "a positive number of N·m",
+        });
+    }
+    if model.muscles.is_empty() {
+        return Err(AnalysisError::NoMuscles);
+    }
+    if moments.generalized_forces.len() != trajectory.len() {
+        return Err(AnalysisError::FrameMismatch {
+            trajectory: trajectory.len(),
+            moments: moments.generalized_forces.len(),
+        });
+    }
+    Ok(())
+}
+
+/// Each muscle's lower activation bound: its minimum activation or 0, as `options` choose.
+fn lower_bounds(model: &Model, options: &StaticOptimizationOptions) -> Vec<f64> {
+    model
+        .muscles
+        .iter()
+        .map(|m| {
+            if options.use_minimum_activation {
+                m.activation.minimum_activation
+            } else {
+                0.0
+            }
+        })
+        .collect()
+}
+
+/// strength[j][m] = R[j][m]·F_max,m, N·m per unit activation, at the kinematics `dynamics`
+/// holds; `arms` is scratch of one entry per free coordinate.
+fn strengths(
+    model: &Model,
+    dynamics: &Dynamics,
+    coordinates: &[usize],
+    f_max: &[f64],
+    arms: &mut [f64],
+) -> Vec<Vec<f64>> {
+    let muscles = model.muscles.len();
+    let mut strength = vec![vec![0.0; muscles]; coordinates.len()];
+    for m in 0..muscles {
+        dynamics.moment_arms(model, m, arms);
+        for (j, &c) in coordinates.iter().enumerate() {
+            strength[j][m] = arms[c] * f_max[m];
+        }
+    }
+    strength
+}
+
+impl StaticOptimizationResult {
+    /// Appends one frame's solution: activations `a`, `reserves` (N·m), and from them the
+    /// muscle forces (N), moments and moment errors against `tau` (N·m).
+    fn push_frame(
+        &mut self,
+        strength: &[Vec<f64>],
+        tau: &[f64],
+        f_max: &[f64],
+        a: Vec<f64>,
+        reserves: Vec<f64>,
+    ) {
         let muscle_moments: Vec<f64> = strength
             .iter()
             .map(|row| row.iter().zip(&a).map(|(s, a)| s * a).sum())
             .collect();
-        result.moment_errors.push(
-            muscle_moments
-                .iter()
-                .zip(&tau)
-                .map(|(m, t)| m - t)
-                .collect(),
-        );
-        result
-            .muscle_forces_n
-            .push(a.iter().zip(&f_max).map(|(a, f)| a * f).collect());
-        result.activations.push(a);
-        result.reserves.push(reserves);
-        result.muscle_moments.push(muscle_moments);
+        self.moment_errors
+            .push(muscle_moments.iter().zip(tau).map(|(m, t)| m - t).collect());
+        self.muscle_forces_n
+            .push(a.iter().zip(f_max).map(|(a, f)| a * f).collect());
+        self.activations.push(a);
+        self.reserves.push(reserves);
+        self.muscle_moments.push(muscle_moments);
     }
-    Ok(result)
 }
 
 /// One frame's program: activations (clamped into [lower, 1] against the solver's last 1e-8)

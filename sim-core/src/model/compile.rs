@@ -10,7 +10,9 @@ use std::collections::HashMap;
 use nalgebra::{Isometry2, Point2, Vector2, Vector3};
 
 use super::description::{
-    Actuation, AxisFunction, ContactShape, ModelDescription, MuscleDescription, MuscleModel,
+    Actuation, AxisFunction, ContactGeometryDescription, ContactParameters, ContactShape,
+    HuntCrossleyDescription, JointDescription, ModelDescription, MuscleDescription, MuscleModel,
+    PathPointDescription,
 };
 use super::{Body, Coordinate, JointAxis, JointTerm, Model, ModelError, Segment};
 use crate::actuation::PdActuator;
@@ -93,6 +95,58 @@ pub(crate) fn compile(description: ModelDescription, origin: &str) -> Result<Mod
 struct Structure {
     bodies: Vec<Body>,
     segments: Vec<Segment>,
+}
+
+/// Where a body sits: its segment (`None` for ground), its pose in that segment's frame and its
+/// out-of-plane offset z, m.
+#[derive(Clone, Copy)]
+struct Placement {
+    segment: Option<usize>,
+    pose: Isometry2<f64>,
+    z_m: f64,
+}
+
+impl Placement {
+    /// The ground frame itself.
+    fn ground() -> Self {
+        Self {
+            segment: None,
+            pose: Isometry2::identity(),
+            z_m: 0.0,
+        }
+    }
+}
+
+/// A joint's spatial transform: constant rotation (rad) and translation (m) plus the terms that
+/// depend on free coordinates.
+struct JointTransform {
+    rotation_constant: f64,
+    translation_constant: Vector2<f64>,
+    terms: Vec<JointTerm>,
+}
+
+/// A joint's frame in its parent body and the inverse of its frame in the child body, with the
+/// out-of-plane offsets (m) of both and of the joint's own z translation.
+struct JointFrames {
+    parent: Isometry2<f64>,
+    child_inverse: Isometry2<f64>,
+    parent_z_m: f64,
+    child_z_m: f64,
+    translation_z_m: f64,
+}
+
+impl JointFrames {
+    /// The child body's z offset, m, given its parent's.
+    fn child_z(&self, parent_z_m: f64) -> f64 {
+        parent_z_m + self.parent_z_m + self.translation_z_m - self.child_z_m
+    }
+
+    /// The child's pose in its parent's segment when the joint is a weld (constant transform).
+    fn weld(&self, parent_pose: Isometry2<f64>, transform: &JointTransform) -> Isometry2<f64> {
+        let joint_transform =
+            Isometry2::new(transform.translation_constant, transform.rotation_constant);
+        parent_pose * self.parent * joint_transform * self.child_inverse
+    }
 }
 
 impl<'a> Compiler<'a> {
@@ -312,6 +366,8 @@ impl<'a> Compiler<'a> {
         }
     }
 
+    /// Walks the joints parent before child: a joint with a free coordinate starts a new
+    /// segment, any other joint welds its child into the parent's segment.
     fn build_segments(&self, joint_order: &[usize]) -> Result<Structure, ModelError> {
         let description = self.description;
         let index_of: HashMap<&str, usize> = description
@@ -320,141 +376,224 @@ impl<'a> Compiler<'a> {
             .enumerate()
             .map(|(i, b)| (b.name.as_str(), i))
             .collect();
-        let n_bodies = description.bodies.len();
-        let mut body_segment: Vec<Option<usize>> = vec![None; n_bodies];
-        let mut body_pose = vec![Isometry2::identity(); n_bodies];
-        let mut body_z = vec![0.0; n_bodies];
+        let mut placements = vec![Placement::ground(); description.bodies.len()];
         let mut segments: Vec<Segment> = Vec::new();
         for &j in joint_order {
             let joint = &description.joints[j];
             let child = index_of[joint.child.as_str()];
-            let (parent_segment, parent_pose, parent_z) = match index_of.get(joint.parent.as_str())
-            {
-                Some(&p) => (body_segment[p], body_pose[p], body_z[p]),
-                None => (None, Isometry2::identity(), 0.0),
-            };
-            let mut rotation_constant = 0.0;
-            let mut translation_constant = Vector2::zeros();
-            let mut terms = Vec::new();
-            let axes = [
-                ("rotation", &joint.rotation, JointAxis::Rotation),
-                (
-                    "translation_x",
-                    &joint.translation_x,
-                    JointAxis::TranslationX,
-                ),
-                (
-                    "translation_y",
-                    &joint.translation_y,
-                    JointAxis::TranslationY,
-                ),
-            ];
-            for (axis_name, axis, kind) in axes {
-                let Some(axis) = axis else { continue };
-                match self.resolve_axis(&joint.name, axis_name, axis)? {
-                    ResolvedAxis::Constant(value) => match kind {
-                        JointAxis::Rotation => rotation_constant += value,
-                        JointAxis::TranslationX => translation_constant.x += value,
-                        JointAxis::TranslationY => translation_constant.y += value,
-                    },
-                    ResolvedAxis::Term(coordinate, function) => terms.push(JointTerm {
-                        coordinate,
-                        function,
-                        axis: kind,
-                    }),
+            let parent = index_of
+                .get(joint.parent.as_str())
+                .map_or_else(Placement::ground, |&p| placements[p]);
+            let transform = self.joint_transform(joint)?;
+            let own_coordinates = self.own_coordinates(joint, &transform.terms)?;
+            let frames = self.joint_frames(joint)?;
+            let z_m = frames.child_z(parent.z_m);
+            placements[child] = if transform.terms.is_empty() {
+                Placement {
+                    segment: parent.segment,
+                    pose: frames.weld(parent.pose, &transform),
+                    z_m,
                 }
-            }
-            let mut own_coordinates = Vec::new();
-            for c in &joint.coordinates {
-                let Some(index) =
-                    self.coordinates[self.coordinate_ids[c.name.as_str()]].state_index
-                else {
-                    continue;
-                };
-                if !terms.iter().any(|t| t.coordinate == index) {
-                    return Err(self.invalid(
-                        format!("joint '{}'", joint.name),
-                        format!("coordinate '{}' drives none of the joint's axes", c.name),
-                    ));
-                }
-                own_coordinates.push(index);
-            }
-            let [px, py, pz] = joint.location_in_parent_m;
-            let [cx, cy, cz] = joint.location_in_child_m;
-            if ![
-                px,
-                py,
-                pz,
-                cx,
-                cy,
-                cz,
-                joint.orientation_in_parent_rad,
-                joint.orientation_in_child_rad,
-                joint.translation_z_m,
-            ]
-            .iter()
-            .all(|v| v.is_finite())
-            {
-                return Err(self.invalid(
-                    format!("joint '{}'", joint.name),
-                    "frame locations and orientations must be finite",
-                ));
-            }
-            let parent_frame =
-                Isometry2::new(Vector2::new(px, py), joint.orientation_in_parent_rad);
-            let child_frame_inverse =
-                Isometry2::new(Vector2::new(cx, cy), joint.orientation_in_child_rad).inverse();
-            body_z[child] = parent_z + pz + joint.translation_z_m - cz;
-            if terms.is_empty() {
-                let joint_transform = Isometry2::new(translation_constant, rotation_constant);
-                body_segment[child] = parent_segment;
-                body_pose[child] =
-                    parent_pose * parent_frame * joint_transform * child_frame_inverse;
             } else {
-                let mut path = parent_segment
+                let mut path = parent
+                    .segment
                     .map(|p| segments[p].path.clone())
                     .unwrap_or_default();
                 path.extend(&own_coordinates);
                 segments.push(Segment {
                     name: joint.child.clone(),
-                    parent: parent_segment,
-                    parent_offset: parent_pose * parent_frame,
-                    child_offset_inverse: child_frame_inverse,
-                    rotation_constant,
-                    translation_constant,
-                    terms,
+                    parent: parent.segment,
+                    parent_offset: parent.pose * frames.parent,
+                    child_offset_inverse: frames.child_inverse,
+                    rotation_constant: transform.rotation_constant,
+                    translation_constant: transform.translation_constant,
+                    terms: transform.terms,
                     own_coordinates,
                     path,
                     mass_kg: 0.0,
                     mass_center: Vector2::zeros(),
                     inertia_zz: 0.0,
                 });
-                body_segment[child] = Some(segments.len() - 1);
-                body_pose[child] = Isometry2::identity();
-            }
+                Placement {
+                    segment: Some(segments.len() - 1),
+                    pose: Isometry2::identity(),
+                    z_m,
+                }
+            };
         }
-        let bodies: Vec<Body> = description
-            .bodies
-            .iter()
-            .enumerate()
-            .map(|(i, b)| Body {
-                name: b.name.clone(),
-                segment: body_segment[i],
-                pose_in_segment: body_pose[i],
-                z_m: body_z[i],
-                mass_kg: b.mass_kg,
-                mass_center_m: Vector3::from(b.mass_center_m),
-                inertia_zz_kg_m2: b.inertia_zz_kg_m2,
-            })
-            .collect();
+        let bodies = self.placed_bodies(&placements);
         lump_mass_properties(&mut segments, &bodies);
         Ok(Structure { bodies, segments })
     }
 
+    /// Splits a joint's three axes into the constant part of its transform and the terms that
+    /// depend on free coordinates.
+    fn joint_transform(&self, joint: &JointDescription) -> Result<JointTransform, ModelError> {
+        let mut transform = JointTransform {
+            rotation_constant: 0.0,
+            translation_constant: Vector2::zeros(),
+            terms: Vec::new(),
+        };
+        let axes = [
+            ("rotation", &joint.rotation, JointAxis::Rotation),
+            (
+                "translation_x",
+                &joint.translation_x,
+                JointAxis::TranslationX,
+            ),
+            (
+                "translation_y",
+                &joint.translation_y,
+                JointAxis::TranslationY,
+            ),
+        ];
+        for (axis_name, axis, kind) in axes {
+            let Some(axis) = axis else { continue };
+            match self.resolve_axis(&joint.name, axis_name, axis)? {
+                ResolvedAxis::Constant(value) => match kind {
+                    JointAxis::Rotation => transform.rotation_constant += value,
+                    JointAxis::TranslationX => transform.translation_constant.x += value,
+                    JointAxis::TranslationY => transform.translation_constant.y += value,
+                },
+                ResolvedAxis::Term(coordinate, function) => transform.terms.push(JointTerm {
+                    coordinate,
+                    function,
+                    axis: kind,
+                }),
+            }
+        }
+        Ok(transform)
+    }
+
+    /// State indices of the joint's free coordinates; each must drive one of its axes.
+    fn own_coordinates(
+        &self,
+        joint: &JointDescription,
+        terms: &[JointTerm],
+    ) -> Result<Vec<usize>, ModelError> {
+        let mut own_coordinates = Vec::new();
+        for c in &joint.coordinates {
+            let Some(index) = self.coordinates[self.coordinate_ids[c.name.as_str()]].state_index
+            else {
+                continue;
+            };
+            if !terms.iter().any(|t| t.coordinate == index) {
+                return Err(self.invalid(
+                    format!("joint '{}'", joint.name),
+                    format!("coordinate '{}' drives none of the joint's axes", c.name),
+                ));
+            }
+            own_coordinates.push(index);
+        }
+        Ok(own_coordinates)
+    }
+
+    /// The joint's frames in its parent and child bodies, checked finite.
+    fn joint_frames(&self, joint: &JointDescription) -> Result<JointFrames, ModelError> {
+        let [px, py, pz] = joint.location_in_parent_m;
+        let [cx, cy, cz] = joint.location_in_child_m;
+        if ![
+            px,
+            py,
+            pz,
+            cx,
+            cy,
+            cz,
+            joint.orientation_in_parent_rad,
+            joint.orientation_in_child_rad,
+            joint.translation_z_m,
+        ]
+        .iter()
+        .all(|v| v.is_finite())
+        {
+            return Err(self.invalid(
+                format!("joint '{}'", joint.name),
+                "frame locations and orientations must be finite",
+            ));
+        }
+        Ok(JointFrames {
+            parent: Isometry2::new(Vector2::new(px, py), joint.orientation_in_parent_rad),
+            child_inverse: Isometry2::new(Vector2::new(cx, cy), joint.orientation_in_child_rad)
+                .inverse(),
+            parent_z_m: pz,
+            child_z_m: cz,
+            translation_z_m: joint.translation_z_m,
+        })
+    }
+
+    /// The compiled bodies, each placed in its segment.
+    fn placed_bodies(&self, placements: &[Placement]) -> Vec<Body> {
+        self.description
+            .bodies
+            .iter()
+            .zip(placements)
+            .map(|(b, placement)| Body {
+                name: b.name.clone(),
+                segment: placement.segment,
+                pose_in_segment: placement.pose,
+                z_m: placement.z_m,
+                mass_kg: b.mass_kg,
+                mass_center_m: Vector3::from(b.mass_center_m),
+                inertia_zz_kg_m2: b.inertia_zz_kg_m2,
+            })
+            .collect()
+    }
+
+    /// Every sphere–half-space pair that a Hunt–Crossley force lists, with combined materials.
     fn contact_pairs(&self, structure: &Structure) -> Result<Vec<ContactPair>, ModelError> {
-        let geometry = &self.description.contact_geometry;
-        let mut by_name: HashMap<&str, usize> = HashMap::new();
-        for (g, item) in geometry.iter().enumerate() {
+        let by_name = self.contact_geometry(structure)?;
+        let mut pairs = Vec::new();
+        for (force_index, force) in self.description.hunt_crossley_forces.iter().enumerate() {
+            let context = format!("HuntCrossleyForce '{}'", force.name);
+            if !(force.transition_velocity_m_per_s.is_finite()
+                && force.transition_velocity_m_per_s > 0.0)
+            {
+                return Err(self.invalid(context, "transition_velocity_m_per_s must be > 0"));
+            }
+            let surfaces = self.force_surfaces(&context, force, &by_name)?;
+            for &(p, plane_material) in &surfaces {
+                if self.description.contact_geometry[p].shape != ContactShape::HalfSpace {
+                    continue;
+                }
+                let plane = self.ground_plane(&context, p, structure)?;
+                for &(s, sphere_material) in &surfaces {
+                    let Some(sphere) =
+                        sphere_on_segment(&self.description.contact_geometry[s], structure)
+                    else {
+                        continue;
+                    };
+                    pairs.push(ContactPair {
+                        force_name: force.name.clone(),
+                        force_index,
+                        sphere_name: sphere.name.to_string(),
+                        plane_name: plane.name.to_string(),
+                        body: sphere.body,
+                        segment: sphere.segment,
+                        center_in_segment: sphere.center_in_segment,
+                        radius_m: sphere.radius_m,
+                        plane_point: plane.point,
+                        plane_normal: plane.normal,
+                        material: PairMaterial::combine(
+                            &plane_material,
+                            &sphere_material,
+                            force.transition_velocity_m_per_s,
+                        ),
+                    });
+                }
+            }
+            self.check_sphere_pairs(&context, &surfaces, structure)?;
+        }
+        Ok(pairs)
+    }
+
+    /// Checks the contact geometry (unique names, known bodies, sphere radius > 0, non-zero
+    /// half-space normal); returns each geometry's index by name.
+    fn contact_geometry(
+        &self,
+        structure: &Structure,
+    ) -> Result<HashMap<&'a str, usize>, ModelError> {
+        let mut by_name = HashMap::new();
+        for (g, item) in self.description.contact_geometry.iter().enumerate() {
             let context = format!("contact geometry '{}'", item.name);
             if by_name.insert(item.name.as_str(), g).is_some() {
                 return Err(self.invalid(context, "defined twice"));
@@ -484,107 +623,91 @@ impl<'a> Compiler<'a> {
                 }
             }
         }
-        let body_of = |name: &str| structure.bodies.iter().position(|b| b.name == name);
-        let mut pairs = Vec::new();
-        for (force_index, force) in self.description.hunt_crossley_forces.iter().enumerate() {
-            let context = format!("HuntCrossleyForce '{}'", force.name);
-            if !(force.transition_velocity_m_per_s.is_finite()
-                && force.transition_velocity_m_per_s > 0.0)
-            {
-                return Err(self.invalid(context, "transition_velocity_m_per_s must be > 0"));
+        Ok(by_name)
+    }
+
+    /// The geometries a force lists, each with its surface material, in the order listed.
+    fn force_surfaces(
+        &self,
+        context: &str,
+        force: &HuntCrossleyDescription,
+        by_name: &HashMap<&str, usize>,
+    ) -> Result<Vec<(usize, SurfaceMaterial)>, ModelError> {
+        let mut surfaces: Vec<(usize, SurfaceMaterial)> = Vec::new();
+        for parameters in &force.parameters {
+            let material = self.surface_material(context, parameters)?;
+            for name in &parameters.geometry {
+                let &g = by_name.get(name.as_str()).ok_or_else(|| {
+                    self.invalid(context, format!("geometry '{name}' is not defined"))
+                })?;
+                if surfaces.iter().any(|(other, _)| *other == g) {
+                    return Err(self.invalid(context, format!("geometry '{name}' is listed twice")));
+                }
+                surfaces.push((g, material));
             }
-            let mut surfaces: Vec<(usize, SurfaceMaterial)> = Vec::new();
-            for parameters in &force.parameters {
-                let material = SurfaceMaterial {
-                    stiffness: parameters.stiffness,
-                    dissipation_s_per_m: parameters.dissipation_s_per_m,
-                    static_friction: parameters.static_friction,
-                    dynamic_friction: parameters.dynamic_friction,
-                    viscous_friction_s_per_m: parameters.viscous_friction_s_per_m,
-                };
-                let values = [
-                    material.stiffness,
-                    material.dissipation_s_per_m,
-                    material.static_friction,
-                    material.dynamic_friction,
-                    material.viscous_friction_s_per_m,
-                ];
-                if !(values.iter().all(|v| v.is_finite() && *v >= 0.0) && material.stiffness > 0.0)
-                {
-                    return Err(self.invalid(
-                        context,
-                        "stiffness must be > 0 and dissipation and friction ≥ 0",
-                    ));
-                }
-                for name in &parameters.geometry {
-                    let &g = by_name.get(name.as_str()).ok_or_else(|| {
-                        self.invalid(context.clone(), format!("geometry '{name}' is not defined"))
-                    })?;
-                    if surfaces.iter().any(|(other, _)| *other == g) {
-                        return Err(
-                            self.invalid(context, format!("geometry '{name}' is listed twice"))
-                        );
-                    }
-                    surfaces.push((g, material));
-                }
-            }
-            for &(p, plane_material) in &surfaces {
-                if geometry[p].shape != ContactShape::HalfSpace {
-                    continue;
-                }
-                let plane = &geometry[p];
-                let (plane_segment, plane_pose) = match body_of(&plane.body) {
-                    Some(b) => (
-                        structure.bodies[b].segment,
-                        structure.bodies[b].pose_in_segment,
-                    ),
-                    None => (None, Isometry2::identity()),
-                };
-                if plane_segment.is_some() {
-                    return Err(self.invalid(
-                        context.clone(),
-                        format!("half-space '{}' is fixed to moving body '{}'; only half-spaces fixed to ground are supported", plane.name, plane.body),
-                    ));
-                }
-                let [nx, ny] = plane.outward_normal.expect("checked above");
-                let plane_normal = (plane_pose.rotation * Vector2::new(nx, ny)).normalize();
-                let plane_point =
-                    plane_pose * nalgebra::Point2::new(plane.location_m[0], plane.location_m[1]);
-                for &(s, sphere_material) in &surfaces {
-                    let sphere = &geometry[s];
-                    if sphere.shape != ContactShape::Sphere {
-                        continue;
-                    }
-                    let Some(body) = body_of(&sphere.body) else {
-                        continue;
-                    };
-                    let Some(segment) = structure.bodies[body].segment else {
-                        continue;
-                    };
-                    let center = structure.bodies[body].pose_in_segment
-                        * nalgebra::Point2::new(sphere.location_m[0], sphere.location_m[1]);
-                    pairs.push(ContactPair {
-                        force_name: force.name.clone(),
-                        force_index,
-                        sphere_name: sphere.name.clone(),
-                        plane_name: plane.name.clone(),
-                        body,
-                        segment,
-                        center_in_segment: center.coords,
-                        radius_m: sphere.radius_m.expect("checked above"),
-                        plane_point: plane_point.coords,
-                        plane_normal,
-                        material: PairMaterial::combine(
-                            &plane_material,
-                            &sphere_material,
-                            force.transition_velocity_m_per_s,
-                        ),
-                    });
-                }
-            }
-            self.check_sphere_pairs(&context, &surfaces, structure)?;
         }
-        Ok(pairs)
+        Ok(surfaces)
+    }
+
+    /// One parameter set's surface material: stiffness > 0, dissipation and friction ≥ 0.
+    fn surface_material(
+        &self,
+        context: &str,
+        parameters: &ContactParameters,
+    ) -> Result<SurfaceMaterial, ModelError> {
+        let material = SurfaceMaterial {
+            stiffness: parameters.stiffness,
+            dissipation_s_per_m: parameters.dissipation_s_per_m,
+            static_friction: parameters.static_friction,
+            dynamic_friction: parameters.dynamic_friction,
+            viscous_friction_s_per_m: parameters.viscous_friction_s_per_m,
+        };
+        let values = [
+            material.stiffness,
+            material.dissipation_s_per_m,
+            material.static_friction,
+            material.dynamic_friction,
+            material.viscous_friction_s_per_m,
+        ];
+        if !(values.iter().all(|v| v.is_finite() && *v >= 0.0) && material.stiffness > 0.0) {
+            return Err(self.invalid(
+                context,
+                "stiffness must be > 0 and dissipation and friction ≥ 0",
+            ));
+        }
+        Ok(material)
+    }
+
+    /// Half-space geometry `index` in the ground frame; it must be fixed to ground.
+    fn ground_plane(
+        &self,
+        context: &str,
+        index: usize,
+        structure: &Structure,
+    ) -> Result<GroundPlane<'a>, ModelError> {
+        let plane = &self.description.contact_geometry[index];
+        let (plane_segment, plane_pose) =
+            match structure.bodies.iter().position(|b| b.name == plane.body) {
+                Some(b) => (
+                    structure.bodies[b].segment,
+                    structure.bodies[b].pose_in_segment,
+                ),
+                None => (None, Isometry2::identity()),
+            };
+        if plane_segment.is_some() {
+            return Err(self.invalid(
+                context,
+                format!("half-space '{}' is fixed to moving body '{}'; only half-spaces fixed to ground are supported", plane.name, plane.body),
+            ));
+        }
+        let [nx, ny] = plane.outward_normal.expect("checked in contact_geometry");
+        let normal = (plane_pose.rotation * Vector2::new(nx, ny)).normalize();
+        let point = plane_pose * Point2::new(plane.location_m[0], plane.location_m[1]);
+        Ok(GroundPlane {
+            name: &plane.name,
+            point: point.coords,
+            normal,
+        })
     }
 
     /// Sphere–sphere contact is only accepted between spheres that can never move relative to
@@ -748,31 +871,7 @@ impl Compiler<'_> {
             if muscles.iter().any(|m: &Muscle| m.name == description.name) {
                 return Err(self.invalid(context, "defined twice"));
             }
-            let parameters = MuscleParameters {
-                max_isometric_force_n: description.max_isometric_force_n,
-                optimal_fiber_length_m: description.optimal_fiber_length_m,
-                tendon_slack_length_m: description.tendon_slack_length_m,
-                pennation_angle_at_optimal_rad: description.pennation_angle_at_optimal_rad,
-                max_contraction_velocity_lopt_per_s: description
-                    .max_contraction_velocity_lopt_per_s,
-            };
-            let positive = [
-                parameters.max_isometric_force_n,
-                parameters.optimal_fiber_length_m,
-                parameters.tendon_slack_length_m,
-                parameters.max_contraction_velocity_lopt_per_s,
-            ];
-            if !positive.iter().all(|v| v.is_finite() && *v > 0.0) {
-                return Err(self.invalid(context, "max_isometric_force_n, optimal_fiber_length_m, tendon_slack_length_m and max_contraction_velocity_lopt_per_s must be > 0"));
-            }
-            if !(0.0..std::f64::consts::FRAC_PI_2)
-                .contains(&parameters.pennation_angle_at_optimal_rad)
-            {
-                return Err(self.invalid(
-                    context,
-                    "pennation_angle_at_optimal_rad must be in [0, π/2)",
-                ));
-            }
+            let parameters = self.muscle_parameters(&context, description)?;
             let property = |name: &str, default: f64| {
                 description.properties.get(name).copied().unwrap_or(default)
             };
@@ -786,19 +885,7 @@ impl Compiler<'_> {
                         .map_err(|e| self.invalid(context.clone(), e.to_string()))?,
                 ),
             };
-            let activation = ActivationDynamics {
-                activation_time_constant_s: description.activation_time_constant_s,
-                deactivation_time_constant_s: description.deactivation_time_constant_s,
-                minimum_activation: property("minimum_activation", 0.01),
-            };
-            if !(activation.activation_time_constant_s > 0.0
-                && activation.deactivation_time_constant_s > 0.0)
-            {
-                return Err(self.invalid(
-                    context,
-                    "activation and deactivation time constants must be > 0",
-                ));
-            }
+            let activation = self.activation_dynamics(&context, description)?;
             let slow_twitch_ratio = property("slow_twitch_ratio", DEFAULT_SLOW_TWITCH_RATIO);
             if !(0.0..=1.0).contains(&slow_twitch_ratio) {
                 return Err(self.invalid(
@@ -825,6 +912,66 @@ impl Compiler<'_> {
         Ok(muscles)
     }
 
+    /// The muscle's Hill-type parameters: force, lengths and velocity > 0, pennation in
+    /// [0, π/2) rad.
+    fn muscle_parameters(
+        &self,
+        context: &str,
+        description: &MuscleDescription,
+    ) -> Result<MuscleParameters, ModelError> {
+        let parameters = MuscleParameters {
+            max_isometric_force_n: description.max_isometric_force_n,
+            optimal_fiber_length_m: description.optimal_fiber_length_m,
+            tendon_slack_length_m: description.tendon_slack_length_m,
+            pennation_angle_at_optimal_rad: description.pennation_angle_at_optimal_rad,
+            max_contraction_velocity_lopt_per_s: description.max_contraction_velocity_lopt_per_s,
+        };
+        let positive = [
+            parameters.max_isometric_force_n,
+            parameters.optimal_fiber_length_m,
+            parameters.tendon_slack_length_m,
+            parameters.max_contraction_velocity_lopt_per_s,
+        ];
+        if !positive.iter().all(|v| v.is_finite() && *v > 0.0) {
+            return Err(self.invalid(context, "max_isometric_force_n, optimal_fiber_length_m, tendon_slack_length_m and max_contraction_velocity_lopt_per_s must be > 0"));
+        }
+        if !(0.0..std::f64::consts::FRAC_PI_2).contains(&parameters.pennation_angle_at_optimal_rad)
+        {
+            return Err(self.invalid(
+                context,
+                "pennation_angle_at_optimal_rad must be in [0, π/2)",
+            ));
+        }
+        Ok(parameters)
+    }
+
+    /// Activation dynamics: time constants > 0, s; minimum activation from the properties.
+    fn activation_dynamics(
+        &self,
+        context: &str,
+        description: &MuscleDescription,
+    ) -> Result<ActivationDynamics, ModelError> {
+        let activation = ActivationDynamics {
+            activation_time_constant_s: description.activation_time_constant_s,
+            deactivation_time_constant_s: description.deactivation_time_constant_s,
+            minimum_activation: description
+                .properties
+                .get("minimum_activation")
+                .copied()
+                .unwrap_or(0.01),
+        };
+        if !(activation.activation_time_constant_s > 0.0
+            && activation.deactivation_time_constant_s > 0.0)
+        {
+            return Err(self.invalid(
+                context,
+                "activation and deactivation time constants must be > 0",
+            ));
+        }
+        Ok(activation)
+    }
+
+    /// The muscle's path points, placed in their segments; points never active are left out.
     fn muscle_path(
         &self,
         context: &str,
@@ -848,57 +995,10 @@ impl Compiler<'_> {
                 return Err(self.invalid(context, "location_m must be finite"));
             }
             let mut location = Vector3::from(point.location_m);
-            let condition = match (&point.coordinate, point.active_range) {
-                (None, None) => Condition::Always,
-                (Some(name), Some(range)) => {
-                    let id = *self.coordinate_ids.get(name.as_str()).ok_or_else(|| {
-                        self.invalid(
-                            context.clone(),
-                            format!("coordinate '{name}' is not defined"),
-                        )
-                    })?;
-                    match self.coordinates[id].state_index {
-                        Some(coordinate) => Condition::InRange { coordinate, range },
-                        None if (range[0]..=range[1])
-                            .contains(&self.coordinates[id].default_value) =>
-                        {
-                            Condition::Always
-                        }
-                        None => continue,
-                    }
-                }
-                _ => {
-                    return Err(self.invalid(
-                        context,
-                        "a conditional point needs both 'coordinate' and 'active_range'",
-                    ));
-                }
+            let Some(condition) = self.point_condition(&context, point)? else {
+                continue;
             };
-            let mut moving = Vec::new();
-            for (axis, function) in [&point.moving_x, &point.moving_y, &point.moving_z]
-                .into_iter()
-                .enumerate()
-            {
-                let Some(function) = function else { continue };
-                if function.coordinate.is_none() {
-                    location[axis] = function.constant.ok_or_else(|| {
-                        self.invalid(
-                            context.clone(),
-                            "a moving component needs a coordinate or a constant",
-                        )
-                    })?;
-                    continue;
-                }
-                let (coordinate, value) = self.point_function(&context, function)?;
-                match coordinate {
-                    Some((coordinate, function)) => moving.push(MovingComponent {
-                        axis,
-                        coordinate,
-                        function,
-                    }),
-                    None => location[axis] = value,
-                }
-            }
+            let moving = self.moving_components(&context, point, &mut location)?;
             points.push(path_point(
                 point.name.clone(),
                 body,
@@ -912,6 +1012,73 @@ impl Compiler<'_> {
             return Err(self.invalid(context, "a path needs at least 2 points"));
         }
         Ok(MusclePath { points })
+    }
+
+    /// When a conditional path point is active; `None` when it is never active (its coordinate
+    /// is locked outside the range).
+    fn point_condition(
+        &self,
+        context: &str,
+        point: &PathPointDescription,
+    ) -> Result<Option<Condition>, ModelError> {
+        let condition = match (&point.coordinate, point.active_range) {
+            (None, None) => Condition::Always,
+            (Some(name), Some(range)) => {
+                let id = *self.coordinate_ids.get(name.as_str()).ok_or_else(|| {
+                    self.invalid(context, format!("coordinate '{name}' is not defined"))
+                })?;
+                match self.coordinates[id].state_index {
+                    Some(coordinate) => Condition::InRange { coordinate, range },
+                    None if (range[0]..=range[1]).contains(&self.coordinates[id].default_value) => {
+                        Condition::Always
+                    }
+                    None => return Ok(None),
+                }
+            }
+            _ => {
+                return Err(self.invalid(
+                    context,
+                    "a conditional point needs both 'coordinate' and 'active_range'",
+                ));
+            }
+        };
+        Ok(Some(condition))
+    }
+
+    /// The coordinate-dependent components of a moving path point; a component at a constant or
+    /// at a locked coordinate is written into `location` (m) instead.
+    fn moving_components(
+        &self,
+        context: &str,
+        point: &PathPointDescription,
+        location: &mut Vector3<f64>,
+    ) -> Result<Vec<MovingComponent>, ModelError> {
+        let mut moving = Vec::new();
+        for (axis, function) in [&point.moving_x, &point.moving_y, &point.moving_z]
+            .into_iter()
+            .enumerate()
+        {
+            let Some(function) = function else { continue };
+            if function.coordinate.is_none() {
+                location[axis] = function.constant.ok_or_else(|| {
+                    self.invalid(
+                        context,
+                        "a moving component needs a coordinate or a constant",
+                    )
+                })?;
+                continue;
+            }
+            let (coordinate, value) = self.point_function(context, function)?;
+            match coordinate {
+                Some((coordinate, function)) => moving.push(MovingComponent {
+                    axis,
+                    coordinate,
+                    function,
+                }),
+                None => location[axis] = value,
+            }
+        }
+        Ok(moving)
     }
 
     /// A moving point's component: (state index, function) of a free coordinate, or the value at
@@ -946,6 +1113,45 @@ impl Compiler<'_> {
             None => (None, function.eval(coordinate.default_value).value),
         })
     }
+}
+
+/// A ground-fixed half-space in the ground frame: a point on it and its unit outward normal, m.
+struct GroundPlane<'a> {
+    name: &'a str,
+    point: Vector2<f64>,
+    normal: Vector2<f64>,
+}
+
+/// A contact sphere on a moving body: its body, segment, centre in the segment frame and
+/// radius, m.
+struct SegmentSphere<'a> {
+    name: &'a str,
+    body: usize,
+    segment: usize,
+    center_in_segment: Vector2<f64>,
+    radius_m: f64,
+}
+
+/// `item` as a sphere on a moving segment; `None` for a half-space or a sphere on ground (or
+/// on a body welded to it), which can never touch a ground plane.
+fn sphere_on_segment<'a>(
+    item: &'a ContactGeometryDescription,
+    structure: &Structure,
+) -> Option<SegmentSphere<'a>> {
+    if item.shape != ContactShape::Sphere {
+        return None;
+    }
+    let body = structure.bodies.iter().position(|b| b.name == item.body)?;
+    let segment = structure.bodies[body].segment?;
+    let center = structure.bodies[body].pose_in_segment
+        * Point2::new(item.location_m[0], item.location_m[1]);
+    Some(SegmentSphere {
+        name: &item.name,
+        body,
+        segment,
+        center_in_segment: center.coords,
+        radius_m: item.radius_m.expect("checked in contact_geometry"),
+    })
 }
 
 /// A path point at `location` (frame of `body`, index `body_index`, m), with the

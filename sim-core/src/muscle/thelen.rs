@@ -202,6 +202,169 @@ pub struct ThelenMuscle {
     minimum_fiber_length_along_tendon_m: f64,
 }
 
+/// The `Thelen2003Muscle` properties that shape its curves, by OpenSim name, with OpenSim 4.6's
+/// defaults for absent ones.
+#[derive(Debug, Clone, Copy)]
+struct ThelenProperties {
+    /// `FmaxTendonStrain` ε₀ᵀ.
+    fmax_tendon_strain: f64,
+    /// `FmaxMuscleStrain` ε₀ᴹ.
+    fmax_muscle_strain: f64,
+    /// `KshapeActive` γ.
+    kshape_active: f64,
+    /// `KshapePassive` k_PE.
+    kshape_passive: f64,
+    /// `Af`.
+    af: f64,
+    /// `Flen`.
+    flen: f64,
+    /// `fv_linear_extrap_threshold` θ.
+    fv_threshold: f64,
+    /// `maximum_pennation_angle` α_max, rad.
+    maximum_pennation_rad: f64,
+    /// `minimum_activation`.
+    minimum_activation: f64,
+}
+
+impl ThelenProperties {
+    /// Reads the properties by OpenSim name; refuses the flags OpenSim 4.6 does not implement.
+    fn read(properties: &BTreeMap<String, f64>) -> Result<Self, ThelenError> {
+        for flag in ["ignore_tendon_compliance", "ignore_activation_dynamics"] {
+            if properties.get(flag).is_some_and(|&v| v != 0.0) {
+                return Err(ThelenError::Unsupported(flag));
+            }
+        }
+        let property = |name: &str, default: f64| properties.get(name).copied().unwrap_or(default);
+        Ok(Self {
+            fmax_tendon_strain: property("FmaxTendonStrain", DEFAULT_FMAX_TENDON_STRAIN),
+            fmax_muscle_strain: property("FmaxMuscleStrain", DEFAULT_FMAX_MUSCLE_STRAIN),
+            kshape_active: property("KshapeActive", DEFAULT_KSHAPE_ACTIVE),
+            kshape_passive: property("KshapePassive", DEFAULT_KSHAPE_PASSIVE),
+            af: property("Af", DEFAULT_AF),
+            flen: property("Flen", DEFAULT_FLEN),
+            fv_threshold: property(
+                "fv_linear_extrap_threshold",
+                DEFAULT_FV_LINEAR_EXTRAP_THRESHOLD,
+            ),
+            maximum_pennation_rad: property(
+                "maximum_pennation_angle",
+                DEFAULT_MAXIMUM_PENNATION_ANGLE_RAD,
+            ),
+            minimum_activation: property("minimum_activation", DEFAULT_MINIMUM_ACTIVATION),
+        })
+    }
+
+    /// OpenSim's checks of the properties (`extendFinalizeFromProperties` of the muscle and its
+    /// pennation model), each value also finite.
+    fn check(&self) -> Result<(), ThelenError> {
+        let half_pi = std::f64::consts::FRAC_PI_2;
+        let positive = "must be greater than zero";
+        let (flen, fv_threshold) = (self.flen, self.fv_threshold);
+        let (minimum_activation, maximum_pennation_rad) =
+            (self.minimum_activation, self.maximum_pennation_rad);
+        require(&[
+            (
+                "FmaxTendonStrain",
+                self.fmax_tendon_strain,
+                self.fmax_tendon_strain > 0.0,
+                positive,
+            ),
+            (
+                "FmaxMuscleStrain",
+                self.fmax_muscle_strain,
+                self.fmax_muscle_strain > 0.0,
+                positive,
+            ),
+            (
+                "KshapeActive",
+                self.kshape_active,
+                self.kshape_active > 0.0,
+                positive,
+            ),
+            (
+                "KshapePassive",
+                self.kshape_passive,
+                self.kshape_passive > 0.0,
+                positive,
+            ),
+            ("Af", self.af, self.af > 0.0, positive),
+            ("Flen", flen, flen > 1.0, "must be greater than 1"),
+            (
+                "fv_linear_extrap_threshold",
+                fv_threshold,
+                fv_threshold > 1.0 / flen,
+                "must be greater than 1/Flen",
+            ),
+            (
+                "minimum_activation",
+                minimum_activation,
+                (0.01..1.0 - SIGNIFICANT_REAL).contains(&minimum_activation),
+                "must be in [0.01, 1)",
+            ),
+            (
+                "maximum_pennation_angle",
+                maximum_pennation_rad,
+                (0.0..=half_pi).contains(&maximum_pennation_rad),
+                "must be in [0, pi/2]",
+            ),
+        ])
+    }
+}
+
+/// OpenSim's checks of the `Muscle` parameters: F_max, l_opt, l_s and v_max > 0, α_opt in
+/// [0, π/2) rad, each also finite.
+fn check_parameters(p: &MuscleParameters) -> Result<(), ThelenError> {
+    let alpha_opt = p.pennation_angle_at_optimal_rad;
+    let positive = "must be greater than zero";
+    require(&[
+        (
+            "max_isometric_force",
+            p.max_isometric_force_n,
+            p.max_isometric_force_n > 0.0,
+            positive,
+        ),
+        (
+            "optimal_fiber_length",
+            p.optimal_fiber_length_m,
+            p.optimal_fiber_length_m > 0.0,
+            positive,
+        ),
+        (
+            "tendon_slack_length",
+            p.tendon_slack_length_m,
+            p.tendon_slack_length_m > 0.0,
+            positive,
+        ),
+        (
+            "max_contraction_velocity",
+            p.max_contraction_velocity_lopt_per_s,
+            p.max_contraction_velocity_lopt_per_s > 0.0,
+            positive,
+        ),
+        (
+            "pennation_angle_at_optimal",
+            alpha_opt,
+            (0.0..=std::f64::consts::FRAC_PI_2 - SIGNIFICANT_REAL).contains(&alpha_opt),
+            "must be in [0, pi/2)",
+        ),
+    ])
+}
+
+/// The first of `checks` (OpenSim name, value, whether OpenSim accepts it, what it requires)
+/// that fails, or whose value is not finite, as an error.
+fn require(checks: &[(&'static str, f64, bool, &'static str)]) -> Result<(), ThelenError> {
+    for &(name, value, ok, requirement) in checks {
+        if !(ok && value.is_finite()) {
+            return Err(ThelenError::InvalidProperty {
+                name,
+                value,
+                requirement,
+            });
+        }
+    }
+    Ok(())
+}
+
 /// The fibre–tendon quantities of one iterate of OpenSim's `initMuscleState`.
 #[derive(Debug, Clone, Copy, Default)]
 struct Iterate {
@@ -252,112 +415,22 @@ impl ThelenMuscle {
         parameters: MuscleParameters,
         properties: &BTreeMap<String, f64>,
     ) -> Result<Self, ThelenError> {
-        for flag in ["ignore_tendon_compliance", "ignore_activation_dynamics"] {
-            if properties.get(flag).is_some_and(|&v| v != 0.0) {
-                return Err(ThelenError::Unsupported(flag));
-            }
-        }
-        let property = |name: &str, default: f64| properties.get(name).copied().unwrap_or(default);
-        let fmax_tendon_strain = property("FmaxTendonStrain", DEFAULT_FMAX_TENDON_STRAIN);
-        let fmax_muscle_strain = property("FmaxMuscleStrain", DEFAULT_FMAX_MUSCLE_STRAIN);
-        let kshape_active = property("KshapeActive", DEFAULT_KSHAPE_ACTIVE);
-        let kshape_passive = property("KshapePassive", DEFAULT_KSHAPE_PASSIVE);
-        let af = property("Af", DEFAULT_AF);
-        let flen = property("Flen", DEFAULT_FLEN);
-        let fv_threshold = property(
-            "fv_linear_extrap_threshold",
-            DEFAULT_FV_LINEAR_EXTRAP_THRESHOLD,
-        );
-        let maximum_pennation_rad = property(
-            "maximum_pennation_angle",
-            DEFAULT_MAXIMUM_PENNATION_ANGLE_RAD,
-        );
-        let minimum_activation = property("minimum_activation", DEFAULT_MINIMUM_ACTIVATION);
-
+        let properties = ThelenProperties::read(properties)?;
+        check_parameters(&parameters)?;
+        properties.check()?;
+        let ThelenProperties {
+            fmax_tendon_strain,
+            fmax_muscle_strain,
+            kshape_active,
+            kshape_passive,
+            af,
+            flen,
+            fv_threshold,
+            maximum_pennation_rad,
+            minimum_activation,
+        } = properties;
         let p = parameters;
         let alpha_opt = p.pennation_angle_at_optimal_rad;
-        let half_pi = std::f64::consts::FRAC_PI_2;
-        let positive = "must be greater than zero";
-        let checks = [
-            (
-                "max_isometric_force",
-                p.max_isometric_force_n,
-                p.max_isometric_force_n > 0.0,
-                positive,
-            ),
-            (
-                "optimal_fiber_length",
-                p.optimal_fiber_length_m,
-                p.optimal_fiber_length_m > 0.0,
-                positive,
-            ),
-            (
-                "tendon_slack_length",
-                p.tendon_slack_length_m,
-                p.tendon_slack_length_m > 0.0,
-                positive,
-            ),
-            (
-                "max_contraction_velocity",
-                p.max_contraction_velocity_lopt_per_s,
-                p.max_contraction_velocity_lopt_per_s > 0.0,
-                positive,
-            ),
-            (
-                "pennation_angle_at_optimal",
-                alpha_opt,
-                (0.0..=half_pi - SIGNIFICANT_REAL).contains(&alpha_opt),
-                "must be in [0, pi/2)",
-            ),
-            (
-                "FmaxTendonStrain",
-                fmax_tendon_strain,
-                fmax_tendon_strain > 0.0,
-                positive,
-            ),
-            (
-                "FmaxMuscleStrain",
-                fmax_muscle_strain,
-                fmax_muscle_strain > 0.0,
-                positive,
-            ),
-            ("KshapeActive", kshape_active, kshape_active > 0.0, positive),
-            (
-                "KshapePassive",
-                kshape_passive,
-                kshape_passive > 0.0,
-                positive,
-            ),
-            ("Af", af, af > 0.0, positive),
-            ("Flen", flen, flen > 1.0, "must be greater than 1"),
-            (
-                "fv_linear_extrap_threshold",
-                fv_threshold,
-                fv_threshold > 1.0 / flen,
-                "must be greater than 1/Flen",
-            ),
-            (
-                "minimum_activation",
-                minimum_activation,
-                (0.01..1.0 - SIGNIFICANT_REAL).contains(&minimum_activation),
-                "must be in [0.01, 1)",
-            ),
-            (
-                "maximum_pennation_angle",
-                maximum_pennation_rad,
-                (0.0..=half_pi).contains(&maximum_pennation_rad),
-                "must be in [0, pi/2]",
-            ),
-        ];
-        for (name, value, ok, requirement) in checks {
-            if !(ok && value.is_finite()) {
-                return Err(ThelenError::InvalidProperty {
-                    name,
-                    value,
-                    requirement,
-                });
-            }
-        }
         // Thelen2003Muscle::calcfse, as OpenSim writes it (the exact forms of Thelen's rounded
         // 0.609·e0 and 1.712/e0).
         let e3 = TOE_SHAPE.exp();
