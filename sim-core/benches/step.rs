@@ -21,6 +21,7 @@ fn flight_state(model: &Model) -> State {
     state
 }
 
+/// Every bench, on the passive, torque-driven and muscle-driven default model.
 fn benches(c: &mut Criterion) {
     let base = Model::load_default().unwrap();
     let variants = [
@@ -28,9 +29,16 @@ fn benches(c: &mut Criterion) {
         ("torque", base.with_actuation(Actuation::Torque).unwrap()),
         ("muscles", base.clone()),
     ];
+    control_step(c, &variants);
+    equations_of_motion(c, &variants[1..]);
+    muscles(c, &variants[2].1);
+}
+
+/// One 10 ms control step of each variant, in flight and in stance.
+fn control_step(c: &mut Criterion, variants: &[(&str, Model)]) {
     let mut group = c.benchmark_group("control_step_10ms");
     group.throughput(Throughput::Elements(1));
-    for (name, model) in &variants {
+    for (name, model) in variants {
         let model = Arc::new(model.clone());
         let controls = model.default_controls();
         for (regime, start) in [
@@ -48,9 +56,12 @@ fn benches(c: &mut Criterion) {
         }
     }
     group.finish();
+}
 
+/// One evaluation of the equations of motion of each variant, in stance.
+fn equations_of_motion(c: &mut Criterion, variants: &[(&str, Model)]) {
     let mut group = c.benchmark_group("equations_of_motion");
-    for (name, model) in &variants[1..] {
+    for (name, model) in variants {
         let controls = model.default_controls();
         let mut dynamics = Dynamics::new(model);
         let state = stance_state(model);
@@ -63,8 +74,11 @@ fn benches(c: &mut Criterion) {
         });
     }
     group.finish();
+}
 
-    let model = &variants[2].1;
+/// The muscle-driven model's muscle parts: paths, contraction and forces of all 14 muscles, one
+/// Millard contraction (soleus) and one curve evaluation.
+fn muscles(c: &mut Criterion, model: &Model) {
     let mut group = c.benchmark_group("muscles");
     let controls = model.default_controls();
     let mut dynamics = Dynamics::new(model);

@@ -7,7 +7,7 @@ use thiserror::Error;
 
 use crate::dynamics::{Dynamics, ExternalLoad, ForceSelection, SingularMassMatrix};
 use crate::integrator::{IntegrationParameters, Integrator};
-use crate::kinematics::PointKinematics;
+use crate::kinematics::{Kinematics, PointKinematics};
 use crate::math::CholeskyFactor;
 use crate::model::Model;
 use crate::muscle::metabolics::BASAL_W_PER_KG;
@@ -611,33 +611,8 @@ impl Simulator {
             })?
             .to_vec();
         let kinematics = &self.dynamics.kinematics;
-        let bodies: Vec<BodyOutput> = (0..model.bodies.len())
-            .map(|b| {
-                let pose = kinematics.body_pose(&model, b);
-                BodyOutput {
-                    origin: kinematics.body_point(&model, b, Vector3::zeros()),
-                    mass_center: kinematics.body_point(&model, b, model.bodies[b].mass_center_m),
-                    angle_rad: pose.rotation.angle(),
-                    angular_velocity_rad_per_s: kinematics.body_angular_velocity(&model, b),
-                }
-            })
-            .collect();
-        let contacts = model
-            .contact_pairs
-            .iter()
-            .zip(&self.dynamics.contacts)
-            .map(|(pair, sample)| {
-                let origin = bodies[pair.body].origin.position.xy();
-                let arm = sample.point - origin;
-                ContactOutput {
-                    depth_m: sample.depth_m,
-                    point_m: sample.point,
-                    force_n: sample.force,
-                    normal_force_n: sample.normal_force_n,
-                    torque_about_body_origin_n_m: arm.x * sample.force.y - arm.y * sample.force.x,
-                }
-            })
-            .collect();
+        let bodies = body_outputs(&model, kinematics);
+        let contacts = contact_outputs(&model, &self.dynamics, &bodies);
         let actuator_powers_w = model
             .actuators
             .iter()
@@ -646,28 +621,7 @@ impl Simulator {
             .collect();
         let mut muscle_moments_n_m = vec![0.0; model.dof()];
         let muscles = if self.forces.muscles {
-            (0..model.muscles.len())
-                .map(|m| {
-                    let sample = &self.dynamics.muscles[m];
-                    let mut moment_arms_m = vec![0.0; model.dof()];
-                    self.dynamics.moment_arms(&model, m, &mut moment_arms_m);
-                    for (moment, arm) in muscle_moments_n_m.iter_mut().zip(&moment_arms_m) {
-                        *moment += arm * sample.contraction.tendon_force_n;
-                    }
-                    MuscleOutput {
-                        excitation: sample.excitation,
-                        activation: sample.activation,
-                        path: sample.path,
-                        contraction: sample.contraction,
-                        moment_arms_m,
-                        metabolic_rate: model.muscles[m].metabolics.rate(
-                            sample.excitation,
-                            sample.activation,
-                            &sample.contraction,
-                        ),
-                    }
-                })
-                .collect()
+            muscle_outputs(&model, &self.dynamics, &mut muscle_moments_n_m)
         } else {
             Vec::new()
         };
@@ -688,6 +642,76 @@ impl Simulator {
             basal_metabolic_rate_w: BASAL_W_PER_KG * model.total_mass_kg(),
         })
     }
+}
+
+/// Each body's origin, centre of mass, angle and angular velocity at `kinematics`.
+fn body_outputs(model: &Model, kinematics: &Kinematics) -> Vec<BodyOutput> {
+    (0..model.bodies.len())
+        .map(|b| {
+            let pose = kinematics.body_pose(model, b);
+            BodyOutput {
+                origin: kinematics.body_point(model, b, Vector3::zeros()),
+                mass_center: kinematics.body_point(model, b, model.bodies[b].mass_center_m),
+                angle_rad: pose.rotation.angle(),
+                angular_velocity_rad_per_s: kinematics.body_angular_velocity(model, b),
+            }
+        })
+        .collect()
+}
+
+/// Each contact pair's depth, force and its torque about the origin of the sphere's body.
+fn contact_outputs(
+    model: &Model,
+    dynamics: &Dynamics,
+    bodies: &[BodyOutput],
+) -> Vec<ContactOutput> {
+    model
+        .contact_pairs
+        .iter()
+        .zip(&dynamics.contacts)
+        .map(|(pair, sample)| {
+            let origin = bodies[pair.body].origin.position.xy();
+            let arm = sample.point - origin;
+            ContactOutput {
+                depth_m: sample.depth_m,
+                point_m: sample.point,
+                force_n: sample.force,
+                normal_force_n: sample.normal_force_n,
+                torque_about_body_origin_n_m: arm.x * sample.force.y - arm.y * sample.force.x,
+            }
+        })
+        .collect()
+}
+
+/// Each muscle's state, moment arms (m) and metabolic rate; adds each muscle's moments
+/// (moment arm × tendon force, N·m) to `muscle_moments_n_m`, muscle by muscle.
+fn muscle_outputs(
+    model: &Model,
+    dynamics: &Dynamics,
+    muscle_moments_n_m: &mut [f64],
+) -> Vec<MuscleOutput> {
+    (0..model.muscles.len())
+        .map(|m| {
+            let sample = &dynamics.muscles[m];
+            let mut moment_arms_m = vec![0.0; model.dof()];
+            dynamics.moment_arms(model, m, &mut moment_arms_m);
+            for (moment, arm) in muscle_moments_n_m.iter_mut().zip(&moment_arms_m) {
+                *moment += arm * sample.contraction.tendon_force_n;
+            }
+            MuscleOutput {
+                excitation: sample.excitation,
+                activation: sample.activation,
+                path: sample.path,
+                contraction: sample.contraction,
+                moment_arms_m,
+                metabolic_rate: model.muscles[m].metabolics.rate(
+                    sample.excitation,
+                    sample.activation,
+                    &sample.contraction,
+                ),
+            }
+        })
+        .collect()
 }
 
 /// Kinematics of one body.

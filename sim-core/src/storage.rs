@@ -73,6 +73,14 @@ pub enum TableError {
     },
 }
 
+/// The fields of a line split at `separator` (trimmed), or at whitespace when `None`.
+fn split_fields(line: &str, separator: Option<char>) -> Vec<String> {
+    match separator {
+        Some(c) => line.split(c).map(|s| s.trim().to_string()).collect(),
+        None => line.split_whitespace().map(str::to_string).collect(),
+    }
+}
+
 /// A table of numbers with named columns; column 0 is time in seconds.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Table {
@@ -116,101 +124,19 @@ impl Table {
     /// Parses table text; `origin` names it in messages.
     pub fn parse(text: &str, origin: &str) -> Result<Self, TableError> {
         let lines: Vec<&str> = text.lines().collect();
-        let header_end = lines
-            .iter()
-            .position(|l| l.trim().eq_ignore_ascii_case("endheader"));
         let mut table = Self::new("", Vec::new());
         table.origin = origin.to_string();
-        let (labels_line, separator): (usize, Option<char>) = match header_end {
-            Some(end) => {
-                table.name = lines
-                    .first()
-                    .map(|l| l.trim().to_string())
-                    .filter(|l| !l.contains('='))
-                    .unwrap_or_default();
-                for line in &lines[..end] {
-                    if let Some((key, value)) = line.split_once('=')
-                        && key.trim().eq_ignore_ascii_case("inDegrees")
-                    {
-                        table.in_degrees = value.trim().eq_ignore_ascii_case("yes");
-                    }
-                }
-                let labels = (end + 1..lines.len())
-                    .find(|&i| !lines[i].trim().is_empty())
-                    .ok_or_else(|| TableError::Header {
-                        path: origin.to_string(),
-                        reason: "no column labels after 'endheader'".into(),
-                    })?;
-                (labels, None)
-            }
-            None => {
-                let first = lines
-                    .iter()
-                    .position(|l| !l.trim().is_empty())
-                    .ok_or_else(|| TableError::Empty {
-                        path: origin.to_string(),
-                    })?;
-                (first, lines[first].contains(',').then_some(','))
-            }
-        };
-        let split = |line: &'_ str| -> Vec<String> {
-            match separator {
-                Some(c) => line.split(c).map(|s| s.trim().to_string()).collect(),
-                None => line.split_whitespace().map(str::to_string).collect(),
-            }
-        };
-        table.labels = split(lines[labels_line]);
+        let (labels_line, separator) = table.read_header(&lines)?;
+        table.labels = split_fields(lines[labels_line], separator);
         while table.labels.last().is_some_and(|l| l.is_empty()) {
             table.labels.pop();
         }
-        let time = table
-            .labels
-            .first()
-            .map(|l| l.to_ascii_lowercase())
-            .unwrap_or_default();
-        if time != "time" && time != "time_s" {
-            return Err(TableError::Header {
-                path: origin.to_string(),
-                reason: format!(
-                    "the first column must be 'time' (seconds), found '{}'",
-                    table.labels.first().map(String::as_str).unwrap_or("")
-                ),
-            });
-        }
+        table.check_time_label()?;
         for (i, line) in lines.iter().enumerate().skip(labels_line + 1) {
             if line.trim().is_empty() {
                 continue;
             }
-            let mut fields = split(line);
-            while fields.len() > table.labels.len() && fields.last().is_some_and(|f| f.is_empty()) {
-                fields.pop();
-            }
-            if fields.len() != table.labels.len() {
-                return Err(TableError::RowLength {
-                    path: origin.to_string(),
-                    line: i + 1,
-                    expected: table.labels.len(),
-                    found: fields.len(),
-                });
-            }
-            let mut row = Vec::with_capacity(fields.len());
-            for (field, label) in fields.iter().zip(&table.labels) {
-                let value: f64 = field.parse().map_err(|_| TableError::NotANumber {
-                    path: origin.to_string(),
-                    line: i + 1,
-                    column: label.clone(),
-                    value: field.clone(),
-                })?;
-                if !value.is_finite() {
-                    return Err(TableError::NotFinite {
-                        path: origin.to_string(),
-                        line: i + 1,
-                        column: label.clone(),
-                        value,
-                    });
-                }
-                row.push(value);
-            }
+            let row = table.parse_row(line, i + 1, separator)?;
             table.rows.push(row);
             table.lines.push(i + 1);
         }
@@ -220,6 +146,103 @@ impl Table {
             });
         }
         Ok(table)
+    }
+
+    /// Reads the OpenSim header (name, `inDegrees`) up to `endheader`, if there is one; returns
+    /// the index of the line of column labels and the field separator (`None`: whitespace; a
+    /// CSV file without header: a comma).
+    fn read_header(&mut self, lines: &[&str]) -> Result<(usize, Option<char>), TableError> {
+        let header_end = lines
+            .iter()
+            .position(|l| l.trim().eq_ignore_ascii_case("endheader"));
+        let Some(end) = header_end else {
+            let first = lines
+                .iter()
+                .position(|l| !l.trim().is_empty())
+                .ok_or_else(|| TableError::Empty {
+                    path: self.origin.clone(),
+                })?;
+            return Ok((first, lines[first].contains(',').then_some(',')));
+        };
+        self.name = lines
+            .first()
+            .map(|l| l.trim().to_string())
+            .filter(|l| !l.contains('='))
+            .unwrap_or_default();
+        for line in &lines[..end] {
+            if let Some((key, value)) = line.split_once('=')
+                && key.trim().eq_ignore_ascii_case("inDegrees")
+            {
+                self.in_degrees = value.trim().eq_ignore_ascii_case("yes");
+            }
+        }
+        let labels = (end + 1..lines.len())
+            .find(|&i| !lines[i].trim().is_empty())
+            .ok_or_else(|| TableError::Header {
+                path: self.origin.clone(),
+                reason: "no column labels after 'endheader'".into(),
+            })?;
+        Ok((labels, None))
+    }
+
+    /// The first column must be time in seconds (`time` or `time_s`, any case).
+    fn check_time_label(&self) -> Result<(), TableError> {
+        let time = self
+            .labels
+            .first()
+            .map(|l| l.to_ascii_lowercase())
+            .unwrap_or_default();
+        if time != "time" && time != "time_s" {
+            return Err(TableError::Header {
+                path: self.origin.clone(),
+                reason: format!(
+                    "the first column must be 'time' (seconds), found '{}'",
+                    self.labels.first().map(String::as_str).unwrap_or("")
+                ),
+            });
+        }
+        Ok(())
+    }
+
+    /// One data row at 1-based file line `line_number`: one finite number per label (empty
+    /// trailing fields beyond them are dropped).
+    fn parse_row(
+        &self,
+        line: &str,
+        line_number: usize,
+        separator: Option<char>,
+    ) -> Result<Vec<f64>, TableError> {
+        let mut fields = split_fields(line, separator);
+        while fields.len() > self.labels.len() && fields.last().is_some_and(|f| f.is_empty()) {
+            fields.pop();
+        }
+        if fields.len() != self.labels.len() {
+            return Err(TableError::RowLength {
+                path: self.origin.clone(),
+                line: line_number,
+                expected: self.labels.len(),
+                found: fields.len(),
+            });
+        }
+        let mut row = Vec::with_capacity(fields.len());
+        for (field, label) in fields.iter().zip(&self.labels) {
+            let value: f64 = field.parse().map_err(|_| TableError::NotANumber {
+                path: self.origin.clone(),
+                line: line_number,
+                column: label.clone(),
+                value: field.clone(),
+            })?;
+            if !value.is_finite() {
+                return Err(TableError::NotFinite {
+                    path: self.origin.clone(),
+                    line: line_number,
+                    column: label.clone(),
+                    value,
+                });
+            }
+            row.push(value);
+        }
+        Ok(row)
     }
 
     /// Index of the column labelled `label`.

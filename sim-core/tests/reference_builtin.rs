@@ -528,14 +528,57 @@ fn feet_at(model: &Model, motion: &BuiltinMotion, t: f64) -> (f64, Vec<f64>) {
 #[test]
 fn feet_meet_the_ground() {
     let model = Model::load_default().unwrap();
-    // Walking and running: the pelvis height follows the literature's shape, its mean is the
-    // model's (the lowest foot point on the ground on average over the stride); how far the
-    // feet are off the ground (below it: into it; above it: both feet in the air, which
-    // running does in its flight phases) is reported and bounded.
+    gait_feet_stay_near_the_ground(&model);
+    report_swing_clearance(&model);
+    // Repeated jumps: on the ground during the contact, above it in flight.
+    let jumps = builtin_motion("repeated_jumps").unwrap();
+    let b = REPEATED_JUMPS_BOUNCE;
+    let (contact, slide, flight) = jump_feet(
+        &model,
+        jumps,
+        b.contact_s,
+        (b.contact_s + 0.02, b.flight_s - 0.04),
+        100,
+    );
+    println!(
+        "repeated jumps: feet within {:.1} cm of the ground in contact (toes slide ≤ {:.1} cm), \
+         ≥ {:.1} cm above it in flight",
+        contact * 100.0,
+        slide * 100.0,
+        flight * 100.0
+    );
+    assert!(contact < 0.02 && slide < 0.02 && flight > 0.0);
+    // High jump: the same on the ground (0 to take-off) and in flight.
+    let jump = builtin_motion("high_jump").unwrap();
+    let (contact, slide, flight) = jump_feet(
+        &model,
+        jump,
+        HIGH_JUMP_TAKE_OFF_S,
+        (
+            HIGH_JUMP_TAKE_OFF_S + 0.02,
+            jump.duration_s() - HIGH_JUMP_TAKE_OFF_S - 0.02,
+        ),
+        200,
+    );
+    println!(
+        "high jump: feet within {:.1} cm of the ground before take-off (toes slide ≤ {:.1} cm), \
+         ≥ {:.1} cm above it in flight",
+        contact * 100.0,
+        slide * 100.0,
+        flight * 100.0
+    );
+    assert!(contact < 0.03 && slide < 0.03 && flight > 0.0);
+}
+
+/// Walking and running: the pelvis height follows the literature's shape, its mean is the
+/// model's (the lowest foot point on the ground on average over the stride); how far the feet
+/// are off the ground (below it: into it; above it: both feet in the air, which running does in
+/// its flight phases) is reported and bounded.
+fn gait_feet_stay_near_the_ground(model: &Model) {
     for (name, below, above) in [("walk", -0.035, 0.035), ("run", -0.05, 0.08)] {
         let m = builtin_motion(name).unwrap();
         let lowest: Vec<f64> = (0..N)
-            .map(|i| feet_at(&model, m, m.period_s * i as f64 / N as f64).0)
+            .map(|i| feet_at(model, m, m.period_s * i as f64 / N as f64).0)
             .collect();
         let mean = lowest.iter().sum::<f64>() / N as f64;
         let (low, high) = (
@@ -551,11 +594,14 @@ fn feet_meet_the_ground() {
         assert!(mean.abs() < 0.005, "{name}: {mean}");
         assert!(low > below && high < above, "{name}: {low}..{high}");
     }
-    // Walking: the right foot's clearance in swing over the left (stance) foot's level
-    // (Winter 1992, Foot trajectory in human gait, gives a minimum toe clearance of 1.3 cm);
-    // reported only.
+}
+
+/// Walking: the right foot's clearance in swing over the left (stance) foot's level (Winter
+/// 1992, Foot trajectory in human gait, gives a minimum toe clearance of 1.3 cm); reported
+/// only.
+fn report_swing_clearance(model: &Model) {
     let walk = builtin_motion("walk").unwrap();
-    let spheres = spheres(&model);
+    let spheres = spheres(model);
     let (mut clearance, mut at) = (f64::INFINITY, 0.0);
     for i in 0..=100 {
         let phase = 0.70 + 0.22 * i as f64 / 100.0;
@@ -563,11 +609,11 @@ fn feet_meet_the_ground() {
         for c in COORDINATES {
             q[model.state_index(c).unwrap()] = walk.value(c, phase * walk.period_s).unwrap();
         }
-        let mut kinematics = Kinematics::new(&model);
-        kinematics.update(&model, &q, &vec![0.0; q.len()]);
+        let mut kinematics = Kinematics::new(model);
+        kinematics.update(model, &q, &vec![0.0; q.len()]);
         let low: Vec<f64> = spheres
             .iter()
-            .map(|(b, c, r)| kinematics.body_point(&model, *b, *c).position.y - r)
+            .map(|(b, c, r)| kinematics.body_point(model, *b, *c).position.y - r)
             .collect();
         let c = low[0].min(low[1]) - low[2].min(low[3]);
         if c < clearance {
@@ -580,51 +626,31 @@ fn feet_meet_the_ground() {
         clearance * 100.0,
         at * 100.0
     );
-    // Repeated jumps: on the ground during the contact, above it in flight.
-    let jumps = builtin_motion("repeated_jumps").unwrap();
-    let b = REPEATED_JUMPS_BOUNCE;
-    let (mut contact, mut flight) = (0.0f64, f64::INFINITY);
-    let toe0 = feet_at(&model, jumps, 0.0).1;
-    let mut slide = 0.0f64;
-    for i in 0..=100 {
-        let t = b.contact_s * i as f64 / 100.0;
-        let (lowest, x) = feet_at(&model, jumps, t);
+}
+
+/// A jump's feet, sampled at `steps + 1` times of the contact (0 to `contact_end_s`) and of the
+/// flight (`flight.0` s on, over `flight.1` s): the largest distance of the lowest foot point
+/// from the ground in contact (m), the largest slide of the right toe sphere from where it
+/// touched down (m) and the lowest foot point in flight (m).
+fn jump_feet(
+    model: &Model,
+    motion: &BuiltinMotion,
+    contact_end_s: f64,
+    flight: (f64, f64),
+    steps: usize,
+) -> (f64, f64, f64) {
+    let (mut contact, mut lowest_in_flight, mut slide) = (0.0f64, f64::INFINITY, 0.0f64);
+    let toe0 = feet_at(model, motion, 0.0).1;
+    for i in 0..=steps {
+        let t = contact_end_s * i as f64 / steps as f64;
+        let (lowest, x) = feet_at(model, motion, t);
         contact = contact.max(lowest.abs());
         // Toe spheres (1: right, 3: left) stay where they touched down.
         slide = slide.max((x[1] - toe0[1]).abs());
-        let t = b.contact_s + 0.02 + (b.flight_s - 0.04) * i as f64 / 100.0;
-        flight = flight.min(feet_at(&model, jumps, t).0);
+        let t = flight.0 + flight.1 * i as f64 / steps as f64;
+        lowest_in_flight = lowest_in_flight.min(feet_at(model, motion, t).0);
     }
-    println!(
-        "repeated jumps: feet within {:.1} cm of the ground in contact (toes slide ≤ {:.1} cm), \
-         ≥ {:.1} cm above it in flight",
-        contact * 100.0,
-        slide * 100.0,
-        flight * 100.0
-    );
-    assert!(contact < 0.02 && slide < 0.02 && flight > 0.0);
-    // High jump: the same on the ground (0 to take-off) and in flight.
-    let jump = builtin_motion("high_jump").unwrap();
-    let (mut contact, mut flight, mut slide) = (0.0f64, f64::INFINITY, 0.0f64);
-    let toe0 = feet_at(&model, jump, 0.0).1;
-    for i in 0..=200 {
-        let t = HIGH_JUMP_TAKE_OFF_S * i as f64 / 200.0;
-        let (lowest, x) = feet_at(&model, jump, t);
-        contact = contact.max(lowest.abs());
-        slide = slide.max((x[1] - toe0[1]).abs());
-        let t = HIGH_JUMP_TAKE_OFF_S
-            + 0.02
-            + (jump.duration_s() - HIGH_JUMP_TAKE_OFF_S - 0.02) * i as f64 / 200.0;
-        flight = flight.min(feet_at(&model, jump, t).0);
-    }
-    println!(
-        "high jump: feet within {:.1} cm of the ground before take-off (toes slide ≤ {:.1} cm), \
-         ≥ {:.1} cm above it in flight",
-        contact * 100.0,
-        slide * 100.0,
-        flight * 100.0
-    );
-    assert!(contact < 0.03 && slide < 0.03 && flight > 0.0);
+    (contact, slide, lowest_in_flight)
 }
 
 /// The stance foot's slide (m/s, RMS horizontal speed of its heel sphere, then of its toe

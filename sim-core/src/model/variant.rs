@@ -158,6 +158,17 @@ impl Variant {
             scale(&mut description, mass_scale, height_scale)
                 .map_err(|reason| invalid("height_scale", reason))?;
         }
+        self.lock_coordinates(&mut description, &invalid)?;
+        self.select_actuators(&mut description);
+        Ok(description)
+    }
+
+    /// Locks the coordinates of `locked_coordinates` at their values (rad or m), at rest.
+    fn lock_coordinates(
+        &self,
+        description: &mut ModelDescription,
+        invalid: &impl Fn(&str, String) -> ModelError,
+    ) -> Result<(), ModelError> {
         for (name, &value) in &self.locked_coordinates {
             let coordinate = description
                 .joints
@@ -180,10 +191,16 @@ impl Variant {
             coordinate.default_value = value;
             coordinate.default_speed = 0.0;
         }
+        Ok(())
+    }
+
+    /// Sets the actuation and its PD actuators: the study's when a torque actuation has none,
+    /// without residual actuators if asked, and none on a locked coordinate.
+    fn select_actuators(&self, description: &mut ModelDescription) {
         if let Some(actuation) = self.actuation {
             description.default_actuation = actuation;
             if actuation == Actuation::Torque && description.pd_actuators.is_empty() {
-                description.pd_actuators = study_pd_actuators(&description);
+                description.pd_actuators = study_pd_actuators(description);
             }
         }
         if self.residual_actuators == Some(false) {
@@ -199,7 +216,6 @@ impl Variant {
         description
             .pd_actuators
             .retain(|a| !locked.contains(a.coordinate.as_str()));
-        Ok(description)
     }
 
     /// Appends the added springs and limit forces after checking that each names an existing
@@ -209,47 +225,13 @@ impl Variant {
         description: &mut ModelDescription,
         invalid: &impl Fn(&str, String) -> ModelError,
     ) -> Result<(), ModelError> {
-        let coordinates: Vec<String> = description
-            .joints
-            .iter()
-            .flat_map(|j| &j.coordinates)
-            .map(|c| c.name.clone())
-            .collect();
-        let mut force_names: BTreeSet<String> = description
-            .coordinate_limit_forces
-            .iter()
-            .map(|f| f.name.clone())
-            .chain(
-                description
-                    .spring_generalized_forces
-                    .iter()
-                    .map(|f| f.name.clone()),
-            )
-            .collect();
-        let mut check_target = |key: &str, name: &str, coordinate: &str| {
-            let context = format!("{key} '{name}'");
-            if !force_names.insert(name.to_string()) {
-                return Err(invalid(
-                    &context,
-                    format!("a passive force named '{name}' is already in the model"),
-                ));
-            }
-            if !coordinates.iter().any(|c| c == coordinate) {
-                return Err(invalid(
-                    &context,
-                    format!(
-                        "coordinate '{coordinate}' is not in the model (expected one of: {})",
-                        coordinates.join(", ")
-                    ),
-                ));
-            }
-            Ok(context)
-        };
+        let mut targets = PassiveForceTargets::of(description);
         for spring in &self.add_spring_generalized_forces {
-            let context = check_target(
+            let context = targets.check(
                 "add_spring_generalized_forces",
                 &spring.name,
                 &spring.coordinate,
+                invalid,
             )?;
             if ![spring.stiffness, spring.rest_length, spring.viscosity]
                 .iter()
@@ -263,10 +245,11 @@ impl Variant {
             description.spring_generalized_forces.push(spring.clone());
         }
         for limit in &self.add_coordinate_limit_forces {
-            let context = check_target(
+            let context = targets.check(
                 "add_coordinate_limit_forces",
                 &limit.name,
                 &limit.coordinate,
+                invalid,
             )?;
             let non_negative = [
                 limit.upper_stiffness,
@@ -290,6 +273,68 @@ impl Variant {
             description.coordinate_limit_forces.push(limit.clone());
         }
         Ok(())
+    }
+}
+
+/// What an added passive force may act on and be called: the model's coordinates and the
+/// names its passive forces already use.
+struct PassiveForceTargets {
+    coordinates: Vec<String>,
+    force_names: BTreeSet<String>,
+}
+
+impl PassiveForceTargets {
+    /// The coordinates and passive-force names of `description`.
+    fn of(description: &ModelDescription) -> Self {
+        let coordinates: Vec<String> = description
+            .joints
+            .iter()
+            .flat_map(|j| &j.coordinates)
+            .map(|c| c.name.clone())
+            .collect();
+        let force_names: BTreeSet<String> = description
+            .coordinate_limit_forces
+            .iter()
+            .map(|f| f.name.clone())
+            .chain(
+                description
+                    .spring_generalized_forces
+                    .iter()
+                    .map(|f| f.name.clone()),
+            )
+            .collect();
+        Self {
+            coordinates,
+            force_names,
+        }
+    }
+
+    /// Takes the name `name` for a force listed under `key` on `coordinate`; refuses a name
+    /// already used and an unknown coordinate. Returns the force's context for messages.
+    fn check(
+        &mut self,
+        key: &str,
+        name: &str,
+        coordinate: &str,
+        invalid: &impl Fn(&str, String) -> ModelError,
+    ) -> Result<String, ModelError> {
+        let context = format!("{key} '{name}'");
+        if !self.force_names.insert(name.to_string()) {
+            return Err(invalid(
+                &context,
+                format!("a passive force named '{name}' is already in the model"),
+            ));
+        }
+        if !self.coordinates.iter().any(|c| c == coordinate) {
+            return Err(invalid(
+                &context,
+                format!(
+                    "coordinate '{coordinate}' is not in the model (expected one of: {})",
+                    self.coordinates.join(", ")
+                ),
+            ));
+        }
+        Ok(context)
     }
 }
 

@@ -237,28 +237,8 @@ impl MillardMuscle {
         let (f_l, f_l_slope) = self.curves.active_force_length.value_and_slope(norm_length);
         let (f_pe, f_pe_slope) = self.curves.fiber_force_length.value_and_slope(norm_length);
         let velocity_scale = self.normalized_velocity_scale();
-        let (velocity, tendon_norm_force, tendon_norm_stiffness) = if self.rigid_tendon {
-            let v = if tendon_length < l_s - SIGNIFICANT_REAL {
-                0.0
-            } else {
-                path.lengthening_speed_m_per_s * cos_alpha / velocity_scale
-            };
-            (self.force_velocity_at(v), 0.0, 0.0)
-        } else {
-            let (f_t, f_t_slope) = self
-                .curves
-                .tendon_force_length
-                .value_and_slope(tendon_length / l_s);
-            (
-                self.equilibrium_velocity(
-                    a * f_l,
-                    f_t / cos_alpha.max(SIGNIFICANT_REAL) - f_pe,
-                    guess,
-                ),
-                f_t,
-                f_t_slope,
-            )
-        };
+        let (velocity, tendon_norm_force, tendon_norm_stiffness) =
+            self.fiber_velocity(a * f_l, f_pe, tendon_length, cos_alpha, path, guess);
         let mut norm_velocity = velocity.normalized;
         let clamped = fiber_length <= self.minimum_fiber_length_m && norm_velocity <= 0.0;
         let mut out = Contraction {
@@ -314,6 +294,45 @@ impl MillardMuscle {
             f_max * tendon_norm_force
         };
         (out, slopes)
+    }
+
+    /// The fibre velocity, with the tendon's normalized force and stiffness (0 with a rigid
+    /// tendon): a rigid tendon's fibre follows the path (at rest while the tendon is slack);
+    /// an elastic tendon's fibre moves at the velocity that balances fibre and tendon force
+    /// along the tendon, given the activated force–length multiplier a·f_L, the passive
+    /// multiplier f_PE, the tendon length (m) and cos α.
+    fn fiber_velocity(
+        &self,
+        activated_force_length: f64,
+        f_pe: f64,
+        tendon_length: f64,
+        cos_alpha: f64,
+        path: PathMotion,
+        guess: f64,
+    ) -> (FiberVelocity, f64, f64) {
+        let l_s = self.parameters.tendon_slack_length_m;
+        if self.rigid_tendon {
+            let v = if tendon_length < l_s - SIGNIFICANT_REAL {
+                0.0
+            } else {
+                path.lengthening_speed_m_per_s * cos_alpha / self.normalized_velocity_scale()
+            };
+            (self.force_velocity_at(v), 0.0, 0.0)
+        } else {
+            let (f_t, f_t_slope) = self
+                .curves
+                .tendon_force_length
+                .value_and_slope(tendon_length / l_s);
+            (
+                self.equilibrium_velocity(
+                    activated_force_length,
+                    f_t / cos_alpha.max(SIGNIFICANT_REAL) - f_pe,
+                    guess,
+                ),
+                f_t,
+                f_t_slope,
+            )
+        }
     }
 
     fn force_velocity_at(&self, normalized: f64) -> FiberVelocity {
@@ -527,12 +546,23 @@ fn curve_parameters(properties: &BTreeMap<String, f64>) -> MillardCurveParameter
             *field = value;
         }
     }
+    p.fiber_force_length = fiber_force_length_parameters(properties);
+    p.tendon_force_length = tendon_force_length_parameters(properties);
+    p
+}
+
+/// The passive fibre force–length curve's parameters: derived from the strains the file gives
+/// (OpenSim's defaults otherwise), then overridden by its other properties.
+fn fiber_force_length_parameters(properties: &BTreeMap<String, f64>) -> FiberForceLengthParameters {
+    let get = |property: &str| {
+        properties
+            .get(&format!("FiberForceLengthCurve.{property}"))
+            .copied()
+    };
     let fpe_default = FiberForceLengthParameters::default();
     let mut fpe = FiberForceLengthParameters::from_strains(
-        get("FiberForceLengthCurve", "strain_at_zero_force")
-            .unwrap_or(fpe_default.strain_at_zero_force),
-        get("FiberForceLengthCurve", "strain_at_one_norm_force")
-            .unwrap_or(fpe_default.strain_at_one_norm_force),
+        get("strain_at_zero_force").unwrap_or(fpe_default.strain_at_zero_force),
+        get("strain_at_one_norm_force").unwrap_or(fpe_default.strain_at_one_norm_force),
     );
     for (property, field) in [
         ("stiffness_at_low_force", &mut fpe.stiffness_at_low_force),
@@ -542,15 +572,26 @@ fn curve_parameters(properties: &BTreeMap<String, f64>) -> MillardCurveParameter
         ),
         ("curviness", &mut fpe.curviness),
     ] {
-        if let Some(value) = get("FiberForceLengthCurve", property) {
+        if let Some(value) = get(property) {
             *field = value;
         }
     }
-    p.fiber_force_length = fpe;
+    fpe
+}
+
+/// The tendon force–length curve's parameters: derived from the strain at one normalized force
+/// the file gives (OpenSim's default otherwise), then overridden by its other properties.
+fn tendon_force_length_parameters(
+    properties: &BTreeMap<String, f64>,
+) -> TendonForceLengthParameters {
+    let get = |property: &str| {
+        properties
+            .get(&format!("TendonForceLengthCurve.{property}"))
+            .copied()
+    };
     let tendon_default = TendonForceLengthParameters::default();
     let mut tendon = TendonForceLengthParameters::from_strain(
-        get("TendonForceLengthCurve", "strain_at_one_norm_force")
-            .unwrap_or(tendon_default.strain_at_one_norm_force),
+        get("strain_at_one_norm_force").unwrap_or(tendon_default.strain_at_one_norm_force),
     );
     for (property, field) in [
         (
@@ -560,10 +601,9 @@ fn curve_parameters(properties: &BTreeMap<String, f64>) -> MillardCurveParameter
         ("norm_force_at_toe_end", &mut tendon.norm_force_at_toe_end),
         ("curviness", &mut tendon.curviness),
     ] {
-        if let Some(value) = get("TendonForceLengthCurve", property) {
+        if let Some(value) = get(property) {
             *field = value;
         }
     }
-    p.tendon_force_length = tendon;
-    p
+    tendon
 }

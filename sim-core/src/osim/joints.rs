@@ -57,6 +57,16 @@ struct AxisSum {
     function: Option<(String, RawFunction)>,
 }
 
+/// A CustomJoint's transform axes summed by the planar axis they lie along: rotation about z
+/// (rad), translations along x, y (m) and the constant z offset (m).
+#[derive(Default)]
+struct PlanarAxes {
+    rotation: AxisSum,
+    x: AxisSum,
+    y: AxisSum,
+    z: AxisSum,
+}
+
 impl Reader<'_> {
     pub(super) fn bodies_and_joints(
         &self,
@@ -182,19 +192,52 @@ impl Reader<'_> {
         })
     }
 
+    /// A joint of any supported OpenSim type as a planar joint description; CustomJoint
+    /// splines are added to `splines`.
     fn convert_joint(
         &self,
         raw: RawJoint<'_>,
         splines: &mut std::collections::BTreeMap<String, SplineData>,
     ) -> Result<JointDescription, ModelError> {
         let element = raw.element;
-        let kind = element.name.as_str();
-        let name = element.object_name().to_string();
         let coordinate_names: Vec<String> = raw
             .coordinates
             .iter()
             .map(|c| c.object_name().to_string())
             .collect();
+        let mut joint = JointDescription {
+            name: element.object_name().to_string(),
+            parent: raw.parent,
+            child: raw.child,
+            location_in_parent_m: raw.location_in_parent,
+            orientation_in_parent_rad: raw.orientation_in_parent,
+            location_in_child_m: raw.location_in_child,
+            orientation_in_child_rad: raw.orientation_in_child,
+            coordinates: Vec::new(),
+            rotation: None,
+            translation_x: None,
+            translation_y: None,
+            translation_z_m: 0.0,
+        };
+        let rotational = self.joint_axes(element, &coordinate_names, &mut joint, splines)?;
+        for coordinate in &raw.coordinates {
+            joint
+                .coordinates
+                .push(self.coordinate(coordinate, rotational.contains(&coordinate.object_name()))?);
+        }
+        Ok(joint)
+    }
+
+    /// Sets the rotation and translation axes of `joint` by its OpenSim type (`element`'s name)
+    /// from its coordinates `coordinate_names`; returns the coordinates that rotate.
+    fn joint_axes<'c>(
+        &self,
+        element: &Element,
+        coordinate_names: &'c [String],
+        joint: &mut JointDescription,
+        splines: &mut std::collections::BTreeMap<String, SplineData>,
+    ) -> Result<Vec<&'c str>, ModelError> {
+        let kind = element.name.as_str();
         let expect_coordinates = |n: usize| -> Result<(), ModelError> {
             if coordinate_names.len() != n {
                 return Err(self.bad(
@@ -213,20 +256,6 @@ impl Reader<'_> {
                 coordinate: Some(c.to_string()),
                 ..AxisFunction::default()
             })
-        };
-        let mut joint = JointDescription {
-            name: name.clone(),
-            parent: raw.parent,
-            child: raw.child,
-            location_in_parent_m: raw.location_in_parent,
-            orientation_in_parent_rad: raw.orientation_in_parent,
-            location_in_child_m: raw.location_in_child,
-            orientation_in_child_rad: raw.orientation_in_child,
-            coordinates: Vec::new(),
-            rotation: None,
-            translation_x: None,
-            translation_y: None,
-            translation_z_m: 0.0,
         };
         let mut rotational: Vec<&str> = Vec::new();
         match kind {
@@ -251,13 +280,8 @@ impl Reader<'_> {
                 let transform = element
                     .child("SpatialTransform")
                     .ok_or_else(|| self.bad(element, "SpatialTransform", "is missing"))?;
-                rotational = self.spatial_transform(
-                    element,
-                    transform,
-                    &coordinate_names,
-                    &mut joint,
-                    splines,
-                )?;
+                rotational =
+                    self.spatial_transform(element, transform, coordinate_names, joint, splines)?;
             }
             spatial if SPATIAL_JOINTS.contains(&spatial) => {
                 return Err(self.unsupported(element, format!("a {spatial} rotates about more than one axis, which a planar model cannot; supported: WeldJoint, PinJoint, SliderJoint, PlanarJoint, CustomJoint")));
@@ -266,12 +290,7 @@ impl Reader<'_> {
                 return Err(self.unsupported(element, format!("unknown joint type {other}; supported: WeldJoint, PinJoint, SliderJoint, PlanarJoint, CustomJoint")));
             }
         }
-        for coordinate in &raw.coordinates {
-            joint
-                .coordinates
-                .push(self.coordinate(coordinate, rotational.contains(&coordinate.object_name()))?);
-        }
-        Ok(joint)
+        Ok(rotational)
     }
 
     fn coordinate(
@@ -313,112 +332,138 @@ impl Reader<'_> {
         joint: &mut JointDescription,
         splines: &mut std::collections::BTreeMap<String, SplineData>,
     ) -> Result<Vec<&'c str>, ModelError> {
-        let (mut rotation, mut x, mut y, mut z) = (
-            AxisSum::default(),
-            AxisSum::default(),
-            AxisSum::default(),
-            AxisSum::default(),
-        );
+        let mut axes = PlanarAxes::default();
         let mut rotational = Vec::new();
         for axis in transform
             .children
             .iter()
             .filter(|c| c.name == "TransformAxis")
         {
-            let axis_name = axis.object_name();
-            let names: Vec<&str> = axis
-                .child_text("coordinates")
-                .unwrap_or("")
-                .split_whitespace()
-                .collect();
-            if names.len() > 1 {
-                return Err(self.unsupported(
-                    joint_element,
-                    format!(
-                        "{axis_name} depends on {} coordinates; one is supported",
-                        names.len()
-                    ),
-                ));
-            }
-            let coordinate = names.first().copied();
-            if let Some(c) = coordinate
-                && !coordinates.iter().any(|own| own == c)
-            {
-                return Err(self.bad(
-                    joint_element,
-                    "SpatialTransform",
-                    format!("{axis_name} uses coordinate '{c}', which the joint does not own"),
-                ));
-            }
+            let coordinate = self.axis_coordinate(joint_element, axis, coordinates)?;
             let function = self.axis_function(joint_element, axis, coordinate.is_some())?;
-            let [ax, ay, az] = self.vec3_or(axis, "axis", [0.0; 3])?;
-            let norm = (ax * ax + ay * ay + az * az).sqrt();
-            let is_zero = matches!(function, RawFunction::Constant(v) if v == 0.0);
-            if is_zero {
-                continue;
-            }
-            if norm == 0.0 {
-                return Err(self.bad(axis, "axis", "must not be the zero vector"));
-            }
-            let (ux, uy, uz) = (ax / norm, ay / norm, az / norm);
-            let along = |c: f64| (c.abs() - 1.0).abs() <= PLANAR_TOLERANCE;
-            let constant = matches!(function, RawFunction::Constant(_));
-            if axis_name.starts_with("rotation") {
-                if !along(uz) {
-                    return Err(self.non_planar(joint_element, format!("{axis_name} turns about ({ax} {ay} {az}){}; only rotations about z are planar", coordinate.map(|c| format!(" with coordinate '{c}'")).unwrap_or_default())));
-                }
-                self.add_to_axis(
-                    joint_element,
-                    axis_name,
-                    &mut rotation,
-                    coordinate,
-                    function.scaled(uz.signum()),
-                )?;
-                if let Some(c) = coordinate
-                    && let Some(own) = coordinates.iter().find(|own| own.as_str() == c)
-                {
-                    rotational.push(own.as_str());
-                }
-            } else if along(ux) {
-                self.add_to_axis(
-                    joint_element,
-                    axis_name,
-                    &mut x,
-                    coordinate,
-                    function.scaled(ux.signum()),
-                )?;
-            } else if along(uy) {
-                self.add_to_axis(
-                    joint_element,
-                    axis_name,
-                    &mut y,
-                    coordinate,
-                    function.scaled(uy.signum()),
-                )?;
-            } else if along(uz) {
-                if !constant {
-                    return Err(self.non_planar(
-                        joint_element,
-                        format!("{axis_name} translates along z as a function of a coordinate"),
-                    ));
-                }
-                self.add_to_axis(
-                    joint_element,
-                    axis_name,
-                    &mut z,
-                    None,
-                    function.scaled(uz.signum()),
-                )?;
-            } else {
-                return Err(self.unsupported(joint_element, format!("{axis_name} translates along ({ax} {ay} {az}); only x, y and z axes are supported")));
+            let rotates =
+                self.add_transform_axis(joint_element, axis, coordinate, function, &mut axes)?;
+            if rotates
+                && let Some(c) = coordinate
+                && let Some(own) = coordinates.iter().find(|own| own.as_str() == c)
+            {
+                rotational.push(own.as_str());
             }
         }
         let joint_name = joint.name.clone();
-        joint.rotation = finish_axis(&joint_name, "rotation", rotation, splines);
-        joint.translation_x = finish_axis(&joint_name, "translation_x", x, splines);
-        joint.translation_y = finish_axis(&joint_name, "translation_y", y, splines);
-        joint.translation_z_m = z.constant;
+        joint.rotation = finish_axis(&joint_name, "rotation", axes.rotation, splines);
+        joint.translation_x = finish_axis(&joint_name, "translation_x", axes.x, splines);
+        joint.translation_y = finish_axis(&joint_name, "translation_y", axes.y, splines);
+        joint.translation_z_m = axes.z.constant;
         Ok(rotational)
+    }
+
+    /// The coordinate a TransformAxis depends on (at most one, owned by the joint), if any.
+    fn axis_coordinate<'e>(
+        &self,
+        joint_element: &Element,
+        axis: &'e Element,
+        coordinates: &[String],
+    ) -> Result<Option<&'e str>, ModelError> {
+        let axis_name = axis.object_name();
+        let names: Vec<&str> = axis
+            .child_text("coordinates")
+            .unwrap_or("")
+            .split_whitespace()
+            .collect();
+        if names.len() > 1 {
+            return Err(self.unsupported(
+                joint_element,
+                format!(
+                    "{axis_name} depends on {} coordinates; one is supported",
+                    names.len()
+                ),
+            ));
+        }
+        let coordinate = names.first().copied();
+        if let Some(c) = coordinate
+            && !coordinates.iter().any(|own| own == c)
+        {
+            return Err(self.bad(
+                joint_element,
+                "SpatialTransform",
+                format!("{axis_name} uses coordinate '{c}', which the joint does not own"),
+            ));
+        }
+        Ok(coordinate)
+    }
+
+    /// Adds one TransformAxis to the planar axis it lies along: a rotation about z, or a
+    /// translation along x, y or (constant only) z. Returns whether it is a rotation; an axis
+    /// whose function is the constant 0 adds nothing.
+    fn add_transform_axis(
+        &self,
+        joint_element: &Element,
+        axis: &Element,
+        coordinate: Option<&str>,
+        function: RawFunction,
+        axes: &mut PlanarAxes,
+    ) -> Result<bool, ModelError> {
+        let axis_name = axis.object_name();
+        let [ax, ay, az] = self.vec3_or(axis, "axis", [0.0; 3])?;
+        let norm = (ax * ax + ay * ay + az * az).sqrt();
+        let is_zero = matches!(function, RawFunction::Constant(v) if v == 0.0);
+        if is_zero {
+            return Ok(false);
+        }
+        if norm == 0.0 {
+            return Err(self.bad(axis, "axis", "must not be the zero vector"));
+        }
+        let (ux, uy, uz) = (ax / norm, ay / norm, az / norm);
+        let along = |c: f64| (c.abs() - 1.0).abs() <= PLANAR_TOLERANCE;
+        let constant = matches!(function, RawFunction::Constant(_));
+        if axis_name.starts_with("rotation") {
+            if !along(uz) {
+                return Err(self.non_planar(joint_element, format!("{axis_name} turns about ({ax} {ay} {az}){}; only rotations about z are planar", coordinate.map(|c| format!(" with coordinate '{c}'")).unwrap_or_default())));
+            }
+            self.add_to_axis(
+                joint_element,
+                axis_name,
+                &mut axes.rotation,
+                coordinate,
+                function.scaled(uz.signum()),
+            )?;
+            return Ok(true);
+        }
+        if along(ux) {
+            self.add_to_axis(
+                joint_element,
+                axis_name,
+                &mut axes.x,
+                coordinate,
+                function.scaled(ux.signum()),
+            )?;
+        } else if along(uy) {
+            self.add_to_axis(
+                joint_element,
+                axis_name,
+                &mut axes.y,
+                coordinate,
+                function.scaled(uy.signum()),
+            )?;
+        } else if along(uz) {
+            if !constant {
+                return Err(self.non_planar(
+                    joint_element,
+                    format!("{axis_name} translates along z as a function of a coordinate"),
+                ));
+            }
+            self.add_to_axis(
+                joint_element,
+                axis_name,
+                &mut axes.z,
+                None,
+                function.scaled(uz.signum()),
+            )?;
+        } else {
+            return Err(self.unsupported(joint_element, format!("{axis_name} translates along ({ax} {ay} {az}); only x, y and z axes are supported")));
+        }
+        Ok(false)
     }
 
     fn add_to_axis(

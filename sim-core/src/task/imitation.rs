@@ -86,6 +86,44 @@ pub fn load_reference(
     .map_err(|e| error(e.to_string()))
 }
 
+/// Refuses an episode whose control interval is not a positive number of seconds, whose
+/// horizon is empty, whose initial phase is outside [0, 1) or whose initial activation is
+/// outside [0, 1].
+fn check_episode(config: &ScenarioConfig) -> Result<(), ScenarioError> {
+    let invalid = |key, value: f64, expected| ScenarioError::Invalid {
+        scenario: config.name.clone(),
+        key,
+        value: value.to_string(),
+        expected,
+    };
+    let episode = &config.episode;
+    if !(episode.control_interval_s.is_finite() && episode.control_interval_s > 0.0) {
+        return Err(invalid(
+            "episode.control_interval_s",
+            episode.control_interval_s,
+            "a positive interval in seconds",
+        ));
+    }
+    if episode.horizon_steps == 0 {
+        return Err(invalid("episode.horizon_steps", 0.0, "at least 1"));
+    }
+    if !(0.0..1.0).contains(&episode.initial_phase) {
+        return Err(invalid(
+            "episode.initial_phase",
+            episode.initial_phase,
+            "a phase in [0, 1)",
+        ));
+    }
+    if !(0.0..=1.0).contains(&episode.initial_activation) {
+        return Err(invalid(
+            "episode.initial_activation",
+            episode.initial_activation,
+            "an activation in [0, 1]",
+        ));
+    }
+    Ok(())
+}
+
 impl ImitationEnv {
     /// Builds the environment of `config` (loads the model and prepares the reference).
     pub fn new(config: &ScenarioConfig) -> Result<Self, ScenarioError> {
@@ -101,37 +139,8 @@ impl ImitationEnv {
         model: Arc<Model>,
         reference: Arc<ReferenceMotion>,
     ) -> Result<Self, ScenarioError> {
-        let invalid = |key, value: f64, expected| ScenarioError::Invalid {
-            scenario: config.name.clone(),
-            key,
-            value: value.to_string(),
-            expected,
-        };
+        check_episode(config)?;
         let episode = &config.episode;
-        if !(episode.control_interval_s.is_finite() && episode.control_interval_s > 0.0) {
-            return Err(invalid(
-                "episode.control_interval_s",
-                episode.control_interval_s,
-                "a positive interval in seconds",
-            ));
-        }
-        if episode.horizon_steps == 0 {
-            return Err(invalid("episode.horizon_steps", 0.0, "at least 1"));
-        }
-        if !(0.0..1.0).contains(&episode.initial_phase) {
-            return Err(invalid(
-                "episode.initial_phase",
-                episode.initial_phase,
-                "a phase in [0, 1)",
-            ));
-        }
-        if !(0.0..=1.0).contains(&episode.initial_activation) {
-            return Err(invalid(
-                "episode.initial_activation",
-                episode.initial_activation,
-                "an activation in [0, 1]",
-            ));
-        }
         let layout = ObservationLayout::new(&model, &config.observation, config.model.height_m)
             .map_err(|source| ScenarioError::Observation {
                 scenario: config.name.clone(),

@@ -15,7 +15,7 @@ use crate::analysis::inverse_dynamics::ground_offset;
 use crate::analysis::trajectory::KinematicTrajectory;
 use crate::kinematics::Kinematics;
 use crate::model::{Model, Motion};
-use crate::state_file::coordinate_columns;
+use crate::state_file::{CoordinateColumn, coordinate_columns};
 use crate::storage::Table;
 
 /// Why a reference motion could not be prepared.
@@ -244,106 +244,25 @@ impl ReferenceMotion {
     ) -> Result<Self, ReferenceError> {
         check_interval(options)?;
         let path = table.origin.clone();
-        let rows = table.rows.len();
-        if rows < 3 {
-            return Err(ReferenceError::TooShort { path, rows });
-        }
-        let line = |k: usize| table.lines.get(k).copied().unwrap_or(k + 1);
-        let times_s: Vec<f64> = table.times().collect();
-        for k in 1..rows {
-            // Written so that NaN times fail too.
-            if times_s[k].partial_cmp(&times_s[k - 1]) != Some(std::cmp::Ordering::Greater) {
-                return Err(ReferenceError::TimeNotIncreasing {
-                    path,
-                    line: line(k),
-                    time_s: times_s[k],
-                    previous_s: times_s[k - 1],
-                });
-            }
-        }
+        let times_s = recorded_times(table)?;
         let columns = coordinate_columns(model, table);
-        let mut values = Vec::with_capacity(model.dof());
-        for i in 0..model.dof() {
-            let coordinate = &model.free_coordinate(i).name;
-            let Some(column) = columns.iter().find(|c| c.state_index == i) else {
-                return Err(ReferenceError::MissingCoordinate {
-                    path,
-                    coordinate: coordinate.clone(),
-                });
-            };
-            let mut series = Vec::with_capacity(rows);
-            for (k, row) in table.rows.iter().enumerate() {
-                let value = row[column.column];
-                if !value.is_finite() {
-                    return Err(ReferenceError::NonFinite {
-                        path,
-                        line: line(k),
-                        row: k + 1,
-                        column: table.labels[column.column].clone(),
-                        value,
-                    });
-                }
-                series.push(value * column.to_si);
-            }
-            values.push(series);
-        }
-        let used: Vec<usize> = columns.iter().map(|c| c.column).collect();
-        let ignored_columns = table
-            .labels
-            .iter()
-            .enumerate()
-            .skip(1)
-            .filter(|(c, _)| !used.contains(c))
-            .map(|(_, label)| label.clone())
-            .collect();
+        let values = recorded_values(model, table, &columns)?;
+        let ignored_columns = ignored_columns(table, &columns);
         let mut series = Series { times_s, values };
         if let (Some(v), Some(tx)) = (
             options.treadmill_speed_m_per_s,
             model.coordinate("pelvis_tx").and_then(|c| c.state_index),
         ) {
-            let t0 = series.times_s[0];
-            for (x, t) in series.values[tx].iter_mut().zip(&series.times_s) {
-                *x += v * (t - t0);
-            }
+            series.add_belt_progression(tx, v);
         }
         let detected = detect_period(model, &series);
-        let period = options.period_s.or(detected);
-        let start = options.start_s.unwrap_or(series.times_s[0]);
-        let first = series.times_s[0];
-        let last = *series.times_s.last().unwrap_or(&first);
-        let cyclic = options.cyclic.unwrap_or(period.is_some());
-        let duration = if cyclic {
-            period.unwrap_or(last - start)
-        } else {
-            options.period_s.unwrap_or(last - start)
-        };
-        let end = start + duration;
-        if start < first - 1e-9 || end > last + 1e-9 || duration <= 0.0 {
-            return Err(ReferenceError::CycleOutsideRecording {
-                path,
-                start_s: start,
-                end_s: end,
-                first_s: first,
-                last_s: last,
-            });
-        }
+        let cycle = Cycle::in_recording(&path, &series, options, detected)?;
         let dt = options.control_interval_s;
-        let n = (duration / dt).round().max(3.0) as usize;
+        let n = (cycle.duration_s / dt).round().max(3.0) as usize;
         let grid: Vec<f64> = (0..=n)
-            .map(|k| start + k as f64 * duration / n as f64)
+            .map(|k| cycle.start_s + k as f64 * cycle.duration_s / n as f64)
             .collect();
-        let resampled = Series {
-            values: series
-                .values
-                .iter()
-                .map(|v| {
-                    grid.iter()
-                        .map(|&t| interpolate(&series.times_s, v, t))
-                        .collect()
-                })
-                .collect(),
-            times_s: grid,
-        };
+        let resampled = series.resample(grid);
         let name = std::path::Path::new(&path)
             .file_stem()
             .map(|s| s.to_string_lossy().into_owned())
@@ -352,8 +271,8 @@ impl ReferenceMotion {
             model,
             name,
             resampled,
-            Some(duration),
-            cyclic,
+            Some(cycle.duration_s),
+            cycle.cyclic,
             detected,
             ignored_columns,
             options,
@@ -379,37 +298,12 @@ impl ReferenceMotion {
         let n = series.times_s.len() - 1;
         let dt = duration_s.unwrap_or(series.times_s[n] - series.times_s[0]) / n as f64;
         let tx = model.coordinate("pelvis_tx").and_then(|c| c.state_index);
-        // Cycle: remove the start-to-end drift so the pose closes; pelvis_tx keeps its
-        // progression, and its start-to-end difference is the stride.
-        let mut advance = vec![0.0; dof];
-        if cyclic {
-            for i in 0..dof {
-                let v = &mut series.values[i];
-                let drift = v[n] - v[0];
-                if Some(i) == tx {
-                    advance[i] = drift;
-                    continue;
-                }
-                for (k, value) in v.iter_mut().enumerate() {
-                    *value -= drift * k as f64 / n as f64;
-                }
-            }
-        }
-        // The clip: a whole number of samples of the (repeating) cycle.
-        let samples = match options.clip_s {
-            Some(clip) if cyclic => {
-                if !(clip.is_finite() && clip > 0.0) {
-                    return Err(ReferenceError::InvalidOption {
-                        option: "clip_s",
-                        value: clip,
-                        expected: "a positive duration in seconds",
-                    });
-                }
-                ((clip / dt).round() as usize).max(2)
-            }
-            _ if cyclic => n,
-            _ => n + 1,
+        let mut advance = if cyclic {
+            series.close_cycle(tx)
+        } else {
+            vec![0.0; dof]
         };
+        let samples = clip_samples(options, cyclic, n, dt)?;
         let mut q = vec![0.0; samples * dof];
         for k in 0..samples {
             let (cycles, i) = (k / n, k % n);
@@ -426,13 +320,7 @@ impl ReferenceMotion {
         }
         let ty = model.coordinate("pelvis_ty").and_then(|c| c.state_index);
         if let (true, Some(ty)) = (options.ground_every_sample, ty) {
-            let mut kinematics = Kinematics::new(model);
-            let zero = vec![0.0; dof];
-            for k in 0..samples {
-                let pose = &mut q[k * dof..(k + 1) * dof];
-                kinematics.update(model, pose, &zero);
-                pose[ty] -= lowest_sphere_point(model, &kinematics);
-            }
+            ground_each_sample(model, &mut q, ty);
         }
         let qd = central_differences(&q, dof, samples, dt, cyclic, &advance);
         let mut motion = Self {
@@ -634,6 +522,210 @@ impl ReferenceMotion {
             table.push_row(row);
         }
         table
+    }
+}
+
+/// The number of samples of the clip: a whole number of samples of the (repeating) cycle of
+/// `n` intervals of `dt` s for a cyclic motion (`clip_s` of `options`, default one cycle),
+/// every sample of a one-off one.
+fn clip_samples(
+    options: &ReferenceOptions,
+    cyclic: bool,
+    n: usize,
+    dt: f64,
+) -> Result<usize, ReferenceError> {
+    Ok(match options.clip_s {
+        Some(clip) if cyclic => {
+            if !(clip.is_finite() && clip > 0.0) {
+                return Err(ReferenceError::InvalidOption {
+                    option: "clip_s",
+                    value: clip,
+                    expected: "a positive duration in seconds",
+                });
+            }
+            ((clip / dt).round() as usize).max(2)
+        }
+        _ if cyclic => n,
+        _ => n + 1,
+    })
+}
+
+/// Lowers `pelvis_ty` (state index `ty`) of every pose in `q` (poses of `model.dof()`
+/// values) until its lowest contact sphere touches the ground.
+fn ground_each_sample(model: &Model, q: &mut [f64], ty: usize) {
+    let dof = model.dof();
+    let mut kinematics = Kinematics::new(model);
+    let zero = vec![0.0; dof];
+    for pose in q.chunks_exact_mut(dof) {
+        kinematics.update(model, pose, &zero);
+        pose[ty] -= lowest_sphere_point(model, &kinematics);
+    }
+}
+
+/// The line of `table`'s file that holds row `k` (k + 1 when the table does not say).
+fn table_line(table: &Table, k: usize) -> usize {
+    table.lines.get(k).copied().unwrap_or(k + 1)
+}
+
+/// The recording's times, s: at least 3 rows, strictly increasing (NaN fails too).
+fn recorded_times(table: &Table) -> Result<Vec<f64>, ReferenceError> {
+    let path = table.origin.clone();
+    let rows = table.rows.len();
+    if rows < 3 {
+        return Err(ReferenceError::TooShort { path, rows });
+    }
+    let times_s: Vec<f64> = table.times().collect();
+    for k in 1..rows {
+        // Written so that NaN times fail too.
+        if times_s[k].partial_cmp(&times_s[k - 1]) != Some(std::cmp::Ordering::Greater) {
+            return Err(ReferenceError::TimeNotIncreasing {
+                path,
+                line: table_line(table, k),
+                time_s: times_s[k],
+                previous_s: times_s[k - 1],
+            });
+        }
+    }
+    Ok(times_s)
+}
+
+/// Every free coordinate's recorded values in SI units (m, rad), state order; each must have
+/// a column of finite values.
+fn recorded_values(
+    model: &Model,
+    table: &Table,
+    columns: &[CoordinateColumn],
+) -> Result<Vec<Vec<f64>>, ReferenceError> {
+    let path = &table.origin;
+    let mut values = Vec::with_capacity(model.dof());
+    for i in 0..model.dof() {
+        let coordinate = &model.free_coordinate(i).name;
+        let Some(column) = columns.iter().find(|c| c.state_index == i) else {
+            return Err(ReferenceError::MissingCoordinate {
+                path: path.clone(),
+                coordinate: coordinate.clone(),
+            });
+        };
+        let mut series = Vec::with_capacity(table.rows.len());
+        for (k, row) in table.rows.iter().enumerate() {
+            let value = row[column.column];
+            if !value.is_finite() {
+                return Err(ReferenceError::NonFinite {
+                    path: path.clone(),
+                    line: table_line(table, k),
+                    row: k + 1,
+                    column: table.labels[column.column].clone(),
+                    value,
+                });
+            }
+            series.push(value * column.to_si);
+        }
+        values.push(series);
+    }
+    Ok(values)
+}
+
+/// The labels of the columns (time aside) that hold no free coordinate.
+fn ignored_columns(table: &Table, columns: &[CoordinateColumn]) -> Vec<String> {
+    let used: Vec<usize> = columns.iter().map(|c| c.column).collect();
+    table
+        .labels
+        .iter()
+        .enumerate()
+        .skip(1)
+        .filter(|(c, _)| !used.contains(c))
+        .map(|(_, label)| label.clone())
+        .collect()
+}
+
+/// The stretch of a recording a reference motion takes: start and duration, s, and whether
+/// it repeats.
+struct Cycle {
+    start_s: f64,
+    duration_s: f64,
+    cyclic: bool,
+}
+
+impl Cycle {
+    /// The cycle `options` ask for (default: from the first sample, over the detected period,
+    /// cyclic when one was detected); it must lie inside the recording `series` of `path`.
+    fn in_recording(
+        path: &str,
+        series: &Series,
+        options: &ReferenceOptions,
+        detected_period_s: Option<f64>,
+    ) -> Result<Self, ReferenceError> {
+        let period = options.period_s.or(detected_period_s);
+        let start = options.start_s.unwrap_or(series.times_s[0]);
+        let first = series.times_s[0];
+        let last = *series.times_s.last().unwrap_or(&first);
+        let cyclic = options.cyclic.unwrap_or(period.is_some());
+        let duration = if cyclic {
+            period.unwrap_or(last - start)
+        } else {
+            options.period_s.unwrap_or(last - start)
+        };
+        let end = start + duration;
+        if start < first - 1e-9 || end > last + 1e-9 || duration <= 0.0 {
+            return Err(ReferenceError::CycleOutsideRecording {
+                path: path.to_string(),
+                start_s: start,
+                end_s: end,
+                first_s: first,
+                last_s: last,
+            });
+        }
+        Ok(Self {
+            start_s: start,
+            duration_s: duration,
+            cyclic,
+        })
+    }
+}
+
+impl Series {
+    /// Removes each coordinate's start-to-end drift so the pose closes over the cycle; the
+    /// coordinate `tx` (`pelvis_tx`) keeps its progression. Returns each coordinate's advance
+    /// per cycle: the stride (m) on `tx`, 0 elsewhere.
+    fn close_cycle(&mut self, tx: Option<usize>) -> Vec<f64> {
+        let n = self.times_s.len() - 1;
+        let mut advance = vec![0.0; self.values.len()];
+        for (i, v) in self.values.iter_mut().enumerate() {
+            let drift = v[n] - v[0];
+            if Some(i) == tx {
+                advance[i] = drift;
+                continue;
+            }
+            for (k, value) in v.iter_mut().enumerate() {
+                *value -= drift * k as f64 / n as f64;
+            }
+        }
+        advance
+    }
+
+    /// Adds the progression of a treadmill belt at `speed_m_per_s` to coordinate `tx`
+    /// (`pelvis_tx`), turning treadmill coordinates into overground ones.
+    fn add_belt_progression(&mut self, tx: usize, speed_m_per_s: f64) {
+        let t0 = self.times_s[0];
+        for (x, t) in self.values[tx].iter_mut().zip(&self.times_s) {
+            *x += speed_m_per_s * (t - t0);
+        }
+    }
+
+    /// The series interpolated linearly at the times `grid`, s.
+    fn resample(&self, grid: Vec<f64>) -> Self {
+        Self {
+            values: self
+                .values
+                .iter()
+                .map(|v| {
+                    grid.iter()
+                        .map(|&t| interpolate(&self.times_s, v, t))
+                        .collect()
+                })
+                .collect(),
+            times_s: grid,
+        }
     }
 }
 
