@@ -259,35 +259,38 @@ impl ThelenProperties {
     fn check(&self) -> Result<(), ThelenError> {
         let half_pi = std::f64::consts::FRAC_PI_2;
         let positive = "must be greater than zero";
-        let (flen, fv_threshold) = (self.flen, self.fv_threshold);
-        let (minimum_activation, maximum_pennation_rad) =
-            (self.minimum_activation, self.maximum_pennation_rad);
+        let Self {
+            fmax_tendon_strain,
+            fmax_muscle_strain,
+            kshape_active,
+            kshape_passive,
+            af,
+            flen,
+            fv_threshold,
+            maximum_pennation_rad,
+            minimum_activation,
+        } = *self;
         require(&[
             (
                 "FmaxTendonStrain",
-                self.fmax_tendon_strain,
-                self.fmax_tendon_strain > 0.0,
+                fmax_tendon_strain,
+                fmax_tendon_strain > 0.0,
                 positive,
             ),
             (
                 "FmaxMuscleStrain",
-                self.fmax_muscle_strain,
-                self.fmax_muscle_strain > 0.0,
+                fmax_muscle_strain,
+                fmax_muscle_strain > 0.0,
                 positive,
             ),
-            (
-                "KshapeActive",
-                self.kshape_active,
-                self.kshape_active > 0.0,
-                positive,
-            ),
+            ("KshapeActive", kshape_active, kshape_active > 0.0, positive),
             (
                 "KshapePassive",
-                self.kshape_passive,
-                self.kshape_passive > 0.0,
+                kshape_passive,
+                kshape_passive > 0.0,
                 positive,
             ),
-            ("Af", self.af, self.af > 0.0, positive),
+            ("Af", af, af > 0.0, positive),
             ("Flen", flen, flen > 1.0, "must be greater than 1"),
             (
                 "fv_linear_extrap_threshold",
