@@ -336,6 +336,10 @@ async fn register_returns_a_spec_that_builds_and_the_policy_starts_at_version_ze
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[allow(
+    clippy::too_many_lines,
+    reason = "a table of malformed chunks, one case per row, against one live learner"
+)]
 async fn malformed_chunks_are_rejected_while_an_honest_actor_keeps_training() {
     let dir = scratch("malformed");
     let config = tiny_config(&dir, "metrics_listen = \"127.0.0.1:0\"\n");
@@ -761,6 +765,10 @@ fn gait_measures_of_a_walking_scenario() {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[allow(
+    clippy::too_many_lines,
+    reason = "one scripted scenario: a stalled learner, a flood, and the checks of what was pulled"
+)]
 async fn a_full_queue_stops_the_service_reading_instead_of_growing_memory() {
     let metrics = Arc::new(Metrics::new(
         vec!["angle".into(), "speed".into(), "torque".into()],

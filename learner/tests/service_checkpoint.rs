@@ -25,6 +25,10 @@ fn names(dir: &std::path::Path) -> Vec<String> {
 }
 
 #[test]
+#[allow(
+    clippy::too_many_lines,
+    reason = "one scripted sequence of saves, damage and recoveries on one store"
+)]
 fn checkpoints_are_atomic_the_newest_k_are_kept_and_incomplete_ones_skipped() {
     let dir = scratch("checkpoints");
     let network = NetworkConfig {

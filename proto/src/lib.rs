@@ -7,7 +7,7 @@ pub mod chunk;
 pub mod policy_file;
 
 /// The messages and services of `gait.v1`.
-#[allow(missing_docs, clippy::all)] // generated code
+#[allow(missing_docs, clippy::all, clippy::too_many_lines)] // generated code
 pub mod v1 {
     tonic::include_proto!("gait.v1");
 

@@ -213,6 +213,10 @@ fn peak_in(
 /// its peak; the estimated ground forces follow the published curves and leave the ground when
 /// the force plates say the foot did.
 #[test]
+#[allow(
+    clippy::too_many_lines,
+    reason = "one table of published ranges checked joint by joint, side by side"
+)]
 fn inverse_dynamics_of_walking_is_in_the_published_range() {
     let walk = walk();
     let (model, moments) = (&walk.model, &walk.moments);

@@ -332,6 +332,10 @@ impl Drop for Phase {
 }
 
 #[test]
+#[allow(
+    clippy::too_many_lines,
+    reason = "one scripted fault scenario on real containers, read top to bottom"
+)]
 fn compose_deployment_trains_and_survives_faults() {
     if !docker_available() {
         return;

@@ -538,6 +538,10 @@ fn images_are_the_tagged_workspace_version_everywhere() {
 }
 
 #[test]
+#[allow(
+    clippy::too_many_lines,
+    reason = "a list of every flag and variable the manifests name, each checked against the binaries"
+)]
 fn flags_and_variables_exist_in_the_binaries() {
     let learner_help = help_flags(&help(LEARNER, &[]));
     let mut learner_commands = vec![
@@ -635,6 +639,10 @@ fn flags_and_variables_exist_in_the_binaries() {
 }
 
 #[test]
+#[allow(
+    clippy::too_many_lines,
+    reason = "one port followed through every manifest that names it"
+)]
 fn ports_agree_from_listen_address_to_clients() {
     let compose_command = compose_learner_command();
     let grpc = address_port(&flag_value(&compose_command, "--listen", COMPOSE), COMPOSE);
@@ -759,6 +767,10 @@ fn ports_agree_from_listen_address_to_clients() {
 }
 
 #[test]
+#[allow(
+    clippy::too_many_lines,
+    reason = "one mount followed through compose and each Kubernetes object"
+)]
 fn experiment_config_and_run_directory_are_mounted() {
     let copy = format!("{K8S_BASE}/walk_torque_ppo.toml");
     let bytes = |rel: &str| {
@@ -864,6 +876,10 @@ fn experiment_config_and_run_directory_are_mounted() {
 }
 
 #[test]
+#[allow(
+    clippy::too_many_lines,
+    reason = "a checklist of the Kubernetes objects, one assertion group each"
+)]
 fn secret_probe_service_strategy_and_overlay_are_consistent() {
     let secret_file = format!("{K8S_BASE}/secret.yaml");
     let secrets: Vec<Node> = yaml_documents(&secret_file)

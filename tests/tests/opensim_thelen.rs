@@ -186,6 +186,10 @@ fn minimum_fiber_lengths_agree() {
 }
 
 #[test]
+#[allow(
+    clippy::too_many_lines,
+    reason = "one table of OpenSim reference quantities compared field by field"
+)]
 fn contraction_agrees() {
     let reference = reference();
     let muscles = muscles(reference);

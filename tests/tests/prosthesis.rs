@@ -339,6 +339,10 @@ fn load_error(file: &str, extends: &str, body: &str) -> String {
 }
 
 #[test]
+#[allow(
+    clippy::too_many_lines,
+    reason = "a table of bad variant files, one case per row"
+)]
 fn bad_variant_keys_are_reported_with_file_key_and_expectation() {
     let cases = [
         (

@@ -133,6 +133,10 @@ fn rgb(hex: &str) -> (i32, i32, i32) {
 }
 
 #[test]
+#[allow(
+    clippy::too_many_lines,
+    reason = "one rendered figure checked element by element"
+)]
 fn walk_filmstrip_overlays_the_reference_in_green() {
     let dir = scratch("walk");
     let out = dir.join("walk.svg");
