@@ -379,8 +379,11 @@ fn stale_chunks_are_dropped_and_counted() {
     }
     chunk.policy_version = 0;
     let ingest = ddpg.ingest(actor.decode(chunk).unwrap());
-    assert_eq!(ingest, Ingest::Accepted { steps: 32, lag: 3 });
-    assert!(matches!(ingest, Ingest::Accepted { .. }), "never stale");
+    assert_eq!(
+        ingest,
+        Ingest::Accepted { steps: 32, lag: 3 },
+        "never stale"
+    );
 }
 
 /// Every file of two checkpoint directories, byte for byte.

@@ -206,11 +206,6 @@ impl ChunkWriter {
         c.observations.extend_from_slice(step.next_observation);
     }
 
-    /// Steps recorded in the chunk so far.
-    pub fn steps(&self) -> usize {
-        self.chunk.rewards.len()
-    }
-
     /// The finished chunk stamped with its origin; the writer is empty afterwards (call
     /// [`Self::start`] for the next).
     pub fn finish(&mut self, origin: ChunkOrigin) -> TrajectoryChunk {
