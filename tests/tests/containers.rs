@@ -185,19 +185,22 @@ impl Project {
 
     /// The versions of the complete checkpoints on the volume, read through `learner` (a
     /// container, running or not) as `docker cp` streams them: a tar, listed by `tar -t`.
-    fn checkpoints(&self, learner: &str) -> Vec<u64> {
+    /// `None` when the archive was torn: `docker cp` of a running learner races its checkpoint
+    /// writer (a `.tmp-*` directory renamed while it streams), so the caller polls again.
+    fn checkpoints(&self, learner: &str) -> Option<Vec<u64>> {
         let source = format!("{learner}:/runs/{EXPERIMENT_NAME}/checkpoints");
         let archive = Command::new("docker")
             .args(["cp", &source, "-"])
             .output()
             .expect("docker runs");
         if !archive.status.success() {
-            return Vec::new(); // no checkpoint directory yet
+            return Some(Vec::new()); // no checkpoint directory yet
         }
         let mut tar = Command::new("tar")
             .arg("-t")
             .stdin(Stdio::piped())
             .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
             .spawn()
             .expect("tar runs");
         tar.stdin
@@ -205,7 +208,15 @@ impl Project {
             .unwrap()
             .write_all(&archive.stdout)
             .unwrap();
-        let listing = checked("tar -t", &[], tar.wait_with_output().unwrap());
+        let listed = tar.wait_with_output().unwrap();
+        if !listed.status.success() {
+            eprintln!(
+                "   a torn checkpoint archive (tar: {}); reading it again",
+                String::from_utf8_lossy(&listed.stderr).trim()
+            );
+            return None;
+        }
+        let listing = String::from_utf8_lossy(&listed.stdout);
         // A checkpoint is complete once its state file is in place.
         let mut versions: Vec<u64> = listing
             .lines()
@@ -218,7 +229,7 @@ impl Project {
             })
             .collect();
         versions.sort_unstable();
-        versions
+        Some(versions)
     }
 }
 
@@ -467,8 +478,10 @@ fn compose_deployment_trains_and_survives_faults() {
             "a checkpoint on the volume",
             Duration::from_secs(120),
             || {
-                checkpoints = project.checkpoints(&learner);
-                checkpoints.last().is_some_and(|&v| v >= 2)
+                project.checkpoints(&learner).is_some_and(|versions| {
+                    checkpoints = versions;
+                    checkpoints.last().is_some_and(|&v| v >= 2)
+                })
             },
         );
         docker(&["kill", &learner]);
@@ -529,7 +542,9 @@ impl Project {
         wait_for("the learner stopped", Duration::from_secs(30), || {
             inspect(learner, "{{.State.Status}}") != "running"
         });
-        let after = self.checkpoints(learner);
+        let after = self
+            .checkpoints(learner)
+            .expect("a stopped learner's checkpoints list whole");
         assert!(
             after.len() >= before.len().min(1),
             "checkpoints survive the kill: before {before:?}, after {after:?}"
