@@ -96,6 +96,12 @@ fn parse_toml(
         });
     }
     let file: VariantFile = toml::from_str(text).map_err(toml_error)?;
-    let (base, _) = load(&file.extends, base_dir, depth + 1)?;
+    // The failure names the variant file and its `extends` first, then the base's own error.
+    let (base, _) =
+        load(&file.extends, base_dir, depth + 1).map_err(|error| ModelError::Invalid {
+            path: origin.to_string(),
+            context: "extends".into(),
+            reason: format!("the base model '{}': {error}", file.extends),
+        })?;
     file.variant.apply(base, origin)
 }
