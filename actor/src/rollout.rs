@@ -433,22 +433,20 @@ impl Rollout {
         for (sum, &v) in episode.term_returns.iter_mut().zip(row_terms) {
             *sum += v;
         }
-        let (end, ended) = match s.result.status {
-            EpisodeStatus::Running => (StepEnd::Running, None),
+        let ended = s.result.status.end_name();
+        let end = match s.result.status {
+            EpisodeStatus::Running => StepEnd::Running,
             EpisodeStatus::Truncated => {
                 to_f32(
                     &self.batch.final_observations[i * obs..(i + 1) * obs],
                     &mut self.cut_observation,
                     &mut self.non_finite,
                 );
-                (
-                    StepEnd::Truncated {
-                        cut: &self.cut_observation,
-                    },
-                    Some("truncated"),
-                )
+                StepEnd::Truncated {
+                    cut: &self.cut_observation,
+                }
             }
-            EpisodeStatus::Terminated(reason) => (StepEnd::Terminated, Some(reason.name())),
+            EpisodeStatus::Terminated(_) => StepEnd::Terminated,
         };
         let summary = ended.map(|end| {
             let summary = EpisodeStats {

@@ -4,15 +4,12 @@
 //! and the algorithm tests drive it.
 
 use gait_actor::{PolicyNetwork, Rollout};
-use gait_proto::chunk::ChunkLayout;
 use gait_proto::v1::{ExperimentSpec, TrajectoryChunk};
-
-use sim_core::task::Environment;
 
 use crate::algo::{Algorithm, AlgorithmConfig, UpdateStats};
 use crate::config::ResolvedScenario;
 use crate::trajectory::Trajectory;
-use crate::wire::{self, ChunkShape};
+use crate::wire::{self, ChunkSpec};
 
 /// What [`InProcess::new`] needs.
 #[derive(Debug, Clone)]
@@ -30,7 +27,7 @@ pub struct InProcessOptions {
 /// One actor's rollout feeding one algorithm.
 pub struct InProcess {
     rollout: Rollout,
-    shape: ChunkShape,
+    chunks: ChunkSpec,
 }
 
 /// Where an in-process run stands after an update.
@@ -58,12 +55,6 @@ impl InProcess {
     ) -> anyhow::Result<Self> {
         let scenario = ResolvedScenario::load(&options.scenario)?;
         let env = scenario.build()?;
-        let layout = ChunkLayout {
-            observation_size: env.observation_size(),
-            action_size: env.action_space().len(),
-            reward_terms: env.reward_terms().len(),
-            log_probs: config.behaviour_log_probs(),
-        };
         let spec = ExperimentSpec {
             protocol_version: gait_proto::PROTOCOL_VERSION,
             run_name: "in-process".into(),
@@ -80,10 +71,7 @@ impl InProcess {
         let rollout = Rollout::new(&spec, options.envs as usize, policy_network(algorithm)?)?;
         Ok(Self {
             rollout,
-            shape: ChunkShape {
-                layout,
-                chunk_steps: options.chunk_steps,
-            },
+            chunks: ChunkSpec::new(&env, config, options.chunk_steps),
         })
     }
 
@@ -98,7 +86,7 @@ impl InProcess {
 
     /// `chunk` through the wire boundary, as the learner's service decodes it.
     pub fn decode(&self, chunk: TrajectoryChunk) -> Result<Trajectory, wire::Rejection> {
-        wire::decode_trajectory(chunk, &self.shape)
+        wire::decode_trajectory(chunk, &self.chunks)
     }
 
     /// One chunk per environment, decoded at the wire boundary.

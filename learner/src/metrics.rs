@@ -94,6 +94,10 @@ pub struct Metrics {
     pub registrations: AtomicU64,
     /// Trajectory streams that ended with a transport error (their chunk in flight dropped).
     pub broken_streams: AtomicU64,
+    /// Gradient steps skipped because their loss or gradients were not finite.
+    pub skipped_gradient_steps: AtomicU64,
+    /// Policies not published because a weight or the normaliser was not finite.
+    pub withheld_policies: AtomicU64,
     /// Chunks waiting for the training loop.
     pub queue_depth: AtomicU64,
     /// Environment steps per second over the last progress interval.
@@ -120,6 +124,8 @@ impl Metrics {
             actors: AtomicU32::new(0),
             registrations: AtomicU64::new(0),
             broken_streams: AtomicU64::new(0),
+            skipped_gradient_steps: AtomicU64::new(0),
+            withheld_policies: AtomicU64::new(0),
             queue_depth: AtomicU64::new(0),
             steps_per_second: Gauge::default(),
             mean_policy_lag: Gauge::default(),
@@ -177,7 +183,7 @@ impl Metrics {
         clippy::too_many_lines,
         reason = "a table of the metrics, one row each"
     )]
-    fn samples(&self) -> [(&'static str, &'static str, &'static str, f64); 14] {
+    fn samples(&self) -> [(&'static str, &'static str, &'static str, f64); 16] {
         let load = |a: &AtomicU64| a.load(Ordering::Relaxed);
         let (mean_return, _) = self.mean_returns();
         [
@@ -264,6 +270,18 @@ impl Metrics {
                 "counter",
                 "Trajectory streams ended by a transport error; their chunk in flight was dropped.",
                 load(&self.broken_streams) as f64,
+            ),
+            (
+                "skipped_gradient_steps_total",
+                "counter",
+                "Gradient steps skipped because their loss or gradients were not finite.",
+                load(&self.skipped_gradient_steps) as f64,
+            ),
+            (
+                "withheld_policies_total",
+                "counter",
+                "Policies not published because a weight or the normaliser was not finite.",
+                load(&self.withheld_policies) as f64,
             ),
         ]
     }

@@ -35,7 +35,7 @@ use crate::auth::TokenCheck;
 use crate::config::MAX_ENVS_PER_ACTOR;
 use crate::metrics::Metrics;
 use crate::trajectory::Trajectory;
-use crate::wire::{self, ChunkShape, Reason, ServiceError, StreamRuns, validate};
+use crate::wire::{self, ChunkSpec, Reason, ServiceError, StreamRuns, validate};
 use gait_actor::evaluate::{EvaluateOptions, evaluate_policy};
 
 /// HTTP/2 flow-control window of each trajectory stream and connection, bytes.
@@ -76,8 +76,8 @@ pub struct ServiceConfig {
     pub algorithm: gait_proto::v1::Algorithm,
     /// The actors' exploration.
     pub exploration: Exploration,
-    /// What chunks look like.
-    pub shape: ChunkShape,
+    /// What chunks look like and what their numbers may be.
+    pub chunks: ChunkSpec,
     /// High 32 bits of the actor ids of this learner start (ids of different starts on one run
     /// directory never collide).
     pub actor_epoch: u64,
@@ -104,7 +104,7 @@ impl ServiceConfig {
                 .collect(),
             policy: Some(self.architecture.clone()),
             algorithm: self.algorithm as i32,
-            chunk_steps: self.shape.chunk_steps,
+            chunk_steps: self.chunks.shape.chunk_steps,
             exploration: Some(self.exploration),
         }
     }
@@ -195,7 +195,7 @@ impl LearnerService {
             .registered_envs(chunk.actor_id)
             .ok_or_else(|| validate::unknown_actor(chunk.actor_id))?;
         validate::check_env_index(&chunk, envs)?;
-        let trajectory = wire::decode_trajectory(chunk, &self.inner.config.shape)?;
+        let trajectory = wire::decode_trajectory(chunk, &self.inner.config.chunks)?;
         let origin = trajectory.origin();
         validate::check_version(&origin, self.current_version())?;
         runs.check(&origin)?;
@@ -468,6 +468,8 @@ impl Learner for LearnerService {
             budget_env_steps: m.budget_env_steps,
             registrations: load(&m.registrations),
             broken_streams: load(&m.broken_streams),
+            skipped_gradient_steps: load(&m.skipped_gradient_steps),
+            withheld_policies: load(&m.withheld_policies),
         }))
     }
 }

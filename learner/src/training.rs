@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 use gait_proto::v1::PolicyUpdate;
 use tokio::sync::{mpsc, watch};
 
-use crate::algo::Algorithm;
+use crate::algo::{Algorithm, PolicySnapshot, UpdateStats};
 use crate::checkpoint_store::{CheckpointStore, TrainingState};
 use crate::config::ExperimentSection;
 use crate::metrics::Metrics;
@@ -132,6 +132,28 @@ pub struct Trainer {
     pub on_end: Option<Box<dyn FnOnce() + Send>>,
 }
 
+/// Sends `policy` to every `WatchPolicy` stream if it is finite
+/// ([`PolicySnapshot::is_finite`]); a policy that is not is withheld (the previous one stays
+/// published), counted and logged as an error. Returns whether it was sent.
+fn publish(
+    sender: &watch::Sender<Arc<PolicyUpdate>>,
+    metrics: &Metrics,
+    policy: &PolicySnapshot,
+) -> bool {
+    if policy.is_finite() {
+        sender.send_replace(Arc::new(wire::policy_update(policy)));
+        return true;
+    }
+    metrics.withheld_policies.fetch_add(1, Ordering::Relaxed);
+    tracing::error!(
+        "policy version {} is not finite (weights or normaliser): withheld, the actors keep \
+         version {}",
+        policy.version,
+        sender.borrow().version
+    );
+    false
+}
+
 /// Counts of one progress interval.
 struct Window {
     start: Instant,
@@ -187,8 +209,8 @@ impl Trainer {
                 let stats = self.algorithm.update();
                 self.state.updates += 1;
                 self.state.version = self.algorithm.version();
-                self.policy
-                    .send_replace(Arc::new(wire::policy_update(&self.algorithm.policy())));
+                self.count_skipped(&stats);
+                publish(&self.policy, &self.metrics, &self.algorithm.policy());
                 self.publish_counters();
                 losses = stats.metrics();
                 let every = self.schedule.checkpoint_every_updates;
@@ -246,6 +268,22 @@ impl Trainer {
         window.chunks += 1;
         self.state.count(ingest, episodes);
         self.publish_counters();
+    }
+
+    /// Counts the update's skipped gradient steps; any is an error in the log.
+    fn count_skipped(&self, stats: &UpdateStats) {
+        let skipped = stats.skipped_gradient_steps;
+        if skipped > 0 {
+            self.metrics
+                .skipped_gradient_steps
+                .fetch_add(skipped as u64, Ordering::Relaxed);
+            tracing::error!(
+                "update to policy version {}: {skipped} of {} gradient steps skipped, their \
+                 loss or gradients were not finite",
+                stats.version,
+                skipped + stats.gradient_steps
+            );
+        }
     }
 
     /// Copies the counters into the shared metrics.

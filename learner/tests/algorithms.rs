@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 
 use gait_actor::evaluate::{EvaluateOptions, evaluate_policy};
 use gait_actor::exploration;
-use gait_learner::algo::normalizer::RunningStats;
+use gait_learner::algo::normalizer::{ObservationNormalizer, RunningStats};
 use gait_learner::algo::ppo::{clipped_surrogate, gae, gaussian_log_prob};
 use gait_learner::algo::{
     Activation, Algorithm, AlgorithmConfig, DdpgConfig, Ingest, NetworkConfig, PpoConfig, build,
@@ -231,6 +231,72 @@ fn normalizer_statistics_merge_like_one_batch() {
         for stats in [&whole, &parts] {
             assert!(close(stats.mean[c], mean, 1e-12));
             assert!(close(stats.variance()[c], variance, 1e-12));
+        }
+    }
+}
+
+#[test]
+fn one_outlier_moves_the_normalizer_little_and_a_shift_is_followed() {
+    // 1000 rows of a component of spread ~1 around 2.
+    let honest = |k: usize| 2.0 + ((k * 37 % 101) as f32 / 50.0 - 1.0);
+    let rows: Vec<f32> = (0..1000).map(honest).collect();
+    let mut normalizer = ObservationNormalizer::new(1, true, Device::Cpu);
+    normalizer.observe(&rows);
+    normalizer.commit();
+    let before = normalizer.snapshot();
+    // One observation at the validation bound among 255 honest ones.
+    let mut poisoned: Vec<f32> = (0..255).map(honest).collect();
+    poisoned.push(1e6);
+    normalizer.observe(&poisoned);
+    normalizer.commit();
+    let after = normalizer.snapshot();
+    assert!(after.std[0] < 1.2 * before.std[0], "{before:?} → {after:?}");
+    assert!((after.mean[0] - before.mean[0]).abs() < 0.1, "{after:?}");
+    // A genuine change of scale (×100) is followed within a few commits.
+    for _ in 0..6 {
+        let shifted: Vec<f32> = (0..4000).map(|k| 100.0 * honest(k)).collect();
+        normalizer.observe(&shifted);
+        normalizer.commit();
+    }
+    let followed = normalizer.snapshot();
+    assert!(followed.std[0] > 20.0, "{followed:?}");
+    // Statistics that would not be finite are not committed.
+    normalizer.observe(&[f32::NAN]);
+    normalizer.commit();
+    assert_eq!(normalizer.snapshot(), followed);
+    assert!(followed.is_finite());
+}
+
+#[test]
+fn honest_chunks_of_every_builtin_scenario_pass_the_wire_boundary() {
+    for scenario in sim_core::task::builtin_scenarios() {
+        for config in [small_ppo(), small_ddpg()] {
+            let options = InProcessOptions {
+                scenario: scenario.into(),
+                envs: 2,
+                chunk_steps: 64,
+                seed: 5,
+            };
+            let env = ResolvedScenario::load(scenario).unwrap().build().unwrap();
+            let algorithm = build(
+                config.clone(),
+                &small_network(),
+                sim_core::task::Environment::observation_size(&env),
+                sim_core::task::Environment::action_space(&env).len(),
+                3,
+                Device::Cpu,
+            );
+            let mut actor = InProcess::new(&options, &config, algorithm.as_ref()).unwrap();
+            let mut episodes = 0;
+            for _ in 0..4 {
+                for chunk in actor.collect_chunks() {
+                    episodes += chunk.episodes.len();
+                    if let Err(rejection) = actor.decode(chunk) {
+                        panic!("{scenario}, {config:?}: {}", rejection.message);
+                    }
+                }
+            }
+            println!("{scenario}: {episodes} episodes ended in 2 × 256 honest steps");
         }
     }
 }

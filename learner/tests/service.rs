@@ -15,8 +15,7 @@ use gait_learner::metrics::Metrics;
 use gait_learner::service::{self, LearnerService, ServeOptions, ServiceConfig};
 use gait_learner::session::{Session, StartOptions};
 use gait_learner::training::StopReason;
-use gait_learner::wire::{self, ChunkShape};
-use gait_proto::chunk::ChunkLayout;
+use gait_learner::wire::{self, ChunkSpec};
 use gait_proto::policy_file::read_policy;
 use gait_proto::v1::learner_client::LearnerClient;
 use gait_proto::v1::{
@@ -774,16 +773,8 @@ async fn a_full_queue_stops_the_service_reading_instead_of_growing_memory() {
         vec!["angle".into(), "speed".into(), "torque".into()],
         0,
     ));
-    let shape = ChunkShape {
-        layout: ChunkLayout {
-            observation_size: 3,
-            action_size: 1,
-            reward_terms: 3,
-            log_probs: true,
-        },
-        chunk_steps: 512,
-    };
     let ppo = AlgorithmConfig::Ppo(PpoConfig::default());
+    let spec = ChunkSpec::new(&sim_core::task::pendulum::Pendulum::new(), &ppo, 512);
     let network = NetworkConfig {
         hidden: vec![16],
         activation: Activation::Tanh,
@@ -802,7 +793,7 @@ async fn a_full_queue_stops_the_service_reading_instead_of_growing_memory() {
         architecture: wire::policy_architecture(&algorithm.architecture()),
         algorithm: wire::algorithm(&ppo),
         exploration: wire::exploration(&ppo),
-        shape,
+        chunks: spec,
         actor_epoch: 1,
     };
     // A queue of one chunk and no training loop reading it: a stalled learner.

@@ -34,6 +34,13 @@ pub const OBSERVATION_CLIP: f32 = 10.0;
 /// gets a finite scale: std = √(var + 1e-8) (Stable-Baselines3's `VecNormalize` epsilon).
 pub const VARIANCE_EPSILON: f64 = 1e-8;
 
+/// Range of PPO's `log_std`, enforced after every optimiser step: σ in [e⁻²⁰, e²] ≈
+/// [2·10⁻⁹, 7.4] normalised action units (Stable-Baselines3's and CleanRL's SAC bounds
+/// `LOG_STD_MIN` −20, `LOG_STD_MAX` 2). A σ above 7 spreads most draws beyond the [−1, 1] the
+/// environments clip to; one below 10⁻⁸ is deterministic in f32. The range makes the
+/// behaviour log-probabilities the actors report boundable (see `wire::validate`).
+pub const LOG_STD_RANGE: (f64, f64) = (-20.0, 2.0);
+
 /// Hidden-layer nonlinearity of every network.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -253,8 +260,11 @@ impl AlgorithmConfig {
                 if !positive(c.max_grad_norm) {
                     return bad("ppo.max_grad_norm", "must be > 0");
                 }
-                if !c.initial_log_std.is_finite() {
-                    return bad("ppo.initial_log_std", "must be finite");
+                if !(LOG_STD_RANGE.0..=LOG_STD_RANGE.1).contains(&c.initial_log_std) {
+                    return bad(
+                        "ppo.initial_log_std",
+                        "must lie in [−20, 2] (LOG_STD_RANGE)",
+                    );
                 }
             }
             Self::Ddpg(c) => {
@@ -276,8 +286,14 @@ impl AlgorithmConfig {
                 if !(c.updates_per_step.is_finite() && c.updates_per_step >= 0.0) {
                     return bad("ddpg.updates_per_step", "must be finite and ≥ 0");
                 }
-                if !(c.ou_theta.is_finite() && c.ou_sigma.is_finite() && c.ou_sigma >= 0.0) {
-                    return bad("ddpg.ou_theta / ou_sigma", "must be finite, sigma ≥ 0");
+                if !(c.ou_theta > 0.0 && c.ou_theta < 2.0) {
+                    return bad(
+                        "ddpg.ou_theta",
+                        "must lie in (0, 2) (the noise x ← (1 − θ)x + σ·N(0, 1) is stable)",
+                    );
+                }
+                if !(c.ou_sigma.is_finite() && c.ou_sigma >= 0.0) {
+                    return bad("ddpg.ou_sigma", "must be finite and ≥ 0");
                 }
                 if let Some(hidden) = &c.critic_hidden {
                     widths("ddpg.critic_hidden", hidden)?;

@@ -20,7 +20,7 @@ use super::checkpoint::{self, error};
 use super::config::{DdpgConfig, NetworkConfig};
 use super::networks::{Init, Mlp};
 use super::normalizer::ObservationNormalizer;
-use super::optimizer::Adam;
+use super::optimizer::{Adam, is_steppable};
 use super::random::{self, RngState};
 use super::replay::ReplayBuffer;
 use super::{
@@ -150,8 +150,10 @@ impl Ddpg {
     }
 
     /// One critic step, one actor step, one target update; returns (critic loss, actor loss,
-    /// mean Q).
-    fn gradient_step(&mut self) -> (f64, f64, f64) {
+    /// mean Q), or `None` when a loss or gradient was not finite ([`is_steppable`]): a bad
+    /// critic step skips the whole gradient step, a bad actor step keeps the critic's and
+    /// skips the actor's and the target update.
+    fn gradient_step(&mut self) -> Option<(f64, f64, f64)> {
         let sample = self
             .replay
             .sample(self.config.batch_size, &mut self.rng, self.device);
@@ -171,28 +173,43 @@ impl Ddpg {
             .forward(&Tensor::cat(&[&observations, &sample.actions], 1))
             .squeeze_dim(-1);
         let critic_loss: Tensor = (&q - &target).square().mean(Kind::Float);
-        self.critic_optimizer.zero_grad();
-        critic_loss.backward();
-        self.critic_optimizer.step();
+        if !minimise(&mut self.critic_optimizer, &critic_loss) {
+            return None;
+        }
 
         let actions = self.actor.forward(&observations);
         let actor_loss = -self
             .critic
             .forward(&Tensor::cat(&[&observations, &actions], 1))
             .mean(Kind::Float);
-        self.actor_optimizer.zero_grad();
-        actor_loss.backward();
-        self.actor_optimizer.step();
+        if !minimise(&mut self.actor_optimizer, &actor_loss) {
+            return None;
+        }
 
         self.target_actor.soft_update(&self.actor, self.config.tau);
         self.target_critic
             .soft_update(&self.critic, self.config.tau);
-        (
+        Some((
             critic_loss.double_value(&[]),
             actor_loss.double_value(&[]),
             q.mean(Kind::Float).double_value(&[]),
-        )
+        ))
     }
+}
+
+/// One step of `optimizer` down `loss`, unless the loss or its gradient is not finite
+/// ([`is_steppable`]); returns whether the step was taken.
+fn minimise(optimizer: &mut Adam, loss: &Tensor) -> bool {
+    if !loss.double_value(&[]).is_finite() {
+        return false;
+    }
+    optimizer.zero_grad();
+    loss.backward();
+    if !is_steppable(optimizer.gradient_norm()) {
+        return false;
+    }
+    optimizer.step();
+    true
 }
 
 impl Algorithm for Ddpg {
@@ -230,19 +247,25 @@ impl Algorithm for Ddpg {
             0
         };
         let mut sums = [0.0f64; 3];
+        let mut skipped = 0;
         for _ in 0..steps {
-            let (critic, actor, q) = self.gradient_step();
+            let Some((critic, actor, q)) = self.gradient_step() else {
+                skipped += 1;
+                continue;
+            };
             sums[0] += critic;
             sums[1] += actor;
             sums[2] += q;
         }
         self.budget -= steps as f64;
         self.version += 1;
-        let mean = |s: f64| s / steps.max(1) as f64;
+        let taken = steps - skipped;
+        let mean = |s: f64| s / taken.max(1) as f64;
         UpdateStats {
             version: self.version,
-            samples: steps * self.config.batch_size,
-            gradient_steps: steps,
+            samples: taken * self.config.batch_size,
+            gradient_steps: taken,
+            skipped_gradient_steps: skipped,
             seconds: start.elapsed().as_secs_f64(),
             losses: Losses::Ddpg {
                 critic_loss: mean(sums[0]),

@@ -93,6 +93,9 @@ pub struct UpdateStats {
     pub samples: usize,
     /// Optimiser steps taken.
     pub gradient_steps: usize,
+    /// Gradient steps skipped because their loss or gradients were not finite (nothing moved;
+    /// DDPG: a critic step that was taken stays).
+    pub skipped_gradient_steps: usize,
     /// Wall time of the update, s.
     pub seconds: f64,
     /// Algorithm-specific diagnostics.
@@ -137,6 +140,7 @@ impl UpdateStats {
             ("version", self.version as f64),
             ("samples", self.samples as f64),
             ("gradient_steps", self.gradient_steps as f64),
+            ("skipped_gradient_steps", self.skipped_gradient_steps as f64),
             ("update_seconds", self.seconds),
         ];
         match self.losses {

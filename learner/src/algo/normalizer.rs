@@ -6,6 +6,13 @@
 //! starts, so weights and normaliser are broadcast as the pair they were trained as. Actors and
 //! learner compute the same f32 expression, clip((o − mean)/std, ±clip) with
 //! std = √(var + 1e-8) (see [`VARIANCE_EPSILON`]).
+//!
+//! What one chunk can do to the statistics is bounded: each ingested value is first clipped
+//! to mean ± [`OBSERVATION_CLIP`]·max(std, [`INGEST_SCALE_FLOOR`]) of the statistics in use
+//! (the distance at which the policy's input is clipped anyway), so one outlier among N
+//! samples grows a variance by at most a factor 1 + 100/N, while a genuine shift of the
+//! distribution is still followed, its variance growing geometrically commit by commit; and
+//! statistics that would not be finite are never committed.
 
 use std::collections::HashMap;
 
@@ -13,6 +20,11 @@ use tch::{Device, Kind, Tensor};
 
 use super::config::{OBSERVATION_CLIP, VARIANCE_EPSILON};
 use super::policy::NormalizerSnapshot;
+
+/// Smallest scale an ingested value is clipped by, raw observation units: 1, the scale of
+/// the identity normaliser a run starts with, so the first observations (and components that
+/// were constant so far) are clipped to ±10 units around the mean, not to ±10⁻³.
+pub const INGEST_SCALE_FLOOR: f32 = 1.0;
 
 /// Count, mean and sum of squared deviations (M2) per component, in f64.
 #[derive(Debug, Clone, PartialEq)]
@@ -77,6 +89,11 @@ impl RunningStats {
         self.count += other.count;
     }
 
+    /// Whether the count's mean and M2 are finite.
+    pub fn is_finite(&self) -> bool {
+        self.mean.iter().chain(&self.m2).all(|v| v.is_finite())
+    }
+
     /// Population variance per component (1 before any sample, so the first normaliser is the
     /// identity).
     pub fn variance(&self) -> Vec<f64> {
@@ -136,6 +153,9 @@ pub struct ObservationNormalizer {
     pending: RunningStats,
     mean: Vec<f32>,
     std: Vec<f32>,
+    /// Per component, the range ingested values are clipped to.
+    ingest_low: Vec<f32>,
+    ingest_high: Vec<f32>,
     mean_tensor: Tensor,
     std_tensor: Tensor,
 }
@@ -149,6 +169,8 @@ impl ObservationNormalizer {
             pending: RunningStats::new(size),
             mean: Vec::new(),
             std: Vec::new(),
+            ingest_low: Vec::new(),
+            ingest_high: Vec::new(),
             mean_tensor: Tensor::zeros([size as i64], (Kind::Float, device)),
             std_tensor: Tensor::ones([size as i64], (Kind::Float, device)),
         };
@@ -156,20 +178,44 @@ impl ObservationNormalizer {
         normalizer
     }
 
-    /// Queues raw observation rows for the next [`Self::commit`].
+    /// Queues raw observation rows for the next [`Self::commit`], each value clipped to
+    /// mean ± [`OBSERVATION_CLIP`]·max(std, [`INGEST_SCALE_FLOOR`]) of the current version.
     pub fn observe(&mut self, rows: &[f32]) {
-        if self.enabled {
-            self.pending.add_rows(rows);
+        if !self.enabled {
+            return;
         }
+        let size = self.ingest_low.len();
+        let clipped: Vec<f32> = rows
+            .chunks_exact(size)
+            .flat_map(|row| {
+                row.iter()
+                    .zip(&self.ingest_low)
+                    .zip(&self.ingest_high)
+                    .map(|((&x, &low), &high)| x.clamp(low, high))
+            })
+            .collect();
+        self.pending.add_rows(&clipped);
     }
 
-    /// Merges the queued observations into the statistics the normaliser uses.
+    /// Merges the queued observations into the statistics the normaliser uses; statistics
+    /// that would not be finite are not committed (the queue is dropped, logged as an error).
     pub fn commit(&mut self) {
-        if self.pending.count > 0 {
-            self.stats.merge(&self.pending);
-            self.pending = RunningStats::new(self.stats.mean.len());
-            self.refresh();
+        if self.pending.count == 0 {
+            return;
         }
+        let mut merged = self.stats.clone();
+        merged.merge(&self.pending);
+        let ingested = self.pending.count;
+        self.pending = RunningStats::new(self.stats.mean.len());
+        if !merged.is_finite() {
+            tracing::error!(
+                "the observation normaliser dropped {ingested} observations: with them its \
+                 statistics would not be finite"
+            );
+            return;
+        }
+        self.stats = merged;
+        self.refresh();
     }
 
     fn refresh(&mut self) {
@@ -186,6 +232,13 @@ impl ObservationNormalizer {
             self.mean = vec![0.0; size];
             self.std = vec![1.0; size];
         }
+        let reach = |s: f32| OBSERVATION_CLIP * s.max(INGEST_SCALE_FLOOR);
+        (self.ingest_low, self.ingest_high) = self
+            .mean
+            .iter()
+            .zip(&self.std)
+            .map(|(&m, &s)| (m - reach(s), m + reach(s)))
+            .unzip();
         let device = self.mean_tensor.device();
         self.mean_tensor = Tensor::from_slice(&self.mean).to_device(device);
         self.std_tensor = Tensor::from_slice(&self.std).to_device(device);

@@ -18,6 +18,14 @@ pub const BETA2: f64 = 0.999;
 /// Denominator guard ε (PyTorch's default).
 pub const EPSILON: f64 = 1e-8;
 
+/// Whether a gradient of joint L2 norm `norm` may be stepped with: finite, and no larger than
+/// √(f32::MAX) ≈ 1.8·10¹⁹, since Adam squares each component into its f32 second moment
+/// (a larger one could make it infinite and freeze the parameter for good). An update whose
+/// gradient fails this is skipped.
+pub fn is_steppable(norm: f64) -> bool {
+    norm.is_finite() && norm <= f64::from(f32::MAX).sqrt()
+}
+
 /// Adam over a fixed list of named parameters.
 #[derive(Debug)]
 pub struct Adam {
@@ -50,22 +58,28 @@ impl Adam {
         }
     }
 
-    /// Scales the gradients so their joint L2 norm is at most `max_norm`
-    /// (`torch.nn.utils.clip_grad_norm_`, with its 1e-6 guard); returns the norm before
-    /// clipping.
-    pub fn clip_grad_norm(&mut self, max_norm: f64) -> f64 {
-        let grads: Vec<Tensor> = self
-            .parameters
+    fn gradients(&self) -> Vec<Tensor> {
+        self.parameters
             .iter()
             .map(|(_, p)| p.grad())
             .filter(Tensor::defined)
-            .collect();
-        if grads.is_empty() {
-            return 0.0;
+            .collect()
+    }
+
+    /// The joint L2 norm of the gradients (0 without any; NaN or infinite when one is).
+    pub fn gradient_norm(&self) -> f64 {
+        norm(&self.gradients())
+    }
+
+    /// Scales the gradients so their joint L2 norm is at most `max_norm`
+    /// (`torch.nn.utils.clip_grad_norm_`, with its 1e-6 guard); returns the norm before
+    /// clipping (a gradient that is not finite is left as it is).
+    pub fn clip_grad_norm(&mut self, max_norm: f64) -> f64 {
+        let grads = self.gradients();
+        let norm = norm(&grads);
+        if !norm.is_finite() {
+            return norm;
         }
-        let squares: Vec<Tensor> = grads.iter().map(|g| g.square().sum(Kind::Float)).collect();
-        let total = Tensor::stack(&squares, 0).sum(Kind::Float).sqrt();
-        let norm = total.double_value(&[]);
         let coefficient = (max_norm / (norm + 1e-6)).min(1.0);
         if coefficient < 1.0 {
             tch::no_grad(|| {
@@ -77,7 +91,8 @@ impl Adam {
         norm
     }
 
-    /// One Adam step from the current gradients (parameters without a gradient are skipped).
+    /// One Adam step from the current gradients (parameters without a gradient are skipped;
+    /// check the gradient with [`is_steppable`] first).
     pub fn step(&mut self) {
         self.steps += 1;
         let bias1 = 1.0 - BETA1.powi(self.steps as i32);
@@ -151,4 +166,16 @@ impl Adam {
         self.steps = steps as u64;
         Ok(())
     }
+}
+
+/// The joint L2 norm of `grads` (0 for none).
+fn norm(grads: &[Tensor]) -> f64 {
+    if grads.is_empty() {
+        return 0.0;
+    }
+    let squares: Vec<Tensor> = grads.iter().map(|g| g.square().sum(Kind::Float)).collect();
+    Tensor::stack(&squares, 0)
+        .sum(Kind::Float)
+        .sqrt()
+        .double_value(&[])
 }

@@ -60,6 +60,17 @@ pub struct NormalizerSnapshot {
     pub clip: f32,
 }
 
+impl NormalizerSnapshot {
+    /// Whether it normalises to finite values: finite means, finite positive standard
+    /// deviations and clip.
+    pub fn is_finite(&self) -> bool {
+        self.mean.iter().all(|m| m.is_finite())
+            && self.std.iter().all(|s| s.is_finite() && *s > 0.0)
+            && self.clip.is_finite()
+            && self.clip > 0.0
+    }
+}
+
 /// One published version of the behaviour policy.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PolicySnapshot {
@@ -69,4 +80,15 @@ pub struct PolicySnapshot {
     pub tensors: Vec<NamedTensor>,
     /// The normaliser.
     pub normalizer: NormalizerSnapshot,
+}
+
+impl PolicySnapshot {
+    /// Whether every weight is finite and so is the normaliser
+    /// ([`NormalizerSnapshot::is_finite`]): only such a policy is published or checkpointed.
+    pub fn is_finite(&self) -> bool {
+        self.tensors
+            .iter()
+            .all(|t| t.data.iter().all(|v| v.is_finite()))
+            && self.normalizer.is_finite()
+    }
 }

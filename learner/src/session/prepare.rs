@@ -6,7 +6,6 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use anyhow::{Context, bail};
-use gait_proto::chunk::ChunkLayout;
 use sim_core::task::Environment;
 
 use super::StartOptions;
@@ -16,7 +15,7 @@ use crate::config::{ExperimentConfig, ResolvedScenario};
 use crate::metrics::Metrics;
 use crate::run_dir::RunDir;
 use crate::service::ServiceConfig;
-use crate::wire::{self, ChunkShape};
+use crate::wire::{self, ChunkSpec};
 
 /// What a run's config, scenario and newest checkpoint give before anything listens.
 pub(super) struct Prepared {
@@ -70,15 +69,7 @@ pub(super) fn prepare(run: &RunDir, options: &StartOptions) -> anyhow::Result<Pr
         architecture: wire::policy_architecture(&algorithm.architecture()),
         algorithm: wire::algorithm(&algorithm_config),
         exploration: wire::exploration(&algorithm_config),
-        shape: ChunkShape {
-            layout: ChunkLayout {
-                observation_size,
-                action_size,
-                reward_terms: reward_terms.len(),
-                log_probs: algorithm_config.behaviour_log_probs(),
-            },
-            chunk_steps: e.chunk_steps,
-        },
+        chunks: ChunkSpec::new(&env, &algorithm_config, e.chunk_steps),
         actor_epoch: run.count_start()?,
     };
     Ok(Prepared {

@@ -14,15 +14,16 @@ pub mod validate;
 
 use crate::algo::{Activation, AlgorithmConfig, PolicyShape, PolicySnapshot};
 use crate::trajectory::{EpisodeSummary, Trajectory, TrajectoryParts};
-pub use validate::{ChunkShape, Reason, Rejection, StreamRuns};
+pub use validate::{ChunkBounds, ChunkShape, ChunkSpec, Reason, Rejection, StreamRuns};
 
-/// The checked trajectory of `chunk`: its contents are checked against `shape` (lengths,
-/// finite values, flags, episode summaries) and its vectors moved, not copied.
+/// The checked trajectory of `chunk`: its contents are checked against `spec` (lengths,
+/// finite values, flags, value bounds, episode summaries, rewards as the combination of their
+/// terms) and its vectors moved, not copied.
 pub fn decode_trajectory(
     chunk: pb::TrajectoryChunk,
-    shape: &ChunkShape,
+    spec: &ChunkSpec,
 ) -> Result<Trajectory, Rejection> {
-    validate::check_contents(shape, &chunk)?;
+    validate::check_contents(spec, &chunk)?;
     let origin = ChunkOrigin::of(&chunk);
     let episodes = chunk
         .episodes
@@ -45,7 +46,7 @@ pub fn decode_trajectory(
         truncated_observations: chunk.truncated_observations,
     };
     Ok(Trajectory::from_checked(
-        shape.layout,
+        spec.shape.layout,
         origin,
         parts,
         episodes,
@@ -182,6 +183,15 @@ pub fn rejection_code(reason: Reason) -> tonic::Code {
         | Reason::Shape
         | Reason::NonFinite
         | Reason::Flags
+        | Reason::ObservationBound
+        | Reason::ActionBound
+        | Reason::LogProbBound
+        | Reason::RewardTermBound
+        | Reason::RewardMismatch
+        | Reason::EpisodeCount
+        | Reason::EpisodeEnd
+        | Reason::EpisodeLength
+        | Reason::EpisodeReturn
         | Reason::Decode => Code::InvalidArgument,
     }
 }

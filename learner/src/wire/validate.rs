@@ -1,12 +1,21 @@
 //! Validation of incoming trajectory chunks against the experiment spec: shapes, finite
-//! numbers, a registered actor, a known run with increasing sequence numbers, a policy version
-//! not from the future. A failure says which field is wrong, what was expected and what came,
-//! and carries the gRPC code the stream ends with.
+//! numbers, values within the bounds the spec implies ([`bounds`]), episode statistics that
+//! fit the steps ([`episodes`]), a registered actor, a known run with increasing sequence
+//! numbers, a policy version not from the future. A failure says which field is wrong, what
+//! was expected and what came, and carries the gRPC code the stream ends with.
 
 use std::collections::HashMap;
 
 use gait_proto::chunk::{ChunkLayout, ChunkOrigin};
 use gait_proto::v1::TrajectoryChunk;
+use sim_core::task::Environment;
+
+use crate::algo::AlgorithmConfig;
+
+pub mod bounds;
+mod episodes;
+
+pub use bounds::ChunkBounds;
 
 /// What every chunk of the experiment must look like.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -15,6 +24,34 @@ pub struct ChunkShape {
     pub layout: ChunkLayout,
     /// Steps per chunk (T); actors may cut a chunk short at a policy change, so 1..=T.
     pub chunk_steps: u32,
+}
+
+/// Everything a chunk of the experiment is checked against: its shape and the bounds of its
+/// numbers.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ChunkSpec {
+    /// Field sizes and steps.
+    pub shape: ChunkShape,
+    /// Value bounds.
+    pub bounds: ChunkBounds,
+}
+
+impl ChunkSpec {
+    /// The spec of chunks of `chunk_steps` steps of `env`'s scenario, learnt by `algorithm`.
+    pub fn new(env: &dyn Environment, algorithm: &AlgorithmConfig, chunk_steps: u32) -> Self {
+        Self {
+            shape: ChunkShape {
+                layout: ChunkLayout {
+                    observation_size: env.observation_size(),
+                    action_size: env.action_space().len(),
+                    reward_terms: env.reward_terms().len(),
+                    log_probs: algorithm.behaviour_log_probs(),
+                },
+                chunk_steps,
+            },
+            bounds: ChunkBounds::new(env, algorithm),
+        }
+    }
 }
 
 /// Why a chunk was rejected (the label of `rejected_chunks_total{reason}`).
@@ -36,6 +73,24 @@ pub enum Reason {
     NonFinite,
     /// Both terminated and truncated at one step.
     Flags,
+    /// An observation beyond [`bounds::MAX_OBSERVATION_MAGNITUDE`].
+    ObservationBound,
+    /// An action beyond what the exploration can draw.
+    ActionBound,
+    /// A log-probability no Gaussian of the action dimension gives.
+    LogProbBound,
+    /// A reward term outside its range.
+    RewardTermBound,
+    /// A reward that is not the combination of its terms.
+    RewardMismatch,
+    /// Not one episode summary per step that ended an episode.
+    EpisodeCount,
+    /// An episode's `end` that does not name how its step ended.
+    EpisodeEnd,
+    /// An episode's `length` beyond the horizon or at odds with the chunk.
+    EpisodeLength,
+    /// An episode's returns beyond length × their range or at odds with each other.
+    EpisodeReturn,
     /// `policy_version` newer than the learner's.
     FutureVersion,
     /// The message could not be decoded or is larger than the limit.
@@ -44,7 +99,7 @@ pub enum Reason {
 
 impl Reason {
     /// Every reason, in label order of the metrics.
-    pub const ALL: [Reason; 10] = [
+    pub const ALL: [Reason; 19] = [
         Reason::UnknownActor,
         Reason::EnvIndex,
         Reason::UnknownRun,
@@ -53,6 +108,15 @@ impl Reason {
         Reason::Shape,
         Reason::NonFinite,
         Reason::Flags,
+        Reason::ObservationBound,
+        Reason::ActionBound,
+        Reason::LogProbBound,
+        Reason::RewardTermBound,
+        Reason::RewardMismatch,
+        Reason::EpisodeCount,
+        Reason::EpisodeEnd,
+        Reason::EpisodeLength,
+        Reason::EpisodeReturn,
         Reason::FutureVersion,
         Reason::Decode,
     ];
@@ -68,6 +132,15 @@ impl Reason {
             Self::Shape => "shape",
             Self::NonFinite => "non_finite",
             Self::Flags => "flags",
+            Self::ObservationBound => "observation_bound",
+            Self::ActionBound => "action_bound",
+            Self::LogProbBound => "log_prob_bound",
+            Self::RewardTermBound => "reward_term_bound",
+            Self::RewardMismatch => "reward_mismatch",
+            Self::EpisodeCount => "episode_count",
+            Self::EpisodeEnd => "episode_end",
+            Self::EpisodeLength => "episode_length",
+            Self::EpisodeReturn => "episode_return",
             Self::FutureVersion => "future_version",
             Self::Decode => "decode",
         }
@@ -89,9 +162,20 @@ impl Rejection {
     }
 }
 
-/// Checks what a chunk holds against the shape: step count, vector lengths, finite values,
-/// flags and episode statistics. Pure: it needs no learner state.
-pub fn check_contents(shape: &ChunkShape, chunk: &TrajectoryChunk) -> Result<(), Rejection> {
+/// Checks what a chunk holds against the spec: its shape ([`check_shape`]), then the bounds
+/// of its numbers, its episode summaries against its steps, and its rewards and returns
+/// against their terms. Pure: it needs no learner state.
+pub fn check_contents(spec: &ChunkSpec, chunk: &TrajectoryChunk) -> Result<(), Rejection> {
+    check_shape(&spec.shape, chunk)?;
+    bounds::check_steps(&spec.bounds, chunk)?;
+    let ends = episodes::check_ends(&spec.bounds, chunk)?;
+    bounds::check_rewards(&spec.bounds, chunk, &ends.unrewarded)?;
+    episodes::check_returns(&spec.bounds, chunk, &ends)
+}
+
+/// Checks a chunk's step count, vector lengths, finite values, flags and the size of its
+/// episode summaries.
+fn check_shape(shape: &ChunkShape, chunk: &TrajectoryChunk) -> Result<(), Rejection> {
     let t = chunk.steps as usize;
     if chunk.steps == 0 || chunk.steps > shape.chunk_steps {
         return Err(Rejection::new(
@@ -141,15 +225,6 @@ pub fn check_contents(shape: &ChunkShape, chunk: &TrajectoryChunk) -> Result<(),
         return Err(Rejection::new(
             Reason::Flags,
             format!("terminated[{i}] and truncated[{i}]: expected at most one, got both"),
-        ));
-    }
-    if chunk.episodes.len() > t {
-        return Err(Rejection::new(
-            Reason::Shape,
-            format!(
-                "episodes: expected at most {t} (one per step), got {}",
-                chunk.episodes.len()
-            ),
         ));
     }
     for (k, episode) in chunk.episodes.iter().enumerate() {
@@ -263,20 +338,26 @@ pub fn unknown_actor(actor_id: u64) -> Rejection {
 mod tests {
     use super::*;
     use gait_proto::v1::EpisodeStats;
+    use sim_core::task::pendulum::{HORIZON_STEPS, Pendulum};
 
-    const SHAPE: ChunkShape = ChunkShape {
-        layout: ChunkLayout {
-            observation_size: 3,
-            action_size: 1,
-            reward_terms: 2,
-            log_probs: true,
-        },
-        chunk_steps: 4,
-    };
+    /// Pendulum chunks of at most 4 steps under PPO.
+    fn spec() -> ChunkSpec {
+        ChunkSpec::new(&Pendulum::new(), &AlgorithmConfig::default(), 4)
+    }
 
+    /// Each step's angle, speed and torque cost.
+    const TERMS: [f32; 3] = [-0.5, -0.1, -0.001];
+
+    /// The reward of a step of [`TERMS`].
+    fn reward() -> f32 {
+        TERMS.iter().map(|&t| f64::from(t)).sum::<f64>() as f32
+    }
+
+    /// A chunk of `steps` steps whose last one truncates an episode of the horizon's length.
     fn honest(steps: usize) -> TrajectoryChunk {
         let mut truncated = vec![false; steps];
         truncated[steps - 1] = true;
+        let length = f64::from(HORIZON_STEPS);
         TrajectoryChunk {
             actor_id: 1,
             run_id: 7,
@@ -287,15 +368,15 @@ mod tests {
             observations: vec![0.5; (steps + 1) * 3],
             actions: vec![0.1; steps],
             log_probs: vec![-1.0; steps],
-            rewards: vec![1.0; steps],
-            reward_terms: vec![0.5; steps * 2],
+            rewards: vec![reward(); steps],
+            reward_terms: TERMS.repeat(steps),
             terminated: vec![false; steps],
             truncated,
             truncated_observations: vec![0.0; 3],
             episodes: vec![EpisodeStats {
-                total_return: 4.0,
-                length: 4,
-                term_returns: vec![2.0, 2.0],
+                total_return: length * TERMS.iter().map(|&t| f64::from(t)).sum::<f64>(),
+                length: HORIZON_STEPS,
+                term_returns: TERMS.iter().map(|&t| length * f64::from(t)).collect(),
                 end: "truncated".into(),
             }],
         }
@@ -303,8 +384,8 @@ mod tests {
 
     #[test]
     fn honest_chunks_pass_and_short_ones_too() {
-        check_contents(&SHAPE, &honest(4)).unwrap();
-        check_contents(&SHAPE, &honest(1)).unwrap();
+        check_contents(&spec(), &honest(4)).unwrap();
+        check_contents(&spec(), &honest(1)).unwrap();
     }
 
     #[test]
@@ -358,7 +439,7 @@ mod tests {
         for (k, (corrupt, reason, needle)) in cases.into_iter().enumerate() {
             let mut chunk = honest(4);
             corrupt(&mut chunk);
-            let rejection = check_contents(&SHAPE, &chunk).unwrap_err();
+            let rejection = check_contents(&spec(), &chunk).unwrap_err();
             assert_eq!(rejection.reason, reason, "case {k}: {}", rejection.message);
             assert!(
                 rejection.message.contains(needle),
@@ -366,6 +447,182 @@ mod tests {
                 rejection.message
             );
         }
+    }
+
+    /// `chunk`'s rejection, checking its reason and that its message holds every needle.
+    fn refused(chunk: &TrajectoryChunk, reason: Reason, needles: &[&str]) {
+        let rejection = check_contents(&spec(), chunk).unwrap_err();
+        assert_eq!(rejection.reason, reason, "{}", rejection.message);
+        for needle in needles {
+            assert!(
+                rejection.message.contains(needle),
+                "{needle:?} in {}",
+                rejection.message
+            );
+        }
+    }
+
+    #[test]
+    #[allow(
+        clippy::too_many_lines,
+        reason = "a table of out-of-bound chunks, one case per row"
+    )]
+    fn each_bound_names_its_field_the_bound_and_the_value() {
+        type Corrupt = Box<dyn Fn(&mut TrajectoryChunk)>;
+        let cases: Vec<(Corrupt, Reason, Vec<&str>)> = vec![
+            (
+                Box::new(|c| c.observations[5] = 3e38),
+                Reason::ObservationBound,
+                vec!["observations[5]", "1e6", "got 3"],
+            ),
+            (
+                Box::new(|c| c.truncated_observations[1] = -2e6),
+                Reason::ObservationBound,
+                vec!["truncated_observations[1]", "got -2e6"],
+            ),
+            (
+                Box::new(|c| c.actions[2] = 500.0),
+                Reason::ActionBound,
+                vec!["actions[2]", "173.89", "got 500"],
+            ),
+            (
+                Box::new(|c| c.log_probs[1] = -1e30),
+                Reason::LogProbBound,
+                vec!["log_probs[1]", "[-52.91", "got -1e30"],
+            ),
+            (
+                Box::new(|c| c.log_probs[0] = 1e30),
+                Reason::LogProbBound,
+                vec!["log_probs[0]", "19.08"],
+            ),
+            (
+                Box::new(|c| c.reward_terms[4] = 0.5),
+                Reason::RewardTermBound,
+                vec!["reward_terms[4] (step 1, term 1)", "[-6.4", "got 0.5"],
+            ),
+            (
+                Box::new(|c| c.rewards[1] = 3e38),
+                Reason::RewardMismatch,
+                vec!["rewards[1]", "reward_terms[3..6]", "-0.601", "got 3"],
+            ),
+            (
+                Box::new(|c| c.rewards[2] = -0.5),
+                Reason::RewardMismatch,
+                vec!["rewards[2]", "got -0.5"],
+            ),
+            (
+                Box::new(|c| c.episodes[0].total_return = 5e299),
+                Reason::EpisodeReturn,
+                vec!["episodes[0].total_return", "length 200", "got 5e299"],
+            ),
+            (
+                Box::new(|c| c.episodes[0].total_return = -100.0),
+                Reason::EpisodeReturn,
+                vec![
+                    "episodes[0].total_return",
+                    "combination",
+                    "-120.2",
+                    "got -100",
+                ],
+            ),
+            (
+                Box::new(|c| c.episodes[0].term_returns[2] = -1e6),
+                Reason::EpisodeReturn,
+                vec!["episodes[0].term_returns[2]", "[-0.8", "got -1e6"],
+            ),
+            (
+                Box::new(|c| c.episodes[0].length = 150),
+                Reason::EpisodeLength,
+                vec!["episodes[0].length", "the horizon, 200", "got 150"],
+            ),
+            (
+                Box::new(|c| c.episodes[0].end = "x".repeat(1 << 20)),
+                Reason::EpisodeEnd,
+                vec!["episodes[0].end", "\"truncated\"", "1048576 bytes"],
+            ),
+            (
+                Box::new(|c| c.episodes[0].end = "pelvis_too_low".into()),
+                Reason::EpisodeEnd,
+                vec!["episodes[0].end", "step 3 is truncated"],
+            ),
+            (
+                Box::new(|c| c.episodes.clear()),
+                Reason::EpisodeCount,
+                vec!["episodes: expected one summary", "(1 of them), got 0"],
+            ),
+        ];
+        for (corrupt, reason, needles) in cases {
+            let mut chunk = honest(4);
+            corrupt(&mut chunk);
+            refused(&chunk, reason, &needles);
+        }
+        // A megabyte `end` is quoted, not echoed.
+        let mut chunk = honest(4);
+        chunk.episodes[0].end = "x".repeat(1 << 20);
+        assert!(check_contents(&spec(), &chunk).unwrap_err().message.len() < 200);
+    }
+
+    #[test]
+    fn a_step_the_simulator_failed_earns_nothing_and_ends_its_episode() {
+        let mut chunk = honest(4);
+        chunk.truncated[3] = false;
+        chunk.truncated_observations.clear();
+        chunk.terminated[1] = true;
+        chunk.rewards[1] = 0.0;
+        let step = TERMS.iter().map(|&t| f64::from(t)).sum::<f64>();
+        chunk.episodes[0] = EpisodeStats {
+            total_return: 5.0 * step,
+            length: 6,
+            term_returns: TERMS.iter().map(|&t| 6.0 * f64::from(t)).collect(),
+            end: "simulator_failure".into(),
+        };
+        check_contents(&spec(), &chunk).unwrap();
+        // Any other end earns the step its terms' reward.
+        chunk.episodes[0].end = "pelvis_too_low".into();
+        refused(&chunk, Reason::RewardMismatch, &["rewards[1]"]);
+        chunk.episodes[0].end = "truncated".into();
+        refused(&chunk, Reason::EpisodeEnd, &["step 1 is terminated"]);
+        // A terminated episode is no shorter than its steps in the chunk.
+        chunk.episodes[0].end = "simulator_failure".into();
+        chunk.episodes[0].length = 1;
+        refused(&chunk, Reason::EpisodeLength, &["at least 2 steps"]);
+    }
+
+    #[test]
+    fn an_episode_started_in_the_chunk_is_as_long_as_its_steps() {
+        let mut chunk = honest(4);
+        chunk.terminated[0] = true;
+        let step = TERMS.iter().map(|&t| f64::from(t)).sum::<f64>();
+        let ended = EpisodeStats {
+            total_return: 30.0 * step,
+            length: 30,
+            term_returns: TERMS.iter().map(|&t| 30.0 * f64::from(t)).collect(),
+            end: "pelvis_too_low".into(),
+        };
+        chunk.episodes.insert(0, ended);
+        // Steps 1..=3 follow a reset: the episode that ends at step 3 is 3 steps long.
+        refused(
+            &chunk,
+            Reason::EpisodeLength,
+            &[
+                "episodes[1].length",
+                "expected 3 steps (since the previous end",
+            ],
+        );
+        chunk.episodes[1].length = 3;
+        chunk.episodes[1].total_return = 3.0 * step;
+        chunk.episodes[1].term_returns = TERMS.iter().map(|&t| 3.0 * f64::from(t)).collect();
+        // ...which no truncation by a horizon of 200 steps is.
+        refused(
+            &chunk,
+            Reason::EpisodeLength,
+            &["episodes[1].length", "the horizon, 200 steps"],
+        );
+        chunk.truncated[3] = false;
+        chunk.terminated[3] = true;
+        chunk.truncated_observations.clear();
+        chunk.episodes[1].end = "limit_force".into();
+        check_contents(&spec(), &chunk).unwrap();
     }
 
     #[test]

@@ -1,6 +1,8 @@
 //! The interface every task exposes to the learner and the actors: `reset` and `step` on flat
 //! `f64` buffers, with per-term rewards and separate termination and truncation.
 
+use super::reward::RewardSpec;
+
 /// Bounds of a box action space; actions outside are clipped by the environment.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ActionSpace {
@@ -61,6 +63,16 @@ impl EpisodeStatus {
         }
     }
 
+    /// The name an episode that ended in this status is reported with (`EpisodeStats.end` of
+    /// `gait.v1`): `truncated` or the termination's name; `None` while it runs.
+    pub fn end_name(self) -> Option<&'static str> {
+        match self {
+            Self::Running => None,
+            Self::Truncated => Some(TRUNCATED),
+            Self::Terminated(reason) => Some(reason.name()),
+        }
+    }
+
     /// Whether the step that ended in this status earns its reward: every step does except one
     /// the simulator failed (its terms are not meaningful), which is rewarded 0. Every status is
     /// named, so that a new one must decide.
@@ -79,6 +91,9 @@ impl EpisodeStatus {
     }
 }
 
+/// The end name of an episode cut by the horizon ([`EpisodeStatus::end_name`]).
+pub const TRUNCATED: &str = "truncated";
+
 /// Why an episode terminated.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Termination {
@@ -95,6 +110,15 @@ pub enum Termination {
 }
 
 impl Termination {
+    /// Every termination.
+    pub const ALL: [Termination; 5] = [
+        Self::PelvisTooLow,
+        Self::LimitForce,
+        Self::Acceleration,
+        Self::SimulatorFailure,
+        Self::TaskEnded,
+    ];
+
     /// Short snake_case name for logs and metrics.
     pub fn name(self) -> &'static str {
         match self {
@@ -110,7 +134,8 @@ impl Termination {
 /// What one step returns besides the observation.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StepResult {
-    /// Total reward of the step (the weighted combination of the terms).
+    /// Total reward of the step (the weighted combination of the terms,
+    /// [`Environment::reward_spec`]).
     pub reward: f64,
     /// Whether and how the episode ended.
     pub status: EpisodeStatus,
@@ -125,6 +150,12 @@ pub trait Environment: Send {
     fn action_space(&self) -> &ActionSpace;
     /// Names of the reward terms written by [`Self::step`], in order.
     fn reward_terms(&self) -> &[String];
+    /// The weights and ranges of those terms: a step's reward is `reward_spec().total(terms)`
+    /// of the terms it wrote, or 0 when the step does not earn it
+    /// ([`EpisodeStatus::earns_reward`]).
+    fn reward_spec(&self) -> &RewardSpec;
+    /// Steps after which an episode is truncated (its longest length).
+    fn horizon_steps(&self) -> usize;
     /// Control interval, s (one `step`).
     fn control_interval_s(&self) -> f64;
     /// Starts an episode from the seed and writes the first observation.

@@ -14,8 +14,8 @@ use super::error::ScenarioError;
 use super::observation::{ObservationInput, ObservationLayout};
 use super::reference::ReferenceMotion;
 use super::reward::{
-    REWARD_TERMS, RewardConfig, RewardTerms, landing_balance, metabolic_power_w, motor_work_j,
-    point_reward, pose_reward,
+    REWARD_TERMS, RewardConfig, RewardSpec, RewardTerms, landing_balance, metabolic_power_w,
+    motor_work_j, point_reward, pose_reward,
 };
 use super::termination::TerminationConfig;
 use crate::model::{Model, Motion};
@@ -30,6 +30,7 @@ pub struct ImitationEnv {
     reference: Arc<ReferenceMotion>,
     layout: ObservationLayout,
     reward: RewardConfig,
+    reward_spec: RewardSpec,
     termination: TerminationConfig,
     control_interval_s: f64,
     horizon_steps: usize,
@@ -172,6 +173,7 @@ impl ImitationEnv {
             tracked,
             layout,
             reward: config.reward.clone(),
+            reward_spec: config.reward.spec(episode.control_interval_s),
             termination: config.termination.clone(),
             control_interval_s: episode.control_interval_s,
             horizon_steps: episode.horizon_steps,
@@ -375,6 +377,14 @@ impl Environment for ImitationEnv {
         &self.reward_names
     }
 
+    fn reward_spec(&self) -> &RewardSpec {
+        &self.reward_spec
+    }
+
+    fn horizon_steps(&self) -> usize {
+        self.horizon_steps
+    }
+
     fn control_interval_s(&self) -> f64 {
         self.control_interval_s
     }
@@ -426,7 +436,7 @@ impl Environment for ImitationEnv {
         };
         self.last_terms.write(&self.reward, reward_terms);
         let reward = if status.earns_reward() {
-            self.last_terms.total(&self.reward)
+            self.reward_spec.total(reward_terms)
         } else {
             0.0
         };

@@ -14,6 +14,7 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use super::environment::{ActionSpace, Environment, EpisodeStatus, StepResult};
+use super::reward::{RewardSpec, TermSpec};
 
 /// Gravity, m/s² (Gymnasium's default `g=10.0`).
 pub const GRAVITY_M_PER_S2: f64 = 10.0;
@@ -29,6 +30,10 @@ pub const MAX_TORQUE_N_M: f64 = 2.0;
 pub const MAX_SPEED_RAD_PER_S: f64 = 8.0;
 /// Episode length of the registered environment, steps.
 pub const HORIZON_STEPS: u32 = 200;
+/// Weight of θ̇² in the cost, s²/rad².
+pub const SPEED_COST: f64 = 0.1;
+/// Weight of u² in the cost, 1/(N·m)².
+pub const TORQUE_COST: f64 = 0.001;
 
 /// The pendulum swing-up task.
 #[derive(Debug, Clone)]
@@ -40,6 +45,7 @@ pub struct Pendulum {
     steps: u32,
     action_space: ActionSpace,
     reward_terms: Vec<String>,
+    reward_spec: RewardSpec,
 }
 
 impl Default for Pendulum {
@@ -61,6 +67,14 @@ impl Pendulum {
                 names: vec!["torque".into()],
             },
             reward_terms: vec!["angle".into(), "speed".into(), "torque".into()],
+            // Each cost term at its worst: |θ_n| ≤ π, |θ̇| ≤ 8 rad/s, |u| ≤ 2 N·m.
+            reward_spec: RewardSpec {
+                terms: vec![
+                    TermSpec::new(1.0, -PI * PI, 0.0),
+                    TermSpec::new(1.0, -SPEED_COST * MAX_SPEED_RAD_PER_S.powi(2), 0.0),
+                    TermSpec::new(1.0, -TORQUE_COST * MAX_TORQUE_N_M.powi(2), 0.0),
+                ],
+            },
         }
     }
 
@@ -89,6 +103,14 @@ impl Environment for Pendulum {
         &self.reward_terms
     }
 
+    fn reward_spec(&self) -> &RewardSpec {
+        &self.reward_spec
+    }
+
+    fn horizon_steps(&self) -> usize {
+        HORIZON_STEPS as usize
+    }
+
     fn control_interval_s(&self) -> f64 {
         DT_S
     }
@@ -115,8 +137,8 @@ impl Environment for Pendulum {
         let theta = self.angle_rad;
         let theta_dot = self.speed_rad_per_s;
         reward_terms[0] = -wrap_angle(theta).powi(2);
-        reward_terms[1] = -0.1 * theta_dot * theta_dot;
-        reward_terms[2] = -0.001 * u * u;
+        reward_terms[1] = -SPEED_COST * theta_dot * theta_dot;
+        reward_terms[2] = -TORQUE_COST * u * u;
         let acceleration = 3.0 * GRAVITY_M_PER_S2 / (2.0 * LENGTH_M) * theta.sin()
             + 3.0 / (MASS_KG * LENGTH_M * LENGTH_M) * u;
         let new_speed =
@@ -126,7 +148,7 @@ impl Environment for Pendulum {
         self.steps += 1;
         self.observe(observation);
         StepResult {
-            reward: reward_terms.iter().sum(),
+            reward: self.reward_spec.total(reward_terms),
             status: if self.steps >= HORIZON_STEPS {
                 EpisodeStatus::Truncated
             } else {

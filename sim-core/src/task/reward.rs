@@ -66,6 +66,96 @@ impl Default for RewardConfig {
     }
 }
 
+/// Largest mechanical or metabolic power an effort term may report, W: 10 MW. A sprinter's
+/// whole-body peak is about 2–3 kW and the study's PD actuators (200 N·m) would need joint
+/// speeds of hundreds of rad/s on every coordinate to reach 10⁵ W; the bound leaves two orders
+/// of magnitude above what even the last step of a diverging simulation (ended by the
+/// acceleration check, 10⁴ rad/s²) reports, and keeps a step's energy, ×
+/// [`RewardSpec`]'s control interval, a finite f32.
+pub const MAX_EFFORT_POWER_W: f64 = 1e7;
+
+/// One reward term: its weight in the step's total and the range its value lies in.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TermSpec {
+    /// Weight of the term in the total (negative for a cost).
+    pub weight: f64,
+    /// Smallest value of the term at one step.
+    pub low: f64,
+    /// Largest value of the term at one step.
+    pub high: f64,
+}
+
+impl TermSpec {
+    /// A term of `weight` in [`low`, `high`].
+    pub fn new(weight: f64, low: f64, high: f64) -> Self {
+        Self { weight, low, high }
+    }
+
+    /// A term of `weight` in [0, 1] (exponential rewards, indicators, excitations).
+    pub fn unit(weight: f64) -> Self {
+        Self::new(weight, 0.0, 1.0)
+    }
+
+    /// An effort term (J per step) of `weight`: in [0, [`MAX_EFFORT_POWER_W`] × the control
+    /// interval].
+    pub fn effort(weight: f64, control_interval_s: f64) -> Self {
+        Self::new(weight, 0.0, MAX_EFFORT_POWER_W * control_interval_s)
+    }
+}
+
+/// How a task's step reward is made of the terms its step writes: total = Σ_k w_k·term_k, each
+/// term in its range. The environments compute their reward with [`Self::total`] and the
+/// learner checks the actors' rewards with it: there is one formula.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RewardSpec {
+    /// One entry per term, in the order the step writes them.
+    pub terms: Vec<TermSpec>,
+}
+
+impl RewardSpec {
+    /// The weighted total Σ_k w_k·term_k of one step's terms (f64 or f32 values).
+    pub fn total<T: Copy + Into<f64>>(&self, terms: &[T]) -> f64 {
+        self.terms
+            .iter()
+            .zip(terms)
+            .map(|(spec, &value)| spec.weight * value.into())
+            .sum()
+    }
+
+    /// The range [low, high] of one step's total: each weighted term at its extreme, and 0
+    /// (the reward of a step that earns none, [`crate::task::EpisodeStatus::earns_reward`]).
+    pub fn total_range(&self) -> (f64, f64) {
+        let (mut low, mut high) = (0.0, 0.0);
+        for term in &self.terms {
+            let (a, b) = (term.weight * term.low, term.weight * term.high);
+            low += a.min(b);
+            high += a.max(b);
+        }
+        (low.min(0.0), high.max(0.0))
+    }
+}
+
+impl RewardConfig {
+    /// The imitation task's reward in the order of [`REWARD_TERMS`]: the imitation product and
+    /// its three factors, the excitation and the landing balance in [0, 1], the two energies
+    /// per step of `control_interval_s` seconds; weights as the module doc's total (the
+    /// factors enter through the product only).
+    pub fn spec(&self, control_interval_s: f64) -> RewardSpec {
+        RewardSpec {
+            terms: vec![
+                TermSpec::unit(self.imitation_weight),
+                TermSpec::unit(0.0),
+                TermSpec::unit(0.0),
+                TermSpec::unit(0.0),
+                TermSpec::effort(-self.motor_work_weight, control_interval_s),
+                TermSpec::effort(-self.metabolic_weight, control_interval_s),
+                TermSpec::unit(-self.excitation_weight),
+                TermSpec::unit(self.landing_balance_weight),
+            ],
+        }
+    }
+}
+
 /// Names of the reward terms, in the order of [`RewardTerms::write`].
 pub const REWARD_TERMS: [&str; 8] = [
     "imitation",
@@ -104,15 +194,6 @@ impl RewardTerms {
         on(config.pose, self.pose)
             * on(config.end_effector, self.end_effector)
             * on(config.center_of_mass, self.center_of_mass)
-    }
-
-    /// The weighted total.
-    pub fn total(&self, config: &RewardConfig) -> f64 {
-        config.imitation_weight * self.imitation(config)
-            - config.motor_work_weight * self.motor_work_j
-            - config.metabolic_weight * self.metabolic_energy_j
-            - config.excitation_weight * self.excitation
-            + config.landing_balance_weight * self.landing_balance
     }
 
     /// Writes the terms in the order of [`REWARD_TERMS`].

@@ -11,6 +11,7 @@ use super::error::ScenarioError;
 use super::imitation::ImitationEnv;
 use super::kick::KickEnv;
 use super::pendulum::Pendulum;
+use super::reward::RewardSpec;
 
 /// (name, file text) of every built-in scenario; `walk_torque` is the default.
 const BUILTIN: &[(&str, &str)] = &[
@@ -143,6 +144,18 @@ impl Environment for TaskEnv {
             Self::Kick(env) => env.reward_terms(),
             Self::Pendulum(env) => env.reward_terms(),
         }
+    }
+
+    fn reward_spec(&self) -> &RewardSpec {
+        match self {
+            Self::Imitation(env) => env.reward_spec(),
+            Self::Kick(env) => env.reward_spec(),
+            Self::Pendulum(env) => env.reward_spec(),
+        }
+    }
+
+    fn horizon_steps(&self) -> usize {
+        self.inner().horizon_steps()
     }
 
     fn control_interval_s(&self) -> f64 {

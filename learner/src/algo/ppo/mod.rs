@@ -18,10 +18,10 @@ use rand_chacha::ChaCha8Rng;
 use tch::{Device, Kind, Tensor};
 
 use super::checkpoint::{self, error};
-use super::config::{NetworkConfig, PpoConfig};
+use super::config::{LOG_STD_RANGE, NetworkConfig, PpoConfig};
 use super::networks::{Init, Mlp};
 use super::normalizer::ObservationNormalizer;
-use super::optimizer::Adam;
+use super::optimizer::{Adam, is_steppable};
 use super::random::{self, RngState};
 use super::{
     AlgoError, Algorithm, CommonState, Ingest, Losses, PolicyShape, PolicySnapshot, UpdateStats,
@@ -99,15 +99,26 @@ pub fn gaussian_entropy(log_std: &Tensor) -> Tensor {
     (log_std + 0.5 + 0.5 * (2.0 * PI).ln()).sum(Kind::Float)
 }
 
+/// Largest |log π_new − log π_old| the ratio is computed from: 20, a ratio in
+/// [e⁻²⁰, e²⁰] ≈ [2·10⁻⁹, 5·10⁸]. Beyond it a sample carries no gradient (the clamp's) instead
+/// of an infinite ratio that would make its whole minibatch's loss infinite and skip it;
+/// honest ratios stay within a few ε of 1.
+pub const MAX_LOG_RATIO: f64 = 20.0;
+
+/// log π_new − log π_old, clamped to ±[`MAX_LOG_RATIO`].
+fn log_ratio(log_prob: &Tensor, old_log_prob: &Tensor) -> Tensor {
+    (log_prob - old_log_prob).clamp(-MAX_LOG_RATIO, MAX_LOG_RATIO)
+}
+
 /// PPO's clipped surrogate loss mean(max(−A·r, −A·clip(r, 1 − ε, 1 + ε))) with the ratio
-/// r = exp(log π_new − log π_old).
+/// r = exp(log π_new − log π_old) (its logarithm clamped to ±[`MAX_LOG_RATIO`]).
 pub fn clipped_surrogate(
     log_prob: &Tensor,
     old_log_prob: &Tensor,
     advantages: &Tensor,
     clip: f64,
 ) -> Tensor {
-    let ratio = (log_prob - old_log_prob).exp();
+    let ratio = log_ratio(log_prob, old_log_prob).exp();
     let unclipped = -advantages * &ratio;
     let clipped = -advantages * ratio.clamp(1.0 - clip, 1.0 + clip);
     unclipped.maximum(&clipped).mean(Kind::Float)
@@ -287,8 +298,14 @@ impl Ppo {
     }
 
     /// One gradient step on the minibatch `index` (`size` samples) of the batch; returns its
-    /// policy loss, value loss, entropy, approximate KL and clip fraction.
-    fn minibatch_step(&mut self, batch: &BatchTensors, index: &Tensor, size: usize) -> [f64; 5] {
+    /// policy loss, value loss, entropy, approximate KL and clip fraction, or `None` when its
+    /// loss or a gradient is not finite ([`is_steppable`]): then no parameter moved.
+    fn minibatch_step(
+        &mut self,
+        batch: &BatchTensors,
+        index: &Tensor,
+        size: usize,
+    ) -> Option<[f64; 5]> {
         let clip = self.config.clip;
         let o = batch.observations.index_select(0, index);
         let mean = self.policy.forward(&o);
@@ -308,17 +325,28 @@ impl Ppo {
             * 0.5;
         let loss = &policy_loss - &entropy * self.config.entropy_coef
             + &value_loss * self.config.value_coef;
+        if !loss.double_value(&[]).is_finite() {
+            return None;
+        }
         self.policy_optimizer.zero_grad();
         self.value_optimizer.zero_grad();
         loss.backward();
-        self.policy_optimizer
+        let policy_norm = self
+            .policy_optimizer
             .clip_grad_norm(self.config.max_grad_norm);
-        self.value_optimizer
+        let value_norm = self
+            .value_optimizer
             .clip_grad_norm(self.config.max_grad_norm);
+        if !(is_steppable(policy_norm) && is_steppable(value_norm)) {
+            return None;
+        }
         self.policy_optimizer.step();
         self.value_optimizer.step();
+        tch::no_grad(|| {
+            let _ = self.log_std.clamp_(LOG_STD_RANGE.0, LOG_STD_RANGE.1);
+        });
         let (approx_kl, clip_fraction) = tch::no_grad(|| {
-            let log_ratio = log_prob.detach() - &old;
+            let log_ratio = log_ratio(&log_prob.detach(), &old);
             let ratio = log_ratio.exp();
             let kl = ((&ratio - 1.0) - &log_ratio).mean(Kind::Float);
             let clipped = (ratio - 1.0).abs().gt(clip).to_kind(Kind::Float);
@@ -327,13 +355,13 @@ impl Ppo {
                 clipped.mean(Kind::Float).double_value(&[]),
             )
         });
-        [
+        Some([
             policy_loss.double_value(&[]),
             value_loss.double_value(&[]),
             entropy.double_value(&[]),
             approx_kl,
             clip_fraction,
-        ]
+        ])
     }
 }
 
@@ -403,13 +431,16 @@ impl Algorithm for Ppo {
         let explained_variance = explained_variance(&prepared.values, &prepared.returns);
         let tensors = self.batch_tensors(&prepared);
         let mut sums = [0.0f64; 5]; // policy loss, value loss, entropy, approx KL, clip fraction
-        let mut gradient_steps = 0;
+        let (mut gradient_steps, mut skipped_gradient_steps) = (0, 0);
         for _ in 0..self.config.epochs {
             let order = random::permutation(&mut self.rng, n);
             for minibatch in order.chunks(self.config.minibatch_size) {
                 let index: Vec<i64> = minibatch.iter().map(|&i| i as i64).collect();
                 let index = Tensor::from_slice(&index).to_device(self.device);
-                let step = self.minibatch_step(&tensors, &index, minibatch.len());
+                let Some(step) = self.minibatch_step(&tensors, &index, minibatch.len()) else {
+                    skipped_gradient_steps += 1;
+                    continue;
+                };
                 for (sum, value) in sums.iter_mut().zip(step) {
                     *sum += value;
                 }
@@ -422,6 +453,7 @@ impl Algorithm for Ppo {
             version: self.version,
             samples: n,
             gradient_steps,
+            skipped_gradient_steps,
             seconds: start.elapsed().as_secs_f64(),
             losses: Losses::Ppo {
                 policy_loss: mean(sums[0]),

@@ -21,7 +21,7 @@ use crate::task::error::ScenarioError;
 use crate::task::observation::{
     ObservationConfig, ObservationGroup, ObservationInput, ObservationLayout,
 };
-use crate::task::reward::{RewardConfig, metabolic_power_w, motor_work_j};
+use crate::task::reward::{RewardConfig, RewardSpec, TermSpec, metabolic_power_w, motor_work_j};
 use crate::task::termination::TerminationConfig;
 
 /// The root's vertical translation, set at reset so that the stance foot touches the ground.
@@ -96,7 +96,7 @@ pub struct KickEnv {
     config: KickConfig,
     layout: ObservationLayout,
     observation_names: Vec<String>,
-    reward: RewardConfig,
+    reward_spec: RewardSpec,
     termination: TerminationConfig,
     control_interval_s: f64,
     horizon_steps: usize,
@@ -167,7 +167,7 @@ impl KickEnv {
             last_observation: vec![0.0; observation_names.len()],
             observation_names,
             layout,
-            reward: scenario.reward.clone(),
+            reward_spec: reward_spec(&kick, scenario.reward, episode.control_interval_s),
             termination: scenario.termination.clone(),
             control_interval_s: episode.control_interval_s,
             horizon_steps: episode.horizon_steps,
@@ -426,12 +426,19 @@ impl KickEnv {
     fn apply_action(&mut self, action: &[f64]) {
         self.actions.apply(action, &mut self.controls);
     }
+}
 
-    fn total(&self) -> f64 {
-        let t = &self.last_terms;
-        self.config.task_weight * t.task + self.config.on_target_weight * t.on_target
-            - self.reward.motor_work_weight * t.motor_work_j
-            - self.reward.metabolic_weight * t.metabolic_energy_j
+/// The kick's reward in the order of [`KICK_REWARD_TERMS`]: the task term and the on-target
+/// indicator in [0, 1], the two energies per step of `control_interval_s` seconds; weights of
+/// `[kick]` and the effort weights of `[reward]` ("Episode and reward" in [`super`]).
+fn reward_spec(kick: &KickConfig, reward: &RewardConfig, control_interval_s: f64) -> RewardSpec {
+    RewardSpec {
+        terms: vec![
+            TermSpec::unit(kick.task_weight),
+            TermSpec::unit(kick.on_target_weight),
+            TermSpec::effort(-reward.motor_work_weight, control_interval_s),
+            TermSpec::effort(-reward.metabolic_weight, control_interval_s),
+        ],
     }
 }
 
@@ -490,6 +497,14 @@ impl Environment for KickEnv {
 
     fn reward_terms(&self) -> &[String] {
         &self.reward_names
+    }
+
+    fn reward_spec(&self) -> &RewardSpec {
+        &self.reward_spec
+    }
+
+    fn horizon_steps(&self) -> usize {
+        self.horizon_steps
     }
 
     fn control_interval_s(&self) -> f64 {
@@ -556,7 +571,8 @@ impl Environment for KickEnv {
             t.metabolic_energy_j,
         ]);
         let reward = if status.earns_reward() {
-            self.total()
+            self.reward_spec
+                .total(&reward_terms[..KICK_REWARD_TERMS.len()])
         } else {
             0.0
         };
