@@ -367,3 +367,43 @@ impl Trainer {
         self.progress.write(&row)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::algo::{NamedTensor, NormalizerSnapshot};
+
+    #[test]
+    fn a_policy_that_is_not_finite_is_withheld_and_counted() {
+        let metrics = Metrics::new(Vec::new(), 0);
+        let good = PolicySnapshot {
+            version: 1,
+            tensors: vec![NamedTensor {
+                name: "layers.0.bias".into(),
+                shape: vec![2],
+                data: vec![0.1, 0.2],
+            }],
+            normalizer: NormalizerSnapshot {
+                mean: vec![0.0],
+                std: vec![1.0],
+                clip: 10.0,
+            },
+        };
+        let (sender, receiver) = watch::channel(Arc::new(wire::policy_update(&good)));
+        let mut weights = good.clone();
+        weights.version = 2;
+        weights.tensors[0].data[1] = f32::NAN;
+        let mut normalizer = good.clone();
+        normalizer.version = 3;
+        normalizer.normalizer.std[0] = 0.0;
+        for bad in [weights, normalizer] {
+            assert!(!publish(&sender, &metrics, &bad));
+            assert_eq!(receiver.borrow().version, 1);
+        }
+        assert_eq!(metrics.withheld_policies.load(Ordering::Relaxed), 2);
+        let mut next = good;
+        next.version = 4;
+        assert!(publish(&sender, &metrics, &next));
+        assert_eq!(receiver.borrow().version, 4);
+    }
+}

@@ -267,13 +267,16 @@ fn one_outlier_moves_the_normalizer_little_and_a_shift_is_followed() {
     assert!(followed.is_finite());
 }
 
+/// The actor's own chunks (`gait_actor::Rollout`) of every built-in scenario, under PPO's
+/// Gaussian and DDPG's Ornstein–Uhlenbeck exploration, pass every bound of the wire boundary,
+/// episode ends included.
 #[test]
 fn honest_chunks_of_every_builtin_scenario_pass_the_wire_boundary() {
     for scenario in sim_core::task::builtin_scenarios() {
         for config in [small_ppo(), small_ddpg()] {
             let options = InProcessOptions {
                 scenario: scenario.into(),
-                envs: 2,
+                envs: 1,
                 chunk_steps: 64,
                 seed: 5,
             };
@@ -296,7 +299,9 @@ fn honest_chunks_of_every_builtin_scenario_pass_the_wire_boundary() {
                     }
                 }
             }
-            println!("{scenario}: {episodes} episodes ended in 2 × 256 honest steps");
+            let algorithm = wire::algorithm(&config);
+            println!("{scenario}, {algorithm:?}: {episodes} episodes ended in 256 honest steps");
+            assert!(episodes > 0, "{scenario}: the episode checks are exercised");
         }
     }
 }

@@ -511,6 +511,153 @@ async fn malformed_chunks_are_rejected_while_an_honest_actor_keeps_training() {
     std::fs::remove_dir_all(dir).unwrap();
 }
 
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[allow(
+    clippy::too_many_lines,
+    reason = "a table of absurd chunks, one case per row, against one live learner"
+)]
+async fn finite_but_absurd_chunks_are_refused_by_reason_and_the_policy_stays_finite() {
+    let dir = scratch("absurd");
+    let config = tiny_config(&dir, "metrics_listen = \"127.0.0.1:0\"\n");
+    let session = Session::start(options(&config, &dir)).await.unwrap();
+    let address = session.address();
+    let stop = Arc::new(AtomicBool::new(false));
+    let honest = tokio::spawn(honest_actor(address, Arc::clone(&stop)));
+    let mut client = client(address, Some(TOKEN)).await;
+    let before = wait_for(
+        &mut client,
+        Duration::from_secs(60),
+        "a first update",
+        |s| s.updates >= 1,
+    )
+    .await;
+
+    // A hostile actor with the token: the actor's own chunks, then altered.
+    let spec = register(&mut client, "hostile").await;
+    let policy = first_policy(&mut client, spec.actor_id).await;
+    let mut rollout = actor_rollout(&spec, &policy);
+    // A chunk that ends an episode (pendulum episodes are 200 steps, chunks 32), as the first
+    // of its run in a new stream.
+    let mut template = loop {
+        if let Some(chunk) = chunks(&mut rollout)
+            .into_iter()
+            .find(|c| !c.episodes.is_empty())
+        {
+            break chunk;
+        }
+    };
+    template.sequence = 0;
+    type Corrupt = Box<dyn Fn(&mut TrajectoryChunk)>;
+    let cases: Vec<(&str, Corrupt, &str)> = vec![
+        (
+            "a reward of 3e38",
+            Box::new(|c| c.rewards[0] = 3e38),
+            "rewards[0]: expected the scenario's combination of reward_terms[0..3]",
+        ),
+        (
+            "a reward term of 3e38",
+            Box::new(|c| c.reward_terms[1] = 3e38),
+            "reward_terms[1] (step 0, term 1): expected a value in [-6.4",
+        ),
+        (
+            "an observation of 3e38",
+            Box::new(|c| c.observations[4] = 3e38),
+            "observations[4]: expected |value| ≤ 1e6",
+        ),
+        (
+            "an action out of bounds",
+            Box::new(|c| c.actions[3] = 1e3),
+            "actions[3]: expected |value| ≤ 173.89",
+        ),
+        (
+            "a log-prob of 1e30",
+            Box::new(|c| c.log_probs[2] = 1e30),
+            "log_probs[2]: expected a Gaussian log-density",
+        ),
+        (
+            "a log-prob of -1e30",
+            Box::new(|c| c.log_probs[2] = -1e30),
+            "got -1e30",
+        ),
+        (
+            "a reward inconsistent with its terms",
+            Box::new(|c| c.rewards[5] += 0.5),
+            "rewards[5]",
+        ),
+        (
+            "a fake episode return",
+            Box::new(|c| c.episodes[0].total_return = 5e299),
+            "episodes[0].total_return: expected length 200 × the reward's range",
+        ),
+        (
+            "a megabyte end",
+            Box::new(|c| c.episodes[0].end = "x".repeat(1 << 20)),
+            "episodes[0].end: expected \"truncated\"",
+        ),
+    ];
+    let count = cases.len();
+    for (name, corrupt, needle) in cases {
+        let mut chunk = template.clone();
+        corrupt(&mut chunk);
+        let status = send_one(&mut client, chunk).await;
+        assert_eq!(status.code(), Code::InvalidArgument, "{name}: {status:?}");
+        assert!(
+            status.message().contains(needle),
+            "{name}: {needle:?} in {}",
+            status.message()
+        );
+        assert!(status.message().len() < 400, "{name}: {}", status.message());
+    }
+    // The template itself is the actor's, and accepted.
+    let accepted = client
+        .stream_trajectories(tokio_stream::iter(vec![template]))
+        .await
+        .unwrap()
+        .into_inner();
+    assert_eq!(accepted.accepted_chunks, 1);
+
+    // Training went on, every policy finite.
+    let after = wait_for(&mut client, Duration::from_secs(60), "more updates", |s| {
+        s.updates >= before.updates + 2
+    })
+    .await;
+    assert_eq!(after.rejected_chunks, count as u64);
+    assert_eq!((after.skipped_gradient_steps, after.withheld_policies), (0, 0));
+    assert!(after.mean_return.is_finite() && after.mean_return > -200.0 * 16.3);
+    let latest = first_policy(&mut client, spec.actor_id).await;
+    assert!(latest.version >= after.policy_version);
+    let normalizer = latest.normalizer.unwrap();
+    assert!(
+        latest
+            .weights
+            .iter()
+            .flat_map(|t| &t.data)
+            .chain(&normalizer.mean)
+            .chain(&normalizer.std)
+            .all(|v| v.is_finite())
+    );
+    stop.store(true, Ordering::Relaxed);
+    honest.await.unwrap().summary.unwrap();
+
+    let metrics = http_get(session.metrics_address().unwrap(), "/metrics").await;
+    for line in [
+        "gait_rejected_chunks_total{reason=\"reward_mismatch\"} 2",
+        "gait_rejected_chunks_total{reason=\"reward_term_bound\"} 1",
+        "gait_rejected_chunks_total{reason=\"observation_bound\"} 1",
+        "gait_rejected_chunks_total{reason=\"action_bound\"} 1",
+        "gait_rejected_chunks_total{reason=\"log_prob_bound\"} 2",
+        "gait_rejected_chunks_total{reason=\"episode_return\"} 1",
+        "gait_rejected_chunks_total{reason=\"episode_end\"} 1",
+        "gait_skipped_gradient_steps_total 0",
+        "gait_withheld_policies_total 0",
+    ] {
+        assert!(metrics.contains(line), "{line} in\n{metrics}");
+    }
+    session.stopper().store(true, Ordering::Relaxed);
+    session.wait().await.unwrap();
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
 /// A TCP relay to `target` for one connection; aborting the task cuts both sockets, as a
 /// dead host or a torn-down network would (no HTTP/2 goodbye, no end of stream).
 async fn relay(

@@ -20,6 +20,9 @@ pub mod ppo;
 pub mod random;
 pub mod replay;
 
+#[cfg(test)]
+mod non_finite_tests;
+
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
