@@ -622,7 +622,10 @@ async fn finite_but_absurd_chunks_are_refused_by_reason_and_the_policy_stays_fin
     })
     .await;
     assert_eq!(after.rejected_chunks, count as u64);
-    assert_eq!((after.skipped_gradient_steps, after.withheld_policies), (0, 0));
+    assert_eq!(
+        (after.skipped_gradient_steps, after.withheld_policies),
+        (0, 0)
+    );
     assert!(after.mean_return.is_finite() && after.mean_return > -200.0 * 16.3);
     let latest = first_policy(&mut client, spec.actor_id).await;
     assert!(latest.version >= after.policy_version);

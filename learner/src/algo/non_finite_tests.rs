@@ -5,9 +5,7 @@
 use gait_proto::chunk::{ChunkLayout, ChunkOrigin};
 use tch::Device;
 
-use super::{
-    Activation, AlgorithmConfig, DdpgConfig, NetworkConfig, PpoConfig, build,
-};
+use super::{Activation, AlgorithmConfig, DdpgConfig, NetworkConfig, PpoConfig, build};
 use crate::trajectory::{Trajectory, TrajectoryParts};
 
 /// Pendulum-sized steps (3 observations, 1 action, 3 terms) with rewards of 3·10³⁸.
@@ -21,7 +19,11 @@ fn overflowing(log_probs: bool, steps: usize) -> Trajectory {
     let parts = TrajectoryParts {
         observations: vec![0.5; (steps + 1) * 3],
         actions: vec![0.1; steps],
-        log_probs: if log_probs { vec![-1.0; steps] } else { Vec::new() },
+        log_probs: if log_probs {
+            vec![-1.0; steps]
+        } else {
+            Vec::new()
+        },
         rewards: vec![3e38; steps],
         reward_terms: vec![0.0; steps * 3],
         terminated: vec![false; steps],

@@ -285,6 +285,37 @@ mod tests {
     }
 
     #[test]
+    fn the_spec_combines_the_written_terms_as_the_total_and_bounds_it() {
+        let config = RewardConfig {
+            motor_work_weight: 0.01,
+            metabolic_weight: 0.002,
+            excitation_weight: 0.5,
+            landing_balance_weight: 0.3,
+            ..Default::default()
+        };
+        let terms = RewardTerms {
+            pose: 0.5,
+            end_effector: 0.25,
+            center_of_mass: 0.8,
+            motor_work_j: 3.0,
+            metabolic_energy_j: 7.0,
+            excitation: 0.2,
+            landing_balance: 0.9,
+        };
+        let mut written = [0.0; REWARD_TERMS.len()];
+        terms.write(&config, &mut written);
+        let spec = config.spec(0.01);
+        let expected = 0.1 - 0.01 * 3.0 - 0.002 * 7.0 - 0.5 * 0.2 + 0.3 * 0.9;
+        assert!((spec.total(&written) - expected).abs() < 1e-12);
+        let as_f32 = written.map(|v| v as f32);
+        assert!((spec.total(&as_f32) - expected).abs() < 1e-6);
+        // Each energy at most 10 MW × 10 ms = 10⁵ J; the imitation and balance at most 1.
+        let (low, high) = spec.total_range();
+        assert!((low - (-(0.01 + 0.002) * 1e5 - 0.5)).abs() < 1e-9, "{low}");
+        assert!((high - 1.3).abs() < 1e-12, "{high}");
+    }
+
+    #[test]
     fn disabled_terms_leave_the_product() {
         let terms = RewardTerms {
             pose: 0.5,
