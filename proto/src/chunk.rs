@@ -12,7 +12,7 @@
 //! | `reward_terms` | T × reward terms | each term of each step |
 //! | `terminated`, `truncated` | T each | how each step ended the episode (at most one is set) |
 //! | `truncated_observations` | truncated steps × observation size | the state each truncation cut, in step order |
-//! | `episodes` | at most T | one summary per episode finished in the chunk |
+//! | `episodes` | one per done step | the summary of each episode finished in the chunk, in step order |
 
 use crate::v1::{EpisodeStats, TrajectoryChunk};
 

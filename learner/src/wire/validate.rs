@@ -1,6 +1,6 @@
 //! Validation of incoming trajectory chunks against the experiment spec: shapes, finite
 //! numbers, values within the bounds the spec implies ([`bounds`]), episode statistics that
-//! fit the steps ([`episodes`]), a registered actor, a known run with increasing sequence
+//! fit the steps (`episodes`), a registered actor, a known run with increasing sequence
 //! numbers, a policy version not from the future. A failure says which field is wrong, what
 //! was expected and what came, and carries the gRPC code the stream ends with.
 
@@ -162,7 +162,7 @@ impl Rejection {
     }
 }
 
-/// Checks what a chunk holds against the spec: its shape ([`check_shape`]), then the bounds
+/// Checks what a chunk holds against the spec: its shape (`check_shape`), then the bounds
 /// of its numbers, its episode summaries against its steps, and its rewards and returns
 /// against their terms. Pure: it needs no learner state.
 pub fn check_contents(spec: &ChunkSpec, chunk: &TrajectoryChunk) -> Result<(), Rejection> {
