@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 use gait_proto::v1::PolicyUpdate;
 use tokio::sync::{mpsc, watch};
 
-use crate::algo::Algorithm;
+use crate::algo::{Algorithm, PolicySnapshot, UpdateStats};
 use crate::checkpoint_store::{CheckpointStore, TrainingState};
 use crate::config::ExperimentSection;
 use crate::metrics::Metrics;
@@ -132,6 +132,28 @@ pub struct Trainer {
     pub on_end: Option<Box<dyn FnOnce() + Send>>,
 }
 
+/// Sends `policy` to every `WatchPolicy` stream if it is finite
+/// ([`PolicySnapshot::is_finite`]); a policy that is not is withheld (the previous one stays
+/// published), counted and logged as an error. Returns whether it was sent.
+fn publish(
+    sender: &watch::Sender<Arc<PolicyUpdate>>,
+    metrics: &Metrics,
+    policy: &PolicySnapshot,
+) -> bool {
+    if policy.is_finite() {
+        sender.send_replace(Arc::new(wire::policy_update(policy)));
+        return true;
+    }
+    metrics.withheld_policies.fetch_add(1, Ordering::Relaxed);
+    tracing::error!(
+        "policy version {} is not finite (weights or normaliser): withheld, the actors keep \
+         version {}",
+        policy.version,
+        sender.borrow().version
+    );
+    false
+}
+
 /// Counts of one progress interval.
 struct Window {
     start: Instant,
@@ -187,8 +209,8 @@ impl Trainer {
                 let stats = self.algorithm.update();
                 self.state.updates += 1;
                 self.state.version = self.algorithm.version();
-                self.policy
-                    .send_replace(Arc::new(wire::policy_update(&self.algorithm.policy())));
+                self.count_skipped(&stats);
+                publish(&self.policy, &self.metrics, &self.algorithm.policy());
                 self.publish_counters();
                 losses = stats.metrics();
                 let every = self.schedule.checkpoint_every_updates;
@@ -246,6 +268,22 @@ impl Trainer {
         window.chunks += 1;
         self.state.count(ingest, episodes);
         self.publish_counters();
+    }
+
+    /// Counts the update's skipped gradient steps; any is an error in the log.
+    fn count_skipped(&self, stats: &UpdateStats) {
+        let skipped = stats.skipped_gradient_steps;
+        if skipped > 0 {
+            self.metrics
+                .skipped_gradient_steps
+                .fetch_add(skipped as u64, Ordering::Relaxed);
+            tracing::error!(
+                "update to policy version {}: {skipped} of {} gradient steps skipped, their \
+                 loss or gradients were not finite",
+                stats.version,
+                skipped + stats.gradient_steps
+            );
+        }
     }
 
     /// Copies the counters into the shared metrics.
@@ -327,5 +365,45 @@ impl Trainer {
             losses: losses.to_vec(),
         };
         self.progress.write(&row)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::algo::{NamedTensor, NormalizerSnapshot};
+
+    #[test]
+    fn a_policy_that_is_not_finite_is_withheld_and_counted() {
+        let metrics = Metrics::new(Vec::new(), 0);
+        let good = PolicySnapshot {
+            version: 1,
+            tensors: vec![NamedTensor {
+                name: "layers.0.bias".into(),
+                shape: vec![2],
+                data: vec![0.1, 0.2],
+            }],
+            normalizer: NormalizerSnapshot {
+                mean: vec![0.0],
+                std: vec![1.0],
+                clip: 10.0,
+            },
+        };
+        let (sender, receiver) = watch::channel(Arc::new(wire::policy_update(&good)));
+        let mut weights = good.clone();
+        weights.version = 2;
+        weights.tensors[0].data[1] = f32::NAN;
+        let mut normalizer = good.clone();
+        normalizer.version = 3;
+        normalizer.normalizer.std[0] = 0.0;
+        for bad in [weights, normalizer] {
+            assert!(!publish(&sender, &metrics, &bad));
+            assert_eq!(receiver.borrow().version, 1);
+        }
+        assert_eq!(metrics.withheld_policies.load(Ordering::Relaxed), 2);
+        let mut next = good;
+        next.version = 4;
+        assert!(publish(&sender, &metrics, &next));
+        assert_eq!(receiver.borrow().version, 4);
     }
 }
