@@ -35,10 +35,11 @@ use tonic::codec::CompressionEncoding;
 use tonic::metadata::{Ascii, MetadataValue};
 use tonic::service::Interceptor;
 use tonic::service::interceptor::InterceptedService;
-use tonic::transport::{Certificate, Channel, ClientTlsConfig, Endpoint};
+use tonic::transport::{Channel, Endpoint};
 use tracing::{debug, error, info, warn};
 
 use crate::backoff::{Backoff, BackoffConfig};
+use crate::credentials::ClientTls;
 use crate::policy::PolicyNetwork;
 use crate::rollout::{Rollout, RolloutError, RolloutSpec};
 
@@ -63,8 +64,9 @@ pub struct ActorOptions {
     pub envs: u32,
     /// Bearer token sent as `authorization: Bearer <token>` on every call.
     pub token: Option<String>,
-    /// PEM of the CA that signed the learner's certificate (needed for https).
-    pub ca_certificate: Option<Vec<u8>>,
+    /// The CA that signed the learner's certificate (needed for https) and the client
+    /// certificate of mutual TLS.
+    pub tls: ClientTls,
     /// Name in the learner's logs.
     pub name: String,
     /// Reconnection delays.
@@ -73,13 +75,13 @@ pub struct ActorOptions {
 
 impl ActorOptions {
     /// Options for `learner` with the defaults: the learner's env count, no token, no TLS
-    /// CA, the name `gait-actor`, the default backoff.
+    /// material, the name `gait-actor`, the default backoff.
     pub fn new(learner: impl Into<String>) -> Self {
         Self {
             learner: learner.into(),
             envs: 0,
             token: None,
-            ca_certificate: None,
+            tls: ClientTls::default(),
             name: "gait-actor".into(),
             backoff: BackoffConfig::default(),
         }
@@ -132,31 +134,14 @@ async fn stopped(shutdown: &mut watch::Receiver<bool>) {
 
 /// The endpoint of `options.learner`, with TLS for https.
 fn endpoint(options: &ActorOptions) -> anyhow::Result<Endpoint> {
-    let mut endpoint = Endpoint::from_shared(options.learner.clone())
+    let endpoint = Endpoint::from_shared(options.learner.clone())
         .with_context(|| format!("learner URL '{}'", options.learner))?
         .connect_timeout(CONNECT_TIMEOUT)
         .tcp_nodelay(true)
         .http2_keep_alive_interval(KEEP_ALIVE_INTERVAL)
         .keep_alive_timeout(KEEP_ALIVE_TIMEOUT)
         .keep_alive_while_idle(true);
-    let https = endpoint.uri().scheme_str() == Some("https");
-    match (&options.ca_certificate, https) {
-        (Some(pem), true) => {
-            let tls = ClientTlsConfig::new().ca_certificate(Certificate::from_pem(pem));
-            endpoint = endpoint.tls_config(tls).context("TLS configuration")?;
-        }
-        (None, true) => bail!(
-            "learner URL '{}' is https: give the CA certificate that signed the learner's \
-             certificate with --ca-cert (this build carries no system roots)",
-            options.learner
-        ),
-        (Some(_), false) => bail!(
-            "--ca-cert was given but the learner URL '{}' is not https",
-            options.learner
-        ),
-        (None, false) => {}
-    }
-    Ok(endpoint)
+    options.tls.apply(endpoint, &options.learner)
 }
 
 /// Runs the actor until `shutdown` turns true: sessions with the learner, reconnecting after

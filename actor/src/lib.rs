@@ -7,12 +7,14 @@
 //!   noise and warm-up steps.
 //! - [`rollout`]: the environments of a spec stepped together and cut into chunks.
 //! - [`backoff`]: reconnection delays.
+//! - [`credentials`]: the token (or its file) and the TLS material a client presents.
 //! - [`client`]: registration, policy watch, trajectory stream, reconnection, shutdown.
 //! - [`evaluate`]: deterministic episodes of a policy and their gait measures (what the
 //!   learner's `Evaluate` returns and `gait eval --checkpoint` computes locally).
 
 pub mod backoff;
 pub mod client;
+pub mod credentials;
 pub mod evaluate;
 pub mod exploration;
 pub mod policy;

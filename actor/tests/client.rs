@@ -496,7 +496,7 @@ fn unusable_options_are_errors() {
         ("not a url", None, "learner URL"),
     ] {
         let mut options = ActorOptions::new(url);
-        options.ca_certificate = ca;
+        options.tls.ca_certificate = ca;
         let error = runtime
             .block_on(gait_actor::run(options, stopped.clone()))
             .unwrap_err();

@@ -30,16 +30,6 @@ type Window = (f64, f64);
 /// the options, refused when not positive, not a number or empty.
 fn checked_options(args: &AnalysisArgs) -> anyhow::Result<(Option<f64>, Option<Window>)> {
     let filter_hz = (!args.no_filter).then_some(args.filter_hz);
-    if let Some(hz) = filter_hz
-        && !(hz.is_finite() && hz > 0.0)
-    {
-        bail!("--filter-hz must be a positive number of Hz, got {hz}");
-    }
-    if let Some(v) = args.treadmill_speed
-        && !v.is_finite()
-    {
-        bail!("--treadmill-speed must be a number of m/s, got {v}");
-    }
     let window = (args.start.is_some() || args.end.is_some()).then(|| {
         (
             args.start.unwrap_or(f64::NEG_INFINITY),

@@ -4,6 +4,8 @@ use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
+use crate::ranges;
+
 #[derive(Parser)]
 #[command(
     name = "gait",
@@ -47,6 +49,13 @@ pub(crate) enum Command {
     /// configuration, observation layout, actions and reward terms.
     #[command(subcommand)]
     Scenario(ScenarioCommand),
+    /// Write a new random token (64 hex digits, mode 0600) to FILE, or keep the one FILE holds:
+    /// the shared secret of a learner (GAIT_TOKEN_FILE, experiment.token_file) and its
+    /// actors and clients (--token-file). The token is not printed.
+    Token {
+        /// The token file.
+        file: PathBuf,
+    },
     /// Draw a motion (.mot/.sto/.csv) as a stick-figure filmstrip above its joint-angle curves,
     /// as SVG or PNG: the motion in red, `--reference` in green, muscles coloured from blue
     /// (activation 0) to red (1) when the file has activations.
@@ -62,11 +71,11 @@ pub(crate) struct EvalArgs {
     /// A run directory (its newest checkpoint) or one checkpoint directory.
     #[arg(long)]
     pub(crate) checkpoint: Option<PathBuf>,
-    /// Episodes.
-    #[arg(long, default_value_t = 5)]
+    /// Episodes (1 to 10000).
+    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..=10_000))]
     pub(crate) episodes: u32,
-    /// Episode length, s (0: the scenario's horizon).
-    #[arg(long, default_value_t = 0.0)]
+    /// Episode length, s, at most 3600 (0: the scenario's horizon).
+    #[arg(long, default_value_t = 0.0, value_parser = ranges::number_in(0.0, 3600.0))]
     pub(crate) duration: f64,
     /// Seed of the episodes.
     #[arg(long, default_value_t = 0)]
@@ -74,9 +83,8 @@ pub(crate) struct EvalArgs {
     /// Write the first episode's motion to FILE.mot and FILE.csv.
     #[arg(long)]
     pub(crate) out: Option<PathBuf>,
-    /// Token of the learner (default: GAIT_TOKEN).
-    #[arg(long)]
-    pub(crate) token: Option<String>,
+    #[command(flatten)]
+    pub(crate) credentials: CredentialArgs,
 }
 
 /// `gait status`.
@@ -88,15 +96,34 @@ pub(crate) struct StatusArgs {
     /// Only the gRPC health check: exit 0 when the learner is SERVING (no token needed).
     #[arg(long, conflicts_with_all = ["watch", "json"])]
     pub(crate) health: bool,
-    /// Print again every SECONDS until interrupted.
-    #[arg(long, value_name = "SECONDS")]
+    /// Print again every SECONDS (0.1 to 86400) until interrupted.
+    #[arg(long, value_name = "SECONDS", value_parser = ranges::number_in(0.1, 86_400.0))]
     pub(crate) watch: Option<f64>,
     /// One JSON object per line instead of text.
     #[arg(long)]
     pub(crate) json: bool,
-    /// Token of the learner (default: GAIT_TOKEN).
-    #[arg(long)]
+    #[command(flatten)]
+    pub(crate) credentials: CredentialArgs,
+}
+
+/// How `gait status` and `gait eval` authenticate to a learner and trust its certificate.
+#[derive(Args)]
+pub(crate) struct CredentialArgs {
+    /// Token of the learner.
+    #[arg(long, env = "GAIT_TOKEN", hide_env_values = true)]
     pub(crate) token: Option<String>,
+    /// File holding the token of the learner (used when --token / GAIT_TOKEN is unset).
+    #[arg(long, env = "GAIT_TOKEN_FILE", value_name = "FILE")]
+    pub(crate) token_file: Option<PathBuf>,
+    /// PEM certificate of the CA that signed the learner's certificate (https URLs).
+    #[arg(long, env = "GAIT_CA_CERT", value_name = "FILE")]
+    pub(crate) ca_cert: Option<PathBuf>,
+    /// PEM client certificate, for a learner that requires one (mutual TLS).
+    #[arg(long, env = "GAIT_CLIENT_CERT", value_name = "FILE", requires = "client_key")]
+    pub(crate) client_cert: Option<PathBuf>,
+    /// PEM private key of --client-cert.
+    #[arg(long, env = "GAIT_CLIENT_KEY", value_name = "FILE", requires = "client_cert")]
+    pub(crate) client_key: Option<PathBuf>,
 }
 
 /// `gait train`.
@@ -105,11 +132,11 @@ pub(crate) struct TrainArgs {
     /// Experiment config (configs/*.toml), or a run directory to resume.
     #[arg(default_value = "configs/walk_torque_ppo.toml")]
     pub(crate) config: PathBuf,
-    /// Actor processes.
-    #[arg(long, default_value_t = 2)]
+    /// Actor processes (1 to 256).
+    #[arg(long, default_value_t = 2, value_parser = ranges::count(1, 256))]
     pub(crate) actors: usize,
-    /// Environments per actor (default: the config's).
-    #[arg(long)]
+    /// Environments per actor, 1 to 4096 (default: the config's).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=4096))]
     pub(crate) envs: Option<u32>,
     /// Budget: env steps (2000000, 500k, 2M) or wall time (90s, 30m, 1h); default: the config's.
     #[arg(long)]
@@ -152,11 +179,11 @@ pub(crate) struct ReferenceExportArgs {
     /// Output file: .mot, .sto or .csv.
     #[arg(long)]
     pub(crate) out: PathBuf,
-    /// Cycles to write (a one-off motion is written once).
-    #[arg(long, default_value_t = 1)]
+    /// Cycles to write, 1 to 1000 (a one-off motion is written once).
+    #[arg(long, default_value_t = 1, value_parser = ranges::count(1, 1000))]
     pub(crate) cycles: usize,
-    /// Sample rate, Hz.
-    #[arg(long, default_value_t = 100.0)]
+    /// Sample rate, Hz (1 to 10000).
+    #[arg(long, default_value_t = 100.0, value_parser = ranges::number_in(1.0, 10_000.0))]
     pub(crate) rate_hz: f64,
     /// Model whose kinematics place the feet on the ground.
     #[arg(long, default_value = "default")]
@@ -174,8 +201,8 @@ pub(crate) struct ReferenceInspectArgs {
     /// Model whose coordinates are looked for.
     #[arg(long, default_value = "default")]
     pub(crate) model: String,
-    /// Treadmill belt speed, m/s, added to pelvis_tx.
-    #[arg(long)]
+    /// Treadmill belt speed, m/s (−20 to 20), added to pelvis_tx.
+    #[arg(long, value_parser = ranges::number_in(-20.0, 20.0))]
     pub(crate) treadmill_speed: Option<f64>,
 }
 
@@ -202,22 +229,22 @@ pub(crate) struct AnalysisArgs {
     #[arg(long)]
     pub(crate) motion: PathBuf,
     /// Zero-lag 4th-order Butterworth cutoff applied to the coordinates before differentiating,
-    /// Hz.
-    #[arg(long, default_value_t = 6.0)]
+    /// Hz (above 0, at most 1000).
+    #[arg(long, default_value_t = 6.0, value_parser = ranges::positive_up_to(1000.0))]
     pub(crate) filter_hz: f64,
     /// Do not filter the coordinates.
     #[arg(long, conflicts_with = "filter_hz")]
     pub(crate) no_filter: bool,
-    /// Treadmill belt speed, m/s: adds v·t to pelvis_tx so the stance feet stand still.
-    #[arg(long)]
+    /// Treadmill belt speed, m/s (−20 to 20): adds v·t to pelvis_tx so the stance feet stand still.
+    #[arg(long, value_parser = ranges::number_in(-20.0, 20.0))]
     pub(crate) treadmill_speed: Option<f64>,
     /// First time analysed, s (default: the motion's first). The whole motion is filtered and
     /// differentiated first, so a window of complete gait cycles (heel strike to heel strike)
     /// avoids the recording's less accurate ends.
-    #[arg(long)]
+    #[arg(long, value_parser = ranges::finite)]
     pub(crate) start: Option<f64>,
     /// Last time analysed, s (default: the motion's last).
-    #[arg(long)]
+    #[arg(long, value_parser = ranges::finite)]
     pub(crate) end: Option<f64>,
     /// Where the foot–ground forces come from.
     #[arg(long, value_enum, default_value_t = ContactArg::WholeBody)]
@@ -265,11 +292,12 @@ pub(crate) struct StaticOptimizationArgs {
     /// Also write muscle forces (N) and reserve actuators (`<coordinate>_reserve`, N·m) here.
     #[arg(long)]
     pub(crate) forces: Option<PathBuf>,
-    /// Exponent p of the effort Σ aᵖ (> 1).
-    #[arg(long, default_value_t = 2.0)]
+    /// Exponent p of the effort Σ aᵖ (above 1, at most 10).
+    #[arg(long, default_value_t = 2.0, value_parser = ranges::above(1.0, 10.0))]
     pub(crate) exponent: f64,
-    /// Optimal force of the reserve actuators, N·m (their cost is (r/r_opt)²).
-    #[arg(long, default_value_t = 1.0)]
+    /// Optimal force of the reserve actuators, N·m (their cost is (r/r_opt)²; above 0, at
+    /// most 1e6).
+    #[arg(long, default_value_t = 1.0, value_parser = ranges::positive_up_to(1e6))]
     pub(crate) reserve_optimal_force: f64,
     /// Bound activations below by each muscle's minimum activation instead of 0.
     #[arg(long)]
@@ -293,20 +321,20 @@ pub(crate) struct ViewArgs {
     #[arg(long, default_value = "default")]
     pub(crate) model: String,
     /// Stick figures in the filmstrip (1 to 200), evenly spaced in time from --start to --end.
-    #[arg(long, default_value_t = 12)]
+    #[arg(long, default_value_t = 12, value_parser = ranges::count(1, crate::view::MAX_FRAMES as u64))]
     pub(crate) frames: usize,
-    /// Treadmill belt speed, m/s: adds v·t to pelvis_tx, so the ground marks show the progress.
-    #[arg(long)]
+    /// Treadmill belt speed, m/s (−20 to 20): adds v·t to pelvis_tx, so the ground marks show the progress.
+    #[arg(long, value_parser = ranges::number_in(-20.0, 20.0))]
     pub(crate) treadmill_speed: Option<f64>,
     /// Shift each motion's pelvis_ty so its lowest foot point touches the ground (recordings made
     /// with another model's pelvis).
     #[arg(long)]
     pub(crate) on_ground: bool,
     /// First time drawn, s (default: the motion's first).
-    #[arg(long)]
+    #[arg(long, value_parser = ranges::finite)]
     pub(crate) start: Option<f64>,
     /// Last time drawn, s (default: the motion's last).
-    #[arg(long)]
+    #[arg(long, value_parser = ranges::finite)]
     pub(crate) end: Option<f64>,
 }
 
@@ -336,11 +364,11 @@ pub(crate) struct BenchEnvArgs {
     /// Scenario: a built-in name (walk_torque, walk_muscle, ...) or a scenario .toml file.
     #[arg(default_value = "walk_torque")]
     pub(crate) scenario: String,
-    /// Environments in the batch.
-    #[arg(long, default_value_t = 8)]
+    /// Environments in the batch (1 to 4096).
+    #[arg(long, default_value_t = 8, value_parser = ranges::count(1, 4096))]
     pub(crate) envs: usize,
-    /// Batch steps.
-    #[arg(long, default_value_t = 500)]
+    /// Batch steps (1 to 10⁷).
+    #[arg(long, default_value_t = 500, value_parser = ranges::count(1, 10_000_000))]
     pub(crate) steps: usize,
 }
 
@@ -363,11 +391,11 @@ pub(crate) struct IntegrationArgs {
     /// Integration method.
     #[arg(long, value_enum, default_value_t = IntegratorArg::ImplicitEuler)]
     pub(crate) integrator: IntegratorArg,
-    /// Longest integration step, s.
-    #[arg(long, default_value_t = 0.001)]
+    /// Longest integration step, s (1e-6 to 0.1).
+    #[arg(long, default_value_t = 0.001, value_parser = ranges::number_in(1e-6, 0.1))]
     pub(crate) dt: f64,
-    /// Control (and output) interval, s.
-    #[arg(long, default_value_t = 0.01)]
+    /// Control (and output) interval, s (1e-4 to 1).
+    #[arg(long, default_value_t = 0.01, value_parser = ranges::number_in(1e-4, 1.0))]
     pub(crate) control_dt: f64,
 }
 
@@ -405,11 +433,11 @@ pub(crate) struct BenchSimArgs {
     pub(crate) model: ModelArgs,
     #[command(flatten)]
     pub(crate) start: StartArgs,
-    /// Simulated duration of one episode, s.
-    #[arg(long, default_value_t = 10.0)]
+    /// Simulated duration of one episode, s (above 0, at most 10⁵).
+    #[arg(long, default_value_t = 10.0, value_parser = ranges::positive_up_to(1e5))]
     pub(crate) duration: f64,
-    /// Episodes, each from the initial state; the speed is over all of them.
-    #[arg(long, default_value_t = 1)]
+    /// Episodes, each from the initial state; the speed is over all of them (1 to 10⁶).
+    #[arg(long, default_value_t = 1, value_parser = ranges::count(1, 1_000_000))]
     pub(crate) episodes: usize,
     #[command(flatten)]
     pub(crate) integration: IntegrationArgs,
@@ -422,8 +450,8 @@ pub(crate) struct SimArgs {
     pub(crate) model: ModelArgs,
     #[command(flatten)]
     pub(crate) start: StartArgs,
-    /// Simulated duration, s.
-    #[arg(long)]
+    /// Simulated duration, s (above 0, at most 10⁵).
+    #[arg(long, value_parser = ranges::positive_up_to(1e5))]
     pub(crate) duration: f64,
     /// Output file (.sto, or .csv): time, coordinates, speeds, and each muscle's activation and
     /// fibre length.

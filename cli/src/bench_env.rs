@@ -3,7 +3,6 @@
 
 use std::time::Instant;
 
-use anyhow::bail;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use sim_core::Simulator;
@@ -15,9 +14,6 @@ use crate::args::BenchEnvArgs;
 /// actions (episodes end and reset as in training), then the bare simulator for as many control
 /// steps, and prints both rates and their ratio.
 pub fn run(args: &BenchEnvArgs) -> anyhow::Result<()> {
-    if args.envs == 0 || args.steps == 0 {
-        bail!("--envs and --steps must be at least 1");
-    }
     let config = load_scenario(&args.scenario)?;
     let envs = TaskEnv::batch(&config, args.envs)?;
     let mut batch = VectorEnv::new(envs, 1, 0);

@@ -16,12 +16,6 @@ use crate::args::EvalArgs;
 
 /// Runs the evaluation and prints it.
 pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
-    if args.episodes == 0 {
-        bail!("--episodes must be at least 1");
-    }
-    if !(args.duration >= 0.0 && args.duration.is_finite()) {
-        bail!("--duration must be a non-negative number of seconds");
-    }
     let response = match (&args.learner, &args.checkpoint) {
         (Some(url), None) => remote(args, url)?,
         (None, Some(dir)) => local(args, dir)?,
@@ -40,7 +34,9 @@ fn remote(args: &EvalArgs, url: &str) -> anyhow::Result<EvaluateResponse> {
         .enable_all()
         .build()?;
     runtime.block_on(async {
-        let mut client = crate::remote::learner(crate::remote::connect(url).await?);
+        let channel = crate::remote::connect(url, &args.credentials).await?;
+        let mut client = crate::remote::learner(channel);
+        let token = crate::remote::token(&args.credentials)?;
         let request = crate::remote::authorized(
             EvaluateRequest {
                 episodes: args.episodes,
@@ -48,7 +44,7 @@ fn remote(args: &EvalArgs, url: &str) -> anyhow::Result<EvaluateResponse> {
                 seed: args.seed,
                 trajectory: args.out.is_some(),
             },
-            args.token.as_deref(),
+            token.as_deref(),
         )?;
         let response = client.evaluate(request).await.map_err(|status| {
             anyhow::anyhow!("Evaluate: {}: {}", status.code(), status.message())

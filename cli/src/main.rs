@@ -14,10 +14,12 @@ mod energy;
 mod eval;
 mod inspect;
 mod reference;
+mod ranges;
 mod remote;
 mod scenario;
 mod simulate;
 mod status;
+mod token;
 mod train;
 mod view;
 
@@ -74,6 +76,7 @@ fn main() -> ExitCode {
             analyze::static_optimization_command(&args)
         }
         Command::View(args) => view::run(&args),
+        Command::Token { file } => token::run(&file),
         Command::Scenario(ScenarioCommand::List) => scenario::list(),
         Command::Scenario(ScenarioCommand::Show { scenario }) => scenario::show(&scenario),
         Command::Reference(ReferenceCommand::List) => reference::list(),

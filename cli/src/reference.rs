@@ -49,9 +49,6 @@ pub fn export(args: &ReferenceExportArgs) -> anyhow::Result<()> {
             names.join(", ")
         );
     };
-    if args.cycles == 0 {
-        bail!("--cycles must be at least 1");
-    }
     let extension = args
         .out
         .extension()

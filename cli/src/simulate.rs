@@ -22,18 +22,9 @@ fn load_model(args: &ModelArgs) -> anyhow::Result<Model> {
     })
 }
 
-/// The integration parameters of the options; `--dt` and `--control-dt` must be positive.
-fn parameters(args: &IntegrationArgs) -> anyhow::Result<IntegrationParameters> {
-    if !(args.dt.is_finite() && args.dt > 0.0) {
-        bail!("--dt must be a positive number of seconds, got {}", args.dt);
-    }
-    if !(args.control_dt.is_finite() && args.control_dt > 0.0) {
-        bail!(
-            "--control-dt must be a positive number of seconds, got {}",
-            args.control_dt
-        );
-    }
-    Ok(IntegrationParameters {
+/// The integration parameters of the options (their ranges are the flags').
+fn parameters(args: &IntegrationArgs) -> IntegrationParameters {
+    IntegrationParameters {
         integrator: match args.integrator {
             IntegratorArg::Rk4 => Integrator::Rk4,
             IntegratorArg::Euler => Integrator::SemiImplicitEuler,
@@ -42,7 +33,7 @@ fn parameters(args: &IntegrationArgs) -> anyhow::Result<IntegrationParameters> {
         },
         max_step_s: args.dt,
         ..IntegrationParameters::default()
-    })
+    }
 }
 
 /// Prints a note listing `items` (the first 12, then how many more).
@@ -130,14 +121,6 @@ fn control_schedule(model: &Model, controls: Option<&str>) -> anyhow::Result<Con
     Ok(read.schedule)
 }
 
-/// Refuses a `--duration` that is not a positive number of seconds.
-fn check_duration(duration_s: f64) -> anyhow::Result<()> {
-    if !(duration_s.is_finite() && duration_s > 0.0) {
-        bail!("--duration must be a positive number of seconds, got {duration_s}");
-    }
-    Ok(())
-}
-
 /// A simulation ready to run: the model and its simulator, the initial state, the controls
 /// and the control steps of the duration.
 struct Setup {
@@ -161,7 +144,7 @@ impl Setup {
         duration_s: f64,
     ) -> anyhow::Result<Self> {
         let model = Arc::new(load_model(model)?);
-        let parameters = parameters(integration)?;
+        let parameters = parameters(integration);
         let initial = initial_state(&model, start.init.as_deref())?;
         let schedule = control_schedule(&model, start.controls.as_deref())?;
         let simulator = Simulator::with_parameters(model.clone(), parameters);
@@ -195,7 +178,6 @@ fn write_tables(args: &SimArgs, table: &Table, outputs: &Table) -> anyhow::Resul
 /// records a row every control step, writes the tables even when the simulation stops early,
 /// and prints the metabolic report of a muscle-driven model.
 pub fn run(args: &SimArgs) -> anyhow::Result<()> {
-    check_duration(args.duration)?;
     let Setup {
         model,
         mut simulator,
@@ -267,10 +249,6 @@ pub fn run(args: &SimArgs) -> anyhow::Result<()> {
 /// Runs `gait bench sim`: `--episodes` episodes of `--duration` s on one core (a failed step
 /// restarts the episode from the initial state), then prints the speed.
 pub fn bench(args: &BenchSimArgs) -> anyhow::Result<()> {
-    check_duration(args.duration)?;
-    if args.episodes == 0 {
-        bail!("--episodes must be at least 1");
-    }
     let Setup {
         model,
         parameters,

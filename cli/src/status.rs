@@ -21,7 +21,7 @@ pub fn run(args: &StatusArgs) -> anyhow::Result<()> {
         .enable_all()
         .build()?;
     runtime.block_on(async {
-        let channel = crate::remote::connect(&args.learner).await?;
+        let channel = crate::remote::connect(&args.learner, &args.credentials).await?;
         let health = health(channel.clone()).await?;
         if args.health {
             if health != ServingStatus::Serving {
@@ -35,8 +35,9 @@ pub fn run(args: &StatusArgs) -> anyhow::Result<()> {
             return Ok(());
         }
         let mut client = crate::remote::learner(channel);
+        let token = crate::remote::token(&args.credentials)?;
         loop {
-            let request = crate::remote::authorized(StatusRequest {}, args.token.as_deref())?;
+            let request = crate::remote::authorized(StatusRequest {}, token.as_deref())?;
             let status = client
                 .get_status(request)
                 .await
@@ -47,11 +48,10 @@ pub fn run(args: &StatusArgs) -> anyhow::Result<()> {
             } else {
                 print!("{}", describe(&status, health));
             }
+            // The flag's range (0.1 to 86400 s) makes the duration valid.
             match args.watch {
-                Some(seconds) if seconds > 0.0 => {
-                    tokio::time::sleep(Duration::from_secs_f64(seconds)).await
-                }
-                _ => return Ok(()),
+                Some(seconds) => tokio::time::sleep(Duration::from_secs_f64(seconds)).await,
+                None => return Ok(()),
             }
         }
     })

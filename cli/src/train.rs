@@ -2,11 +2,16 @@
 //! learner's progress, stops everything cleanly when the budget is spent or on Ctrl-C/SIGTERM,
 //! and leaves the run directory.
 //!
+//! A standard output that closes (`gait train | head -1`) cuts the run the same way, never by
+//! a panic: the learner writes its final checkpoint, the actors stop, and `gait train` exits
+//! with failure, saying so on stderr (the run did not reach its budget).
+//!
 //! The processes are the real `gait-learner` and `gait-actor` binaries (found next to `gait`),
 //! talking gRPC over 127.0.0.1, exactly as they would across machines.
 
+use std::io::{BufRead as _, Write as _};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, ExitCode, Stdio};
+use std::process::{Child, ChildStdout, Command, ExitCode, Stdio};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -22,8 +27,9 @@ const LEARNER_START_TIMEOUT: Duration = Duration::from_secs(120);
 /// How long processes get to exit after SIGTERM before they are killed.
 const STOP_GRACE: Duration = Duration::from_secs(20);
 
-/// A budget given on the command line: env steps (`2000000`, `2M`, `500k`) or a duration (`30m`,
-/// `90s`, `1h`).
+/// A budget given on the command line: env steps (`2000000`, `2M`, `500k`; a whole number from
+/// 1 to [`MAX_BUDGET_STEPS`]) or a duration (`30m`, `90s`, `1h`; at most
+/// [`MAX_BUDGET_SECONDS`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Budget {
     /// Environment steps.
@@ -46,18 +52,55 @@ impl std::str::FromStr for Budget {
                 "budget '{text}': expected steps (2000000, 500k, 2M) or a duration (90s, 30m, 1h)"
             )
         })?;
-        if !(value.is_finite() && value > 0.0) {
-            return Err(format!("budget '{text}' must be positive"));
-        }
-        match unit.to_ascii_lowercase().as_str() {
-            "" => Ok(Self::Steps(value as u64)),
-            "k" => Ok(Self::Steps((value * 1e3) as u64)),
-            "m" if unit == "M" => Ok(Self::Steps((value * 1e6) as u64)),
-            "s" => Ok(Self::Seconds(value)),
-            "m" | "min" => Ok(Self::Seconds(value * 60.0)),
-            "h" => Ok(Self::Seconds(value * 3600.0)),
-            _ => Err(format!(
-                "budget '{text}': unknown unit '{unit}' (steps: k, M; time: s, m/min, h)"
+        let budget = match unit.to_ascii_lowercase().as_str() {
+            "" => ParsedBudget::Steps(value),
+            "k" => ParsedBudget::Steps(value * 1e3),
+            "m" if unit == "M" => ParsedBudget::Steps(value * 1e6),
+            "s" => ParsedBudget::Seconds(value),
+            "m" | "min" => ParsedBudget::Seconds(value * 60.0),
+            "h" => ParsedBudget::Seconds(value * 3600.0),
+            _ => {
+                return Err(format!(
+                    "budget '{text}': unknown unit '{unit}' (steps: k, M; time: s, m/min, h)"
+                ));
+            }
+        };
+        budget.checked(text)
+    }
+}
+
+/// Largest step budget (the learner's `--budget-steps` is a TOML integer in the run's config).
+pub const MAX_BUDGET_STEPS: f64 = 1e15;
+/// Largest time budget, s (the learner's `experiment.budget_seconds` range).
+pub const MAX_BUDGET_SECONDS: f64 = 1e9;
+
+/// A budget as parsed, before its range is checked: steps as a number that may not be whole.
+enum ParsedBudget {
+    Steps(f64),
+    Seconds(f64),
+}
+
+impl ParsedBudget {
+    /// The budget, when it is a whole number of steps from 1 to [`MAX_BUDGET_STEPS`] or a
+    /// duration above 0 s and at most [`MAX_BUDGET_SECONDS`]: "0.5" steps is no budget of
+    /// half a step, and must not silently become "no budget".
+    fn checked(self, text: &str) -> Result<Budget, String> {
+        match self {
+            Self::Steps(steps)
+                if steps >= 1.0 && steps <= MAX_BUDGET_STEPS && steps.fract() == 0.0 =>
+            {
+                Ok(Budget::Steps(steps as u64))
+            }
+            Self::Steps(steps) => Err(format!(
+                "budget '{text}' = {steps} env steps: expected a whole number of steps from 1 to \
+                 {MAX_BUDGET_STEPS:e} (or a duration: 90s, 30m, 1h)"
+            )),
+            Self::Seconds(seconds) if seconds > 0.0 && seconds <= MAX_BUDGET_SECONDS => {
+                Ok(Budget::Seconds(seconds))
+            }
+            Self::Seconds(seconds) => Err(format!(
+                "budget '{text}' = {seconds} s: expected a duration above 0 s and at most \
+                 {MAX_BUDGET_SECONDS:e} s"
             )),
         }
     }
@@ -121,9 +164,6 @@ fn learner_address(run_dir: &Path, learner: &mut Child) -> anyhow::Result<String
 
 /// Runs the learner and the actors until the learner ends (budget spent) or a signal arrives.
 pub fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
-    if args.actors == 0 {
-        bail!("--actors must be at least 1");
-    }
     let learner_bin = sibling("gait-learner")?;
     let actor_bin = sibling("gait-actor")?;
     // A directory is a run to resume; a file starts a new run.
@@ -141,10 +181,15 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
     for signal in [signal_hook::consts::SIGTERM, signal_hook::consts::SIGINT] {
         signal_hook::flag::register(signal, Arc::clone(&stop_requested))?;
     }
+    let console = Arc::new(Console::default());
     let mut learner = learner_command(&learner_bin, args, &run_dir, resume)
         .stdin(Stdio::null())
+        .stdout(Stdio::piped())
         .spawn()
         .with_context(|| format!("starting {}", learner_bin.display()))?;
+    if let Some(output) = learner.stdout.take() {
+        relay(output, Arc::clone(&console));
+    }
     let address = match learner_address(&run_dir, &mut learner) {
         Ok(address) => address,
         Err(error) => {
@@ -152,11 +197,11 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
             return Err(error);
         }
     };
-    println!(
+    console.line(&format!(
         "gait train: learner at {address}, run directory {}; starting {} actor(s)",
         run_dir.display(),
         args.actors
-    );
+    ));
     let actors = Actors {
         bin: actor_bin,
         url: format!("http://{address}"),
@@ -164,25 +209,75 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
         run_dir: &run_dir,
     };
     let mut children = Vec::with_capacity(args.actors);
-    for k in 0..args.actors {
+    let started = (0..args.actors).try_for_each(|k| {
         children.push(actors.start(k)?);
-    }
-    let learner_status = actors.supervise(&mut learner, &mut children, &stop_requested)?;
-    if learner_status.is_none() {
-        println!("gait train: stopping (checkpointing the learner)");
+        anyhow::Ok(())
+    });
+    // Whatever fails from here on, the learner and the actors started are stopped below.
+    let learner_status = started
+        .and_then(|()| actors.supervise(&mut learner, &mut children, &stop_requested, &console));
+    if !matches!(learner_status, Ok(Some(_))) {
+        console.line("gait train: stopping (checkpointing the learner)");
         stop(&mut learner, "the learner");
     }
     for actor in &mut children {
         stop(actor, "an actor");
     }
-    println!(
+    let learner_status = learner_status?;
+    if console.closed() {
+        eprintln!(
+            "gait train: standard output closed: the run was cut short (the learner wrote its \
+             final checkpoint; resume with `gait train {}`)",
+            run_dir.display()
+        );
+        return Ok(ExitCode::FAILURE);
+    }
+    console.line(&format!(
         "gait train: done; run directory {} (metrics.csv, checkpoints/)",
         run_dir.display()
-    );
+    ));
     Ok(match learner_status {
         Some(status) if !status.success() => ExitCode::FAILURE,
         _ => ExitCode::SUCCESS,
     })
+}
+
+/// `gait train`'s standard output, shared by its own lines and the learner's relayed ones:
+/// once a write fails (the reader went away), it stays closed and the run is cut.
+#[derive(Debug, Default)]
+struct Console {
+    closed: AtomicBool,
+}
+
+impl Console {
+    /// Writes `text` and a newline, unless closed; a failed write closes it.
+    fn line(&self, text: &str) {
+        if self.closed() {
+            return;
+        }
+        let mut stdout = std::io::stdout().lock();
+        if writeln!(stdout, "{text}").and_then(|()| stdout.flush()).is_err() {
+            self.closed.store(true, Ordering::Relaxed);
+        }
+    }
+
+    /// Whether a write has failed.
+    fn closed(&self) -> bool {
+        self.closed.load(Ordering::Relaxed)
+    }
+}
+
+/// Copies the learner's output lines to `console` on a thread of their own, and keeps reading
+/// once it is closed, so that the learner never writes into a full or broken pipe.
+fn relay(output: ChildStdout, console: Arc<Console>) {
+    std::thread::spawn(move || {
+        for line in std::io::BufReader::new(output).lines() {
+            match line {
+                Ok(line) => console.line(&line),
+                Err(_) => break,
+            }
+        }
+    });
 }
 
 /// The learner's command line: the config (or run directory to resume), loopback ports chosen
@@ -263,19 +358,20 @@ impl Actors<'_> {
         self.spawn(None, log)
     }
 
-    /// Waits for the learner to exit (its status) or a stop to be requested (`None`),
-    /// restarting every actor that exits meanwhile.
+    /// Waits for the learner to exit (its status) or a stop to be requested or the console to
+    /// close (`None`), restarting every actor that exits meanwhile.
     fn supervise(
         &self,
         learner: &mut Child,
         actors: &mut [Child],
         stop_requested: &AtomicBool,
+        console: &Console,
     ) -> anyhow::Result<Option<std::process::ExitStatus>> {
         loop {
             if let Some(status) = learner.try_wait()? {
                 return Ok(Some(status));
             }
-            if stop_requested.load(Ordering::Relaxed) {
+            if stop_requested.load(Ordering::Relaxed) || console.closed() {
                 return Ok(None);
             }
             for (k, actor) in actors.iter_mut().enumerate() {
@@ -315,7 +411,12 @@ mod tests {
         assert_eq!("30m".parse(), Ok(Budget::Seconds(1800.0)));
         assert_eq!("90s".parse(), Ok(Budget::Seconds(90.0)));
         assert_eq!("1h".parse(), Ok(Budget::Seconds(3600.0)));
+        assert_eq!("1.5k".parse(), Ok(Budget::Steps(1500)));
         assert!("12x".parse::<Budget>().is_err());
         assert!("-5".parse::<Budget>().is_err());
+        for bad in ["0.5", "0", "0s", "0.0001k", "2000000000000000000", "300000h", "inf"] {
+            let error = bad.parse::<Budget>().unwrap_err();
+            assert!(error.contains("expected"), "{bad}: {error}");
+        }
     }
 }

@@ -25,7 +25,6 @@ mod raster;
 mod recording;
 mod svg;
 
-use anyhow::bail;
 
 use crate::args::ViewArgs;
 use filmstrip::Filmstrip;
@@ -33,14 +32,13 @@ use inputs::Inputs;
 use layout::Layout;
 use svg::Svg;
 
-/// Most figures in a filmstrip.
-const MAX_FRAMES: usize = 200;
+/// Most figures in a filmstrip (the range of `--frames`).
+pub(crate) const MAX_FRAMES: usize = 200;
 
 /// Runs `gait view`: reads the inputs, samples the frames, lays out the page, draws the header,
 /// the filmstrip and the joint-angle curves, and writes the drawing.
 pub fn run(args: &ViewArgs) -> anyhow::Result<()> {
     let format = output::output_format(&args.out)?;
-    check_options(args)?;
     let inputs = Inputs::load(args)?;
     let strip = Filmstrip::sample(&inputs, args.start, args.end, args.frames)?;
     let groups = curves::coordinate_groups(&inputs.model);
@@ -62,21 +60,5 @@ pub fn run(args: &ViewArgs) -> anyhow::Result<()> {
             .map(|r| format!(", reference {}", r.name))
             .unwrap_or_default()
     );
-    Ok(())
-}
-
-/// Refuses a `--frames` outside 1 to [`MAX_FRAMES`] and a `--treadmill-speed` that is no number.
-fn check_options(args: &ViewArgs) -> anyhow::Result<()> {
-    if args.frames == 0 || args.frames > MAX_FRAMES {
-        bail!(
-            "--frames must be between 1 and {MAX_FRAMES}, got {}",
-            args.frames
-        );
-    }
-    if let Some(v) = args.treadmill_speed
-        && !v.is_finite()
-    {
-        bail!("--treadmill-speed must be a number of m/s, got {v}");
-    }
     Ok(())
 }

@@ -22,9 +22,15 @@ use serde::Deserialize;
 use sim_core::task::{DEFAULT_SCENARIO, ScenarioConfig};
 
 use crate::algo::{AlgorithmConfig, DdpgConfig, NetworkConfig, PpoConfig};
+use crate::auth::TokenDigest;
+use crate::bounds::{OutOfRange, off_or_within, within};
 
 /// Environment variable holding the shared token when the config has none.
 pub const TOKEN_ENV: &str = "GAIT_TOKEN";
+
+/// Environment variable naming a file that holds the token, when the config has none and
+/// `GAIT_TOKEN` is unset.
+pub const TOKEN_FILE_ENV: &str = "GAIT_TOKEN_FILE";
 
 /// A complete experiment config.
 #[derive(Debug, Clone, PartialEq, Default, Deserialize)]
@@ -121,16 +127,31 @@ pub struct ExperimentSection {
     /// Include DDPG's replay buffer in checkpoints, so a resume continues with the same
     /// buffer (larger checkpoints). Default false.
     pub save_replay: bool,
-    /// Shared secret every call must carry as `authorization: Bearer <token>`; empty takes
-    /// the environment variable `GAIT_TOKEN`, and when that is unset too calls are not
-    /// authenticated. Default empty.
+    /// Shared secret every call must carry as `authorization: Bearer <token>`. At most one of
+    /// `token`, `token_sha256` and `token_file`; with none, the environment's `GAIT_TOKEN`,
+    /// else the file `GAIT_TOKEN_FILE` names, else calls are not authenticated (refused at
+    /// start beyond loopback, see `allow_unauthenticated`). A run directory keeps its SHA-256
+    /// digest (`token_sha256`), never the token. Default empty.
     pub token: String,
+    /// The token's SHA-256 digest, 64 hexadecimal digits (`printf %s TOKEN | sha256sum`): the
+    /// learner checks calls against it without knowing the token. Default empty.
+    pub token_sha256: String,
+    /// A file holding the token (surrounding whitespace trimmed), so that the config text
+    /// holds no secret. Relative to this config file. Default none.
+    pub token_file: Option<PathBuf>,
+    /// Let a learner without a token listen beyond loopback (a warning is logged). Default
+    /// false: such a start is refused.
+    pub allow_unauthenticated: bool,
     /// PEM certificate chain of the service; with `tls_key` the service speaks TLS. Relative
     /// to this config file. Default none.
     pub tls_cert: Option<PathBuf>,
     /// PEM private key of the service (with `tls_cert`). Relative to this config file.
     /// Default none.
     pub tls_key: Option<PathBuf>,
+    /// PEM certificate of the CA that signs clients' certificates: with it (and `tls_cert`),
+    /// every client must present a certificate signed by this CA (mutual TLS), health probes
+    /// included. Relative to this config file. Default none.
+    pub tls_client_ca: Option<PathBuf>,
     /// Address of the Prometheus endpoint (`GET /metrics`); none serves no endpoint. Default
     /// none.
     pub metrics_listen: Option<SocketAddr>,
@@ -161,8 +182,12 @@ impl Default for ExperimentSection {
             keep_checkpoints: 3,
             save_replay: false,
             token: String::new(),
+            token_sha256: String::new(),
+            token_file: None,
+            allow_unauthenticated: false,
             tls_cert: None,
             tls_key: None,
+            tls_client_ca: None,
             metrics_listen: None,
             max_queue_chunks: 16,
             progress_interval_s: 2.0,
@@ -197,6 +222,9 @@ pub enum ConfigError {
         /// Why.
         message: String,
     },
+    /// A numeric key lies outside its range.
+    #[error(transparent)]
+    OutOfRange(#[from] OutOfRange),
     /// The scenario could not be read or built.
     #[error("experiment.scenario: {0}")]
     Scenario(String),
@@ -233,7 +261,13 @@ impl ExperimentConfig {
                 e.scenario = base.join(scenario).display().to_string();
             }
         }
-        for path in [&mut e.tls_cert, &mut e.tls_key].into_iter().flatten() {
+        let paths = [
+            &mut e.tls_cert,
+            &mut e.tls_key,
+            &mut e.tls_client_ca,
+            &mut e.token_file,
+        ];
+        for path in paths.into_iter().flatten() {
             if path.is_relative() {
                 *path = base.join(&*path);
             }
@@ -242,58 +276,22 @@ impl ExperimentConfig {
         Ok(config)
     }
 
-    /// Checks the values the parser cannot (ranges, pairs of keys, the algorithm's own).
+    /// Checks the values the parser cannot (ranges, pairs of keys, the algorithm's own); the
+    /// error names the key, its value and the range it must lie in.
     pub fn validate(&self) -> Result<(), ConfigError> {
         let e = &self.experiment;
-        let invalid = |key, message: &str| {
-            Err(ConfigError::Invalid {
-                key,
-                message: message.into(),
-            })
-        };
         if e.name.is_empty()
             || e.name.contains(['/', '\\'])
             || e.name.starts_with('.')
             || e.name.chars().any(char::is_control)
         {
-            return invalid(
-                "experiment.name",
-                "must be a plain file name (no '/', not starting with '.')",
-            );
+            return Err(ConfigError::Invalid {
+                key: "experiment.name",
+                message: "must be a plain file name (no '/', not starting with '.')".into(),
+            });
         }
-        if e.envs_per_actor == 0 || e.envs_per_actor > MAX_ENVS_PER_ACTOR {
-            return invalid("experiment.envs_per_actor", "must lie in 1..=4096");
-        }
-        if e.chunk_steps == 0 || e.chunk_steps > MAX_CHUNK_STEPS {
-            return invalid("experiment.chunk_steps", "must lie in 1..=100000");
-        }
-        if !(e.budget_seconds.is_finite() && e.budget_seconds >= 0.0) {
-            return invalid(
-                "experiment.budget_seconds",
-                "must be ≥ 0 (0: no time budget)",
-            );
-        }
-        if !(e.checkpoint_every_seconds.is_finite() && e.checkpoint_every_seconds >= 0.0) {
-            return invalid(
-                "experiment.checkpoint_every_seconds",
-                "must be ≥ 0 (0: off)",
-            );
-        }
-        if e.keep_checkpoints == 0 {
-            return invalid("experiment.keep_checkpoints", "must be ≥ 1");
-        }
-        if e.max_queue_chunks == 0 {
-            return invalid("experiment.max_queue_chunks", "must be ≥ 1");
-        }
-        if !(e.progress_interval_s.is_finite() && e.progress_interval_s > 0.0) {
-            return invalid("experiment.progress_interval_s", "must be > 0");
-        }
-        if e.tls_cert.is_some() != e.tls_key.is_some() {
-            return invalid(
-                "experiment.tls_cert / experiment.tls_key",
-                "give both or neither",
-            );
-        }
+        e.check_ranges()?;
+        e.check_auth()?;
         self.algorithm()
             .validate(&self.network)
             .map_err(|err| ConfigError::Invalid {
@@ -310,15 +308,119 @@ impl ExperimentConfig {
         }
     }
 
-    /// The token calls must carry: `experiment.token`, else `GAIT_TOKEN`; `None` when neither
-    /// is set (no authentication).
-    pub fn token(&self) -> Option<String> {
-        if !self.experiment.token.is_empty() {
-            return Some(self.experiment.token.clone());
+    /// The digest of the token calls must carry, from the first of `experiment.token`,
+    /// `experiment.token_sha256`, `experiment.token_file`, `GAIT_TOKEN` and the file of
+    /// `GAIT_TOKEN_FILE` that is set (a token from the environment or a file with surrounding
+    /// whitespace trimmed); `None` when none is (no authentication).
+    pub fn token_digest(&self) -> Result<Option<TokenDigest>, ConfigError> {
+        let e = &self.experiment;
+        if !e.token.is_empty() {
+            return Ok(Some(TokenDigest::of(&e.token)));
         }
-        std::env::var(TOKEN_ENV).ok().filter(|t| !t.is_empty())
+        if !e.token_sha256.is_empty() {
+            return TokenDigest::from_hex(&e.token_sha256)
+                .map(Some)
+                .ok_or_else(|| ConfigError::Invalid {
+                    key: "experiment.token_sha256",
+                    message: "expected 64 hexadecimal digits (a SHA-256 digest)".into(),
+                });
+        }
+        if let Some(path) = &e.token_file {
+            return read_token_file(path, "experiment.token_file").map(Some);
+        }
+        // Trimmed: a Kubernetes Secret made from a file keeps its final newline.
+        let from_env = std::env::var(TOKEN_ENV).unwrap_or_default();
+        if !from_env.trim().is_empty() {
+            return Ok(Some(TokenDigest::of(from_env.trim())));
+        }
+        match std::env::var_os(TOKEN_FILE_ENV).filter(|p| !p.is_empty()) {
+            Some(path) => read_token_file(Path::new(&path), TOKEN_FILE_ENV).map(Some),
+            None => Ok(None),
+        }
     }
 }
+
+/// The digest of the token in the file at `path` (surrounding whitespace trimmed); `source`
+/// names where the path came from in errors.
+fn read_token_file(path: &Path, source: &'static str) -> Result<TokenDigest, ConfigError> {
+    let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Invalid {
+        key: source,
+        message: format!("reading the token file {}: {e}", path.display()),
+    })?;
+    let token = text.trim();
+    if token.is_empty() {
+        return Err(ConfigError::Invalid {
+            key: source,
+            message: format!("the token file {} is empty", path.display()),
+        });
+    }
+    Ok(TokenDigest::of(token))
+}
+
+impl ExperimentSection {
+    /// The numeric keys of `[experiment]`, each within its range.
+    fn check_ranges(&self) -> Result<(), ConfigError> {
+        within("experiment.envs_per_actor", self.envs_per_actor, 1..=MAX_ENVS_PER_ACTOR)?;
+        within("experiment.chunk_steps", self.chunk_steps, 1..=MAX_CHUNK_STEPS)?;
+        within("experiment.budget_seconds", self.budget_seconds, 0.0..=MAX_SECONDS)?;
+        off_or_within(
+            "experiment.checkpoint_every_seconds",
+            self.checkpoint_every_seconds,
+            1.0..=MAX_SECONDS,
+        )?;
+        within("experiment.keep_checkpoints", self.keep_checkpoints, 1..=1000)?;
+        within("experiment.max_queue_chunks", self.max_queue_chunks, 1..=65_536)?;
+        within(
+            "experiment.progress_interval_s",
+            self.progress_interval_s,
+            0.1..=86_400.0,
+        )?;
+        Ok(())
+    }
+
+    /// The token and TLS keys: at most one token source, TLS files in pairs.
+    fn check_auth(&self) -> Result<(), ConfigError> {
+        let invalid = |key, message: &str| {
+            Err(ConfigError::Invalid {
+                key,
+                message: message.into(),
+            })
+        };
+        let sources = [
+            !self.token.is_empty(),
+            !self.token_sha256.is_empty(),
+            self.token_file.is_some(),
+        ];
+        if sources.into_iter().filter(|&set| set).count() > 1 {
+            return invalid(
+                "experiment.token / token_sha256 / token_file",
+                "give at most one of them",
+            );
+        }
+        if !self.token_sha256.is_empty() && TokenDigest::from_hex(&self.token_sha256).is_none() {
+            return invalid(
+                "experiment.token_sha256",
+                "expected 64 hexadecimal digits (a SHA-256 digest)",
+            );
+        }
+        if self.tls_cert.is_some() != self.tls_key.is_some() {
+            return invalid(
+                "experiment.tls_cert / experiment.tls_key",
+                "give both or neither",
+            );
+        }
+        if self.tls_client_ca.is_some() && self.tls_cert.is_none() {
+            return invalid(
+                "experiment.tls_client_ca",
+                "client certificates need TLS: give tls_cert and tls_key too",
+            );
+        }
+        Ok(())
+    }
+}
+
+/// Longest budget or checkpoint interval, s (about 31 years).
+pub const MAX_SECONDS: f64 = 1e9;
 
 /// Largest `envs_per_actor` (and granted `requested_envs`).
 pub const MAX_ENVS_PER_ACTOR: u32 = 4096;

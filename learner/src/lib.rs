@@ -12,13 +12,15 @@
 //!   [`progress`] (stdout, CSV, JSONL);
 //! - evaluation: deterministic episodes and gait measures, `gait_actor::evaluate` (no
 //!   libtorch, so `gait eval` shares it);
-//! - [`auth`]: the token check;
+//! - [`auth`]: the token check and the refusal to listen beyond loopback without one;
+//! - [`bounds`]: the range checks of config keys;
 //! - [`session`]: all of it started and stopped together, what the `gait-learner` binary runs;
 //! - [`in_process`]: the actor's rollout and an algorithm in one process, without gRPC (the
 //!   learning checks and algorithm tests).
 
 pub mod algo;
 pub mod auth;
+pub mod bounds;
 pub mod checkpoint_store;
 pub mod config;
 pub mod in_process;

@@ -10,7 +10,7 @@ use std::sync::atomic::Ordering;
 
 use clap::Parser;
 use gait_learner::config::DeviceChoice;
-use gait_learner::session::{Session, StartOptions};
+use gait_learner::session::{Session, StartOptions, TlsPaths};
 
 /// Trains a gait-rl experiment: the learner of the actor–learner service.
 #[derive(Debug, Parser)]
@@ -32,8 +32,9 @@ struct Cli {
     /// Prometheus address (overrides experiment.metrics_listen).
     #[arg(long, value_name = "HOST:PORT")]
     metrics_listen: Option<SocketAddr>,
-    /// Environment-step budget (overrides experiment.budget_env_steps; kept by a new run).
-    #[arg(long, value_name = "STEPS")]
+    /// Environment-step budget, 0 for none (overrides experiment.budget_env_steps; kept by a
+    /// new run).
+    #[arg(long, value_name = "STEPS", value_parser = clap::value_parser!(u64).range(..=i64::MAX as u64))]
     budget_steps: Option<u64>,
     /// Wall-time budget, s (overrides experiment.budget_seconds; kept by a new run).
     #[arg(long, value_name = "SECONDS")]
@@ -44,6 +45,20 @@ struct Cli {
     /// No progress lines on stdout.
     #[arg(long)]
     quiet: bool,
+    /// Listen beyond loopback without a token (sets experiment.allow_unauthenticated; a
+    /// warning is logged). Without it, such a start is refused.
+    #[arg(long)]
+    allow_unauthenticated: bool,
+    /// PEM certificate chain of the service: TLS (overrides experiment.tls_cert).
+    #[arg(long, env = "GAIT_TLS_CERT", value_name = "FILE", requires = "tls_key")]
+    tls_cert: Option<PathBuf>,
+    /// PEM private key of the service (overrides experiment.tls_key).
+    #[arg(long, env = "GAIT_TLS_KEY", value_name = "FILE", requires = "tls_cert")]
+    tls_key: Option<PathBuf>,
+    /// PEM certificate of the CA that signs client certificates: clients without one are
+    /// refused (mutual TLS; overrides experiment.tls_client_ca).
+    #[arg(long, env = "GAIT_TLS_CLIENT_CA", value_name = "FILE")]
+    tls_client_ca: Option<PathBuf>,
 }
 
 fn parse_device(text: &str) -> Result<DeviceChoice, String> {
@@ -94,9 +109,15 @@ async fn run(cli: Cli) -> anyhow::Result<()> {
         budget_seconds: cli.budget_seconds,
         device: cli.device,
         print_progress: !cli.quiet,
+        allow_unauthenticated: cli.allow_unauthenticated,
+        tls: TlsPaths {
+            cert: cli.tls_cert,
+            key: cli.tls_key,
+            client_ca: cli.tls_client_ca,
+        },
     };
     let session = Session::start(options).await?;
-    println!(
+    announce(&format!(
         "gait-learner: run directory {}; listening on {}{}",
         session.run_dir().path().display(),
         session.address(),
@@ -104,7 +125,7 @@ async fn run(cli: Cli) -> anyhow::Result<()> {
             .resumed_from()
             .map(|p| format!("; resumed from {}", p.display()))
             .unwrap_or_default()
-    );
+    ));
     let stop = session.stopper();
     let signals = tokio::spawn(async move {
         let mut terminate =
@@ -119,12 +140,21 @@ async fn run(cli: Cli) -> anyhow::Result<()> {
     let outcome = session.wait().await;
     signals.abort();
     let outcome = outcome?;
-    println!(
+    announce(&format!(
         "gait-learner: {} after {} env steps, policy version {}; checkpoint {}",
         outcome.reason.describe(),
         outcome.state.env_steps,
         outcome.state.version,
         outcome.checkpoint.display()
-    );
+    ));
     Ok(())
+}
+
+/// Prints `line` on stdout; a closed stdout (`gait-learner … | head -1`) is no reason to stop
+/// training, so a failed write is only logged (the same news is in the log on stderr).
+fn announce(line: &str) {
+    use std::io::Write as _;
+    if let Err(e) = writeln!(std::io::stdout(), "{line}") {
+        tracing::debug!("stdout: {e}");
+    }
 }

@@ -127,7 +127,7 @@ impl ProgressWriter {
     /// Reports one row: the line, the CSV row and the JSON object (flushed).
     pub fn write(&mut self, row: &ProgressRow) -> std::io::Result<()> {
         if self.print {
-            println!("{}", line(row, &self.terms));
+            self.print_line(&line(row, &self.terms));
         }
         let optional = |v: Option<f64>| v.map(|v| v.to_string()).unwrap_or_default();
         let mut cells = vec![
@@ -202,6 +202,20 @@ impl ProgressWriter {
         serde_json::to_writer(&mut self.jsonl, &serde_json::Value::Object(object))?;
         writeln!(self.jsonl)?;
         self.jsonl.flush()
+    }
+}
+
+impl ProgressWriter {
+    /// Prints a progress line on stdout. A stdout that closed (`gait-learner … | head -1`)
+    /// ends the printing, with a warning, not the run: the rows still go to the files.
+    fn print_line(&mut self, text: &str) {
+        let mut stdout = std::io::stdout().lock();
+        if let Err(e) = writeln!(stdout, "{text}").and_then(|()| stdout.flush()) {
+            tracing::warn!(
+                "stdout: {e}: no more progress lines (metrics.csv and metrics.jsonl keep them)"
+            );
+            self.print = false;
+        }
     }
 }
 

@@ -2,7 +2,8 @@
 //!
 //! ```text
 //! runs/<name>-<YYYYMMDD-HHMMSS>/
-//!   config.toml      the experiment config (scenario = "scenario.toml", paths absolute)
+//!   config.toml      the experiment config (scenario = "scenario.toml", paths absolute, the
+//!                    token replaced by its SHA-256 digest)
 //!   scenario.toml    the scenario as sent to actors, plus any model/motion files it names
 //!   checkpoints/     <version, 12 digits>/ (see checkpoint_store)
 //!   metrics.csv      one row per progress interval
@@ -16,6 +17,7 @@ use std::time::{SystemTime, UNIX_EPOCH};
 
 use anyhow::{Context, bail};
 
+use crate::auth::TokenDigest;
 use crate::config::ResolvedScenario;
 
 /// The run's config file name.
@@ -160,8 +162,8 @@ impl RunDir {
 }
 
 /// The config copy of a run: the original's keys with `experiment.name` set,
-/// `experiment.scenario` pointing at the run's `scenario.toml`, TLS paths absolute and the
-/// overrides applied.
+/// `experiment.scenario` pointing at the run's `scenario.toml`, the token replaced by its
+/// digest, TLS and token-file paths absolute and the overrides applied.
 fn rewrite_config(
     text: &str,
     origin: &Path,
@@ -185,7 +187,8 @@ fn rewrite_config(
     for (key, value) in overrides {
         experiment.insert(key.clone(), value.clone());
     }
-    for key in ["tls_cert", "tls_key"] {
+    redact_token(experiment);
+    for key in ["tls_cert", "tls_key", "tls_client_ca", "token_file"] {
         if let Some(toml::Value::String(path)) = experiment.get_mut(key)
             && Path::new(path.as_str()).is_relative()
         {
@@ -199,6 +202,18 @@ fn rewrite_config(
         origin.display(),
         toml::to_string(&table)?
     ))
+}
+
+/// Replaces `token` of `[experiment]` by `token_sha256`: a run directory is shared (copied,
+/// archived, read by anyone who evaluates its checkpoints), so it keeps no secret, and the
+/// learner that resumes it checks calls against the digest.
+fn redact_token(experiment: &mut toml::Table) {
+    if let Some(toml::Value::String(token)) = experiment.remove("token")
+        && !token.is_empty()
+    {
+        let digest = TokenDigest::of(&token).to_hex();
+        experiment.insert("token_sha256".into(), digest.into());
+    }
 }
 
 /// Writes `bytes` to `path` through a temporary file, fsync and rename.
@@ -257,6 +272,20 @@ fn civil_from_days(z: i64) -> (i64, u32, u32) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_run_keeps_the_digest_of_the_token_not_the_token() {
+        let text = "[experiment]\ntoken = \"s3cret-token\"\nseed = 3\n";
+        let copy = rewrite_config(text, Path::new("/x/e.toml"), "e", &toml::Table::new()).unwrap();
+        assert!(!copy.contains("s3cret-token"), "{copy}");
+        let config = crate::config::ExperimentConfig::parse(&copy, "copy").unwrap();
+        assert!(config.experiment.token.is_empty());
+        assert_eq!(
+            config.token_digest().unwrap(),
+            Some(TokenDigest::of("s3cret-token"))
+        );
+        assert_eq!(config.experiment.seed, 3);
+    }
 
     #[test]
     fn timestamps_are_utc_dates() {

@@ -31,7 +31,7 @@ use tonic::codec::CompressionEncoding;
 use tonic::service::interceptor::InterceptedService;
 use tonic::{Code, Request, Response, Status, Streaming};
 
-use crate::auth::TokenCheck;
+use crate::auth::{TokenCheck, TokenDigest};
 use crate::config::MAX_ENVS_PER_ACTOR;
 use crate::metrics::Metrics;
 use crate::trajectory::Trajectory;
@@ -486,10 +486,36 @@ fn is_decode_failure(status: &Status) -> bool {
 /// How the server is reached.
 #[derive(Debug, Clone, Default)]
 pub struct ServeOptions {
-    /// The token calls to the `Learner` service must carry (none: no authentication).
-    pub token: Option<String>,
-    /// PEM certificate chain and private key: TLS when given.
-    pub tls: Option<(Vec<u8>, Vec<u8>)>,
+    /// The digest of the token calls to the `Learner` service must carry (none: no
+    /// authentication).
+    pub token: Option<TokenDigest>,
+    /// The server's certificate and, optionally, the CA its clients' certificates must be
+    /// signed by: TLS when given.
+    pub tls: Option<ServerTls>,
+}
+
+/// The PEM files of a TLS server.
+#[derive(Debug, Clone)]
+pub struct ServerTls {
+    /// Certificate chain of the server.
+    pub certificate: Vec<u8>,
+    /// Private key of the server.
+    pub key: Vec<u8>,
+    /// CA certificate of the clients: with it, a client without a certificate signed by this
+    /// CA is refused during the handshake (mutual TLS).
+    pub client_ca: Option<Vec<u8>>,
+}
+
+impl ServerTls {
+    /// tonic's configuration of it.
+    fn config(self) -> tonic::transport::ServerTlsConfig {
+        let identity = tonic::transport::Identity::from_pem(self.certificate, self.key);
+        let config = tonic::transport::ServerTlsConfig::new().identity(identity);
+        match self.client_ca {
+            Some(ca) => config.client_ca_root(tonic::transport::Certificate::from_pem(ca)),
+            None => config,
+        }
+    }
 }
 
 /// Serves `service` with the health service (`health`, whose reporter the caller keeps) and
@@ -524,10 +550,8 @@ where
         .initial_connection_window_size(Some(TRANSPORT_WINDOW_BYTES))
         .http2_keepalive_interval(Some(KEEP_ALIVE_INTERVAL))
         .http2_keepalive_timeout(Some(KEEP_ALIVE_TIMEOUT));
-    if let Some((cert, key)) = options.tls {
-        let identity = tonic::transport::Identity::from_pem(cert, key);
-        builder =
-            builder.tls_config(tonic::transport::ServerTlsConfig::new().identity(identity))?;
+    if let Some(tls) = options.tls {
+        builder = builder.tls_config(tls.config())?;
     }
     let incoming = tokio_stream::StreamExt::map(
         tokio_stream::wrappers::TcpListenerStream::new(listener),

@@ -500,3 +500,57 @@ fn bench_repeats_episodes_from_a_state_file() {
     );
     assert!(text.contains("simulated=0.300 s"), "{text}");
 }
+
+/// Every numeric flag out of its range is refused before anything runs: a usage error (exit 2)
+/// that names the flag and the range, never a panic or a silent default (`--budget 0.5` used
+/// to mean "no budget", `--watch inf` panicked).
+#[test]
+fn numeric_flags_out_of_range_are_refused_naming_the_flag() {
+    let learner = ["status", "--learner", "http://127.0.0.1:9"];
+    let sim = ["sim", "--torque", "--out", "x.sto"];
+    let export = ["reference", "export", "walk", "--out", "x.mot"];
+    let id = ["analyze", "inverse-dynamics", "--motion", "x.mot", "--out", "y.sto"];
+    let so = ["analyze", "static-optimization", "--motion", "x.mot", "--out", "y.sto"];
+    let view = ["view", "x.mot", "--out", "y.svg"];
+    let eval = ["eval", "--checkpoint", "runs/x"];
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        ([&learner[..], &["--watch", "inf"]].concat(), "--watch"),
+        ([&learner[..], &["--watch", "0"]].concat(), "--watch"),
+        ([&learner[..], &["--watch", "1e30"]].concat(), "--watch"),
+        (vec!["train", "--budget", "0.5"], "--budget"),
+        (vec!["train", "--budget", "0s"], "--budget"),
+        (vec!["train", "--actors", "0"], "--actors"),
+        (vec!["train", "--envs", "5000"], "--envs"),
+        ([&eval[..], &["--episodes", "0"]].concat(), "--episodes"),
+        ([&eval[..], &["--duration", "nan"]].concat(), "--duration"),
+        ([&sim[..], &["--duration", "1e30"]].concat(), "--duration"),
+        ([&sim[..], &["--duration", "1", "--dt", "0"]].concat(), "--dt"),
+        ([&sim[..], &["--duration", "1", "--control-dt", "inf"]].concat(), "--control-dt"),
+        (vec!["bench", "sim", "--episodes", "0"], "--episodes"),
+        (vec!["bench", "sim", "--duration", "-1"], "--duration"),
+        (vec!["bench", "env", "--envs", "0"], "--envs"),
+        (vec!["bench", "env", "--steps", "0"], "--steps"),
+        ([&export[..], &["--cycles", "0"]].concat(), "--cycles"),
+        ([&export[..], &["--rate-hz", "1e9"]].concat(), "--rate-hz"),
+        (vec!["reference", "inspect", "x.mot", "--treadmill-speed", "inf"], "--treadmill-speed"),
+        ([&id[..], &["--filter-hz", "-1"]].concat(), "--filter-hz"),
+        ([&id[..], &["--start", "nan"]].concat(), "--start"),
+        ([&so[..], &["--exponent", "1"]].concat(), "--exponent"),
+        ([&so[..], &["--reserve-optimal-force", "0"]].concat(), "--reserve-optimal-force"),
+        ([&view[..], &["--frames", "0"]].concat(), "--frames"),
+        ([&view[..], &["--frames", "201"]].concat(), "--frames"),
+        ([&view[..], &["--end", "inf"]].concat(), "--end"),
+    ];
+    for (args, flag) in cases {
+        let output = gait(&args);
+        let message = stderr(&output);
+        assert_eq!(output.status.code(), Some(2), "{args:?}: {message}");
+        // Ours say "expected …", clap's integer ranges "… is not in 1..=256".
+        assert!(
+            message.contains(&format!("'{flag} "))
+                && (message.contains("expected") || message.contains("is not in")),
+            "{args:?}: the error names {flag} and its range:\n{message}"
+        );
+        assert!(!message.contains("panicked"), "{args:?}: {message}");
+    }
+}

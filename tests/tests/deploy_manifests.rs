@@ -419,10 +419,11 @@ fn address_port(address: &str, place: &str) -> u16 {
     port_number(port, place)
 }
 
-/// The host and port of `http://HOST:PORT`.
+/// The host and port of `http://HOST:PORT` (or https).
 fn url_host_port(url: &str, place: &str) -> (String, u16) {
     let rest = url
         .strip_prefix("http://")
+        .or_else(|| url.strip_prefix("https://"))
         .unwrap_or_else(|| panic!("{place}: '{url}' is not http://HOST:PORT"));
     let (host, port) = rest
         .trim_end_matches('/')
@@ -881,11 +882,13 @@ fn experiment_config_and_run_directory_are_mounted() {
     reason = "a checklist of the Kubernetes objects, one assertion group each"
 )]
 fn secret_probe_service_strategy_and_overlay_are_consistent() {
-    let secret_file = format!("{K8S_BASE}/secret.yaml");
-    let secrets: Vec<Node> = yaml_documents(&secret_file)
-        .into_iter()
-        .filter(|d| d.at("kind").str() == "Secret")
-        .collect();
+    // The token Secret is generated from a file outside git, never a placeholder among the
+    // resources that `kubectl apply -k` would set back.
+    assert!(
+        k8s_objects().iter().all(|o| o.at("kind").str() != "Secret"),
+        "{K8S_BASE}: a Secret among the resources would be re-applied by `kubectl apply -k`"
+    );
+    let generators = kustomization().at("secretGenerator");
     for deployment in [LEARNER, ACTOR] {
         let env = container(deployment).at("env");
         let refs: Vec<Node> = env
@@ -900,22 +903,23 @@ fn secret_probe_service_strategy_and_overlay_are_consistent() {
         );
         for reference in refs {
             let (name, key) = (reference.at("name").str(), reference.at("key").str());
-            let secret = secrets
+            let generator = generators.named(&name);
+            let files = generator.at("files").strings();
+            let file = files
                 .iter()
-                .find(|s| s.path("metadata.name").str() == name)
+                .find(|f| generated_key(f) == key)
                 .unwrap_or_else(|| {
                     panic!(
-                        "{}: Secret '{name}' is not defined in {secret_file}",
-                        reference.place()
+                        "{}: Secret '{name}' of {} has no key '{key}'",
+                        reference.place(),
+                        generator.place()
                     )
                 });
-            let defined = ["stringData", "data"]
-                .iter()
-                .any(|field| secret.get(field).is_some_and(|d| d.keys().contains(&key)));
+            let path = format!("{K8S_BASE}/{}", file.rsplit('=').next().unwrap());
             assert!(
-                defined,
-                "{}: Secret '{name}' in {secret_file} has no key '{key}'",
-                reference.place()
+                gitignored(&path),
+                "{}: {path} holds a secret: .gitignore must list /{path}",
+                generator.place()
             );
         }
     }
@@ -979,5 +983,182 @@ fn secret_probe_service_strategy_and_overlay_are_consistent() {
             .text()
             .parse::<u32>()
             .unwrap_or_else(|_| panic!("{}.count is not a number", entry.place()));
+    }
+}
+
+/// The key of a generator's `files` entry: `key=path`, or the path's file name.
+fn generated_key(entry: &str) -> &str {
+    match entry.split_once('=') {
+        Some((key, _)) => key,
+        None => entry.rsplit('/').next().unwrap(),
+    }
+}
+
+/// Whether `.gitignore` lists `rel` (or a directory above it) anchored at the root.
+fn gitignored(rel: &str) -> bool {
+    read(".gitignore").lines().any(|line| {
+        let line = line.trim().trim_end_matches('/');
+        line.strip_prefix('/')
+            .is_some_and(|entry| rel == entry || rel.starts_with(&format!("{entry}/")))
+    })
+}
+
+const COMPOSE_TLS: &str = "deploy/docker-compose.tls.yml";
+const K8S_TLS: &str = "deploy/k8s/overlays/tls";
+/// The files `deploy/make-certs.sh` writes (the keys stay private).
+const CERT_FILES: [&str; 6] = [
+    "ca.crt",
+    "ca.key",
+    "server.crt",
+    "server.key",
+    "client.crt",
+    "client.key",
+];
+
+#[test]
+fn compose_publishes_on_loopback_and_generates_a_token_when_none_is_set() {
+    for port in service("learner").at("ports").items() {
+        let text = port.str();
+        assert!(
+            text.starts_with("${GAIT_BIND:-127.0.0.1}:"),
+            "{}: '{text}' must publish on ${{GAIT_BIND:-127.0.0.1}} (this machine unless told)",
+            port.place()
+        );
+    }
+    // No default token anywhere: GAIT_TOKEN is empty unless set, then the token file counts.
+    let token = service("token");
+    let command = token.at("command").strings();
+    assert_eq!(
+        token.at("entrypoint").strings(),
+        ["/usr/local/bin/gait"],
+        "{}: the token service runs the gait CLI of the learner image",
+        token.place()
+    );
+    assert_eq!(command[0], "token", "{}: `gait token FILE`", token.place());
+    help("gait", &["token"]);
+    let file = &command[1];
+    let mounted = |service_name: &str| {
+        service(service_name)
+            .at("volumes")
+            .strings()
+            .iter()
+            .filter_map(|v| v.split(':').nth(1).map(String::from))
+            .any(|target| Path::new(file).starts_with(target))
+    };
+    assert!(mounted("token"), "{COMPOSE}: the token service's volume holds {file}");
+    for name in ["learner", "actor"] {
+        let environment = service(name).at("environment");
+        assert_eq!(
+            environment.at("GAIT_TOKEN").str(),
+            "${GAIT_TOKEN:-}",
+            "{}: GAIT_TOKEN has no default token",
+            environment.place()
+        );
+        assert_eq!(
+            &environment.at("GAIT_TOKEN_FILE").str(),
+            file,
+            "{}: GAIT_TOKEN_FILE must be the file the token service writes",
+            environment.place()
+        );
+        assert!(mounted(name), "{COMPOSE}: services.{name} must mount {file}");
+        let after = service(name).path("depends_on.token.condition");
+        assert_eq!(after.str(), "service_completed_successfully", "{}", after.place());
+    }
+    assert!(help_has_env(&help(ACTOR, &[]), "GAIT_TOKEN_FILE"));
+}
+
+#[test]
+fn the_tls_switches_of_compose_and_kubernetes_cover_learner_actors_and_probes() {
+    let learner_help = help(LEARNER, &[]);
+    let actor_help = help(ACTOR, &[]);
+    let status_help = help("gait", &["status"]);
+    let script = read("deploy/make-certs.sh");
+    for file in CERT_FILES {
+        assert!(script.contains(file.split('.').next().unwrap()), "make-certs.sh: {file}");
+    }
+
+    // compose: the overlay mounts the certificates, every GAIT_* variable exists, the URLs
+    // are https and the health check speaks TLS.
+    let overlay = yaml_file(COMPOSE_TLS);
+    let grpc = address_port(&flag_value(&compose_learner_command(), "--listen", COMPOSE), COMPOSE);
+    for (name, help_text) in [("learner", &learner_help), ("actor", &actor_help)] {
+        let service = overlay.path("services").at(name);
+        let mount = service
+            .at("volumes")
+            .strings()
+            .into_iter()
+            .find(|v| v.starts_with("${GAIT_CERTS:-./certs}:"))
+            .unwrap_or_else(|| panic!("{COMPOSE_TLS}: {name} does not mount ${{GAIT_CERTS:-./certs}}"));
+        let target = mount.split(':').nth(2).unwrap().to_string();
+        let environment = service.at("environment");
+        for key in environment.keys() {
+            let value = environment.at(&key).str();
+            let known = help_has_env(help_text, &key)
+                || (name == "learner" && help_has_env(&status_help, &key))
+                || key == "GAIT_LEARNER";
+            assert!(known, "{}: {key} is read by no binary", environment.place());
+            if let Some(file) = value.strip_prefix(&format!("{target}/")) {
+                assert!(CERT_FILES.contains(&file), "{}: {key}: no such file", environment.place());
+            }
+        }
+    }
+    let actor_url = overlay.path("services.actor.environment.GAIT_LEARNER").str();
+    assert_eq!(actor_url, format!("https://learner:{grpc}"), "{COMPOSE_TLS}: the actors' URL");
+    let check = overlay.path("services.learner.healthcheck.test").strings();
+    let url = flag_value(&check, "--learner", COMPOSE_TLS);
+    assert_eq!(url, format!("https://localhost:{grpc}"), "{COMPOSE_TLS}: the health check");
+    assert!(check.contains(&"--health".to_string()));
+    assert!(
+        gitignored("deploy/certs"),
+        ".gitignore must list /deploy/certs/ (make-certs.sh's default)"
+    );
+
+    // Kubernetes: the overlay's Secrets come from make-certs.sh's files outside git, its
+    // patches exist, and the probes run gait status over TLS on the gRPC port.
+    let kustomization = yaml_file(&format!("{K8S_TLS}/kustomization.yaml"));
+    assert_eq!(kustomization.at("resources").strings(), ["../../base"]);
+    for generator in kustomization.at("secretGenerator").items() {
+        for file in generator.at("files").strings() {
+            assert!(
+                CERT_FILES.contains(&generated_key(&file)),
+                "{}: {file} is not made by make-certs.sh",
+                generator.place()
+            );
+            assert!(gitignored(&format!("{K8S_TLS}/{file}")), "{K8S_TLS}/{file} is not gitignored");
+        }
+    }
+    for patch in kustomization.at("patches").items() {
+        let path = patch.at("path").str();
+        assert!(
+            common::repo_root().join(K8S_TLS).join(&path).is_file(),
+            "{}: {path} does not exist",
+            patch.place()
+        );
+    }
+    let probes = yaml_file(&format!("{K8S_TLS}/learner-probes.yaml"));
+    for operation in probes.items() {
+        let command = operation.path("value.exec.command").strings();
+        assert_eq!(command[..2], ["/usr/local/bin/gait", "status"], "{}", operation.place());
+        let url = flag_value(&command, "--learner", &operation.place());
+        assert_eq!(url, format!("https://localhost:{grpc}"), "{}", operation.place());
+    }
+    let actor = yaml_file(&format!("{K8S_TLS}/actor.yaml"));
+    let env = actor.path("spec.template.spec.containers").items()[0].at("env");
+    assert_eq!(
+        env.named("GAIT_LEARNER").at("value").str(),
+        format!("https://{LEARNER}:{grpc}"),
+        "{}",
+        env.place()
+    );
+    for file in [format!("{K8S_TLS}/learner.yaml"), format!("{K8S_TLS}/actor.yaml")] {
+        let help_text = if file.ends_with("learner.yaml") { &learner_help } else { &actor_help };
+        let container = yaml_file(&file).path("spec.template.spec.containers").items()[0].clone();
+        for entry in container.at("env").items() {
+            let key = entry.at("name").str();
+            let known = help_has_env(help_text, &key)
+                || help_has_env(&status_help, &key)
+                || key == "GAIT_LEARNER";
+            assert!(known, "{}: {key} is read by no binary", entry.place());
+        }
     }
 }

@@ -25,6 +25,7 @@
 use serde::Deserialize;
 
 use super::AlgoError;
+use crate::bounds::{OutOfRange, positive, within};
 
 /// Clip of normalised observations, in standard deviations: Stable-Baselines3's `VecNormalize`
 /// `clip_obs` and CleanRL's `TransformObservation(np.clip(obs, -10, 10))`.
@@ -217,73 +218,74 @@ impl AlgorithmConfig {
         }
     }
 
-    /// Checks every value's range; the error names the key and the allowed range.
+    /// Checks every value's range; the error names the key, the value and the allowed range.
     pub fn validate(&self, network: &NetworkConfig) -> Result<(), AlgoError> {
-        let bad = |key: &str, why: &str| Err(AlgoError::Config(format!("{key}: {why}")));
-        let widths = |key: &str, hidden: &[usize]| {
-            if hidden.contains(&0) {
-                bad(key, "hidden layers need at least one unit")
-            } else {
-                Ok(())
-            }
-        };
-        widths("network.hidden", &network.hidden)?;
-        let unit = |x: f64| (0.0..=1.0).contains(&x);
-        let positive = |x: f64| x.is_finite() && x > 0.0;
-        match self {
-            Self::Ppo(c) => {
-                if !unit(c.gamma) {
-                    return bad("ppo.gamma", "must lie in [0, 1]");
-                }
-                if !unit(c.gae_lambda) {
-                    return bad("ppo.gae_lambda", "must lie in [0, 1]");
-                }
-                if !positive(c.clip) {
-                    return bad("ppo.clip", "must be > 0");
-                }
-                if !positive(c.policy_lr) || !positive(c.value_lr) {
-                    return bad("ppo.policy_lr / ppo.value_lr", "must be > 0");
-                }
-                if c.epochs == 0 || c.minibatch_size == 0 || c.batch_steps == 0 {
-                    return bad("ppo.epochs / minibatch_size / batch_steps", "must be ≥ 1");
-                }
-                if !c.entropy_coef.is_finite() || !c.value_coef.is_finite() || c.value_coef < 0.0 {
-                    return bad("ppo.entropy_coef / value_coef", "must be finite, value ≥ 0");
-                }
-                if !positive(c.max_grad_norm) {
-                    return bad("ppo.max_grad_norm", "must be > 0");
-                }
-                if !c.initial_log_std.is_finite() {
-                    return bad("ppo.initial_log_std", "must be finite");
-                }
-            }
-            Self::Ddpg(c) => {
-                if !unit(c.gamma) {
-                    return bad("ddpg.gamma", "must lie in [0, 1]");
-                }
-                if !positive(c.actor_lr) || !positive(c.critic_lr) {
-                    return bad("ddpg.actor_lr / ddpg.critic_lr", "must be > 0");
-                }
-                if !(c.tau > 0.0 && c.tau <= 1.0) {
-                    return bad("ddpg.tau", "must lie in (0, 1]");
-                }
-                if c.batch_size == 0 || c.replay_capacity == 0 {
-                    return bad("ddpg.batch_size / replay_capacity", "must be ≥ 1");
-                }
-                if c.learning_starts > c.replay_capacity {
-                    return bad("ddpg.learning_starts", "must not exceed replay_capacity");
-                }
-                if !(c.updates_per_step.is_finite() && c.updates_per_step >= 0.0) {
-                    return bad("ddpg.updates_per_step", "must be finite and ≥ 0");
-                }
-                if !(c.ou_theta.is_finite() && c.ou_sigma.is_finite() && c.ou_sigma >= 0.0) {
-                    return bad("ddpg.ou_theta / ou_sigma", "must be finite, sigma ≥ 0");
-                }
-                if let Some(hidden) = &c.critic_hidden {
-                    widths("ddpg.critic_hidden", hidden)?;
-                }
-            }
+        self.check_ranges(network)
+            .map_err(|e| AlgoError::Config(e.to_string()))?;
+        if let Self::Ddpg(c) = self
+            && c.learning_starts > c.replay_capacity
+        {
+            return Err(AlgoError::Config(format!(
+                "ddpg.learning_starts = {}: expected at most ddpg.replay_capacity = {}",
+                c.learning_starts, c.replay_capacity
+            )));
         }
         Ok(())
     }
+
+    fn check_ranges(&self, network: &NetworkConfig) -> Result<(), OutOfRange> {
+        layer_widths("network.hidden", &network.hidden)?;
+        match self {
+            Self::Ppo(c) => {
+                within("ppo.gamma", c.gamma, 0.0..=1.0)?;
+                within("ppo.gae_lambda", c.gae_lambda, 0.0..=1.0)?;
+                positive("ppo.clip", c.clip, 10.0)?;
+                positive("ppo.policy_lr", c.policy_lr, 1.0)?;
+                positive("ppo.value_lr", c.value_lr, 1.0)?;
+                within("ppo.epochs", c.epochs, 1..=1000)?;
+                within("ppo.minibatch_size", c.minibatch_size, 1..=MAX_BATCH)?;
+                within("ppo.batch_steps", c.batch_steps, 1..=MAX_BATCH)?;
+                within("ppo.entropy_coef", c.entropy_coef, -10.0..=10.0)?;
+                within("ppo.value_coef", c.value_coef, 0.0..=1e3)?;
+                positive("ppo.max_grad_norm", c.max_grad_norm, 1e6)?;
+                within("ppo.max_policy_lag", c.max_policy_lag, 0..=1_000_000)?;
+                within("ppo.initial_log_std", c.initial_log_std, -20.0..=5.0)
+            }
+            Self::Ddpg(c) => {
+                within("ddpg.gamma", c.gamma, 0.0..=1.0)?;
+                positive("ddpg.actor_lr", c.actor_lr, 1.0)?;
+                positive("ddpg.critic_lr", c.critic_lr, 1.0)?;
+                positive("ddpg.tau", c.tau, 1.0)?;
+                within("ddpg.batch_size", c.batch_size, 1..=MAX_BATCH)?;
+                within("ddpg.replay_capacity", c.replay_capacity, 1..=MAX_REPLAY)?;
+                within("ddpg.updates_per_step", c.updates_per_step, 0.0..=1e3)?;
+                within("ddpg.ou_theta", c.ou_theta, 0.0..=1e3)?;
+                within("ddpg.ou_sigma", c.ou_sigma, 0.0..=1e3)?;
+                if let Some(hidden) = &c.critic_hidden {
+                    layer_widths("ddpg.critic_hidden", hidden)?;
+                }
+                Ok(())
+            }
+        }
+    }
+}
+
+/// Largest PPO batch, minibatch and DDPG batch, samples.
+const MAX_BATCH: usize = 10_000_000;
+/// Largest DDPG replay buffer, transitions.
+const MAX_REPLAY: usize = 100_000_000;
+/// Most hidden layers, and widest one.
+const MAX_LAYERS: usize = 64;
+const MAX_WIDTH: usize = 65_536;
+
+/// Hidden layers: at most [`MAX_LAYERS`], each of 1 to [`MAX_WIDTH`] units.
+fn layer_widths(key: &'static str, hidden: &[usize]) -> Result<(), OutOfRange> {
+    within(key, hidden.len(), 0..=MAX_LAYERS).map_err(|e| OutOfRange {
+        expected: format!("at most {MAX_LAYERS} layers"),
+        value: format!("{} layers", e.value),
+        ..e
+    })?;
+    hidden
+        .iter()
+        .try_for_each(|&width| within(key, width, 1..=MAX_WIDTH))
 }

@@ -2,6 +2,7 @@
 //! reflection, the Prometheus endpoint, and the shutdown in order when the run ends.
 
 use std::net::SocketAddr;
+use std::path::Path;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
@@ -10,10 +11,10 @@ use anyhow::Context;
 use tokio::sync::oneshot;
 use tonic_health::ServingStatus;
 
-use crate::config::ExperimentConfig;
+use crate::config::{ExperimentConfig, ExperimentSection};
 use crate::metrics::Metrics;
 use crate::run_dir::RunDir;
-use crate::service::{self, LearnerService, SERVICE_NAME, ServeOptions};
+use crate::service::{self, LearnerService, SERVICE_NAME, ServeOptions, ServerTls};
 use crate::training::Outcome;
 
 /// How long open calls may take to finish once the run is over.
@@ -29,16 +30,11 @@ pub(super) struct Endpoints {
 }
 
 /// Binds the gRPC and Prometheus addresses of the config (the gRPC one written to the run
-/// directory) and reads the TLS identity.
+/// directory) and reads the token and the TLS files.
 pub(super) async fn bind(config: &ExperimentConfig, run: &RunDir) -> anyhow::Result<Endpoints> {
     let e = &config.experiment;
-    let tls = match (&e.tls_cert, &e.tls_key) {
-        (Some(cert), Some(key)) => Some((
-            std::fs::read(cert).with_context(|| format!("reading {}", cert.display()))?,
-            std::fs::read(key).with_context(|| format!("reading {}", key.display()))?,
-        )),
-        _ => None,
-    };
+    let token = config.token_digest()?;
+    let tls = server_tls(e)?;
     let (listener, address) = service::bind(e.listen).await?;
     run.write_address(address)?;
     let metrics_listener = match e.metrics_listen {
@@ -58,11 +54,22 @@ pub(super) async fn bind(config: &ExperimentConfig, run: &RunDir) -> anyhow::Res
         address,
         metrics_listener,
         metrics_address,
-        serve_options: ServeOptions {
-            token: config.token(),
-            tls,
-        },
+        serve_options: ServeOptions { token, tls },
     })
+}
+
+/// The TLS files of `[experiment]`, read; none without `tls_cert`.
+fn server_tls(e: &ExperimentSection) -> anyhow::Result<Option<ServerTls>> {
+    let read =
+        |path: &Path| std::fs::read(path).with_context(|| format!("reading {}", path.display()));
+    let (Some(cert), Some(key)) = (&e.tls_cert, &e.tls_key) else {
+        return Ok(None);
+    };
+    Ok(Some(ServerTls {
+        certificate: read(cert)?,
+        key: read(key)?,
+        client_ca: e.tls_client_ca.as_deref().map(read).transpose()?,
+    }))
 }
 
 /// What the training loop calls when the run ends, before its final checkpoint: streams end

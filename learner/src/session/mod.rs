@@ -23,7 +23,7 @@ use crate::service::{LearnerService, SERVICE_NAME};
 use crate::training::{Budget, Outcome, Schedule, Trainer};
 use crate::wire;
 use host::{Host, bind, end_of_run};
-use prepare::{Prepared, open_or_create, prepare};
+use prepare::{Prepared, open_or_create, prepare, refuse_exposure};
 
 /// What to start.
 #[derive(Debug, Clone, PartialEq)]
@@ -46,6 +46,22 @@ pub struct StartOptions {
     pub device: Option<DeviceChoice>,
     /// Print progress lines to stdout.
     pub print_progress: bool,
+    /// Sets `experiment.allow_unauthenticated` (not written into the run's config).
+    pub allow_unauthenticated: bool,
+    /// Override `experiment.tls_cert`, `tls_key` and `tls_client_ca` (not written into the
+    /// run's config).
+    pub tls: TlsPaths,
+}
+
+/// PEM files of the learner's TLS, as the command line gives them.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct TlsPaths {
+    /// The server's certificate chain.
+    pub cert: Option<PathBuf>,
+    /// The server's private key.
+    pub key: Option<PathBuf>,
+    /// The CA of client certificates (mutual TLS).
+    pub client_ca: Option<PathBuf>,
 }
 
 impl StartOptions {
@@ -61,6 +77,8 @@ impl StartOptions {
             budget_seconds: None,
             device: None,
             print_progress: true,
+            allow_unauthenticated: false,
+            tls: TlsPaths::default(),
         }
     }
 
@@ -104,6 +122,17 @@ impl StartOptions {
         if let Some(device) = self.device {
             e.device = device;
         }
+        e.allow_unauthenticated |= self.allow_unauthenticated;
+        let tls = [
+            (&mut e.tls_cert, &self.tls.cert),
+            (&mut e.tls_key, &self.tls.key),
+            (&mut e.tls_client_ca, &self.tls.client_ca),
+        ];
+        for (key, value) in tls {
+            if value.is_some() {
+                key.clone_from(value);
+            }
+        }
     }
 }
 
@@ -122,6 +151,7 @@ impl Session {
     /// stages: `prepare` (config, scenario, the algorithm restored), `bind` (sockets, TLS),
     /// then the service, the training thread and the host task are spawned.
     pub async fn start(options: StartOptions) -> anyhow::Result<Self> {
+        refuse_exposure(&options)?;
         let run = open_or_create(&options)?;
         let prepared = prepare(&run, &options)?;
         let endpoints = bind(&prepared.config, &run).await?;

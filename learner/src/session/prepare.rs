@@ -11,6 +11,7 @@ use sim_core::task::Environment;
 
 use super::StartOptions;
 use crate::algo::{self, Algorithm};
+use crate::auth;
 use crate::checkpoint_store::{CheckpointStore, TrainingState, fingerprint};
 use crate::config::{ExperimentConfig, ResolvedScenario};
 use crate::metrics::Metrics;
@@ -91,6 +92,29 @@ pub(super) fn prepare(run: &RunDir, options: &StartOptions) -> anyhow::Result<Pr
         service,
         reward_terms,
     })
+}
+
+/// Refuses, before a run directory is created or anything loaded, a start that would listen
+/// beyond loopback without a token (see [`auth::check_exposure`]). The config is the run's
+/// own when the target (or `--run-dir`) is a run directory, else the target.
+pub(super) fn refuse_exposure(options: &StartOptions) -> anyhow::Result<()> {
+    let existing = [Some(options.target.as_path()), options.run_dir.as_deref()]
+        .into_iter()
+        .flatten()
+        .find(|p| RunDir::is_run_dir(p));
+    let path = match existing {
+        Some(run) => run.join(crate::run_dir::CONFIG_FILE),
+        None => options.target.clone(),
+    };
+    if !path.is_file() {
+        return Ok(()); // open_or_create says what is wrong with the target
+    }
+    let mut config = ExperimentConfig::read(&path)?;
+    options.apply(&mut config);
+    let e = &config.experiment;
+    let token = config.token_digest()?;
+    auth::check_exposure(e.listen, token.is_some(), e.allow_unauthenticated)?;
+    Ok(())
 }
 
 /// The run directory of `options`: the target itself, or a new one for a config.

@@ -181,18 +181,87 @@ pub enum ConfigError {
         /// What the parser says (line, key, expected type).
         message: String,
     },
+    /// A numeric key lies outside its range.
+    #[error("{path}: {key} = {value}: expected {expected}")]
+    Invalid {
+        /// File.
+        path: String,
+        /// The key, e.g. `reward.pose_sigma`.
+        key: &'static str,
+        /// Its value.
+        value: String,
+        /// The range it must lie in.
+        expected: String,
+    },
     /// Neither a built-in scenario nor a file.
     #[error("no built-in scenario or file named '{0}' (built-in: {1})")]
     Unknown(String, String),
 }
 
 impl ScenarioConfig {
-    /// Parses a scenario; `origin` names it in errors.
+    /// Parses a scenario and checks the ranges of its numeric keys; `origin` names it in
+    /// errors.
     pub fn parse(text: &str, origin: &str) -> Result<Self, ConfigError> {
-        toml::from_str(text).map_err(|e| ConfigError::Parse {
+        let config: Self = toml::from_str(text).map_err(|e| ConfigError::Parse {
             path: origin.to_string(),
             message: e.to_string(),
-        })
+        })?;
+        if let Some((key, value, range)) = config.out_of_range() {
+            return Err(ConfigError::Invalid {
+                path: origin.to_string(),
+                key,
+                value: value.to_string(),
+                expected: range.to_string(),
+            });
+        }
+        Ok(config)
+    }
+
+    /// The first numeric key of the model, reference, episode, reward and termination
+    /// sections outside its range (the kick's own keys are checked where its environment is
+    /// built): no value read from a file reaches the simulator as an infinite step, a zero
+    /// height or a negative weight.
+    fn out_of_range(&self) -> Option<(&'static str, f64, KeyRange)> {
+        use KeyRange::{Closed, Positive};
+        let (r, e, w, t) = (&self.reference, &self.episode, &self.reward, &self.termination);
+        let optional = |value: Option<f64>| value.unwrap_or(1.0);
+        let weight = Closed(0.0, 1e6);
+        [
+            ("model.height_m", self.model.height_m, Positive(3.0)),
+            ("reference.period_s", optional(r.period_s), Positive(100.0)),
+            ("reference.start_s", r.start_s.unwrap_or(0.0), Closed(0.0, 1e4)),
+            ("reference.clip_s", optional(r.clip_s), Positive(1e4)),
+            (
+                "reference.treadmill_speed_m_per_s",
+                r.treadmill_speed_m_per_s.unwrap_or(0.0),
+                Closed(-20.0, 20.0),
+            ),
+            (
+                "reference.vertical_offset_m",
+                r.vertical_offset_m.unwrap_or(0.0),
+                Closed(-10.0, 10.0),
+            ),
+            ("episode.control_interval_s", e.control_interval_s, Positive(1.0)),
+            ("episode.horizon_steps", e.horizon_steps as f64, Closed(1.0, 1e7)),
+            ("reward.pose_sigma", w.pose_sigma, weight),
+            ("reward.end_effector_sigma", w.end_effector_sigma, weight),
+            ("reward.center_of_mass_sigma", w.center_of_mass_sigma, weight),
+            ("reward.imitation_weight", w.imitation_weight, weight),
+            ("reward.motor_work_weight", w.motor_work_weight, weight),
+            ("reward.metabolic_weight", w.metabolic_weight, weight),
+            ("reward.excitation_weight", w.excitation_weight, weight),
+            ("reward.landing_balance_weight", w.landing_balance_weight, weight),
+            ("reward.landing_balance_sigma", w.landing_balance_sigma, weight),
+            (
+                "termination.min_pelvis_height_m",
+                t.min_pelvis_height_m,
+                Closed(-10.0, 10.0),
+            ),
+            ("termination.max_limit_force", t.max_limit_force, Positive(1e12)),
+            ("termination.max_acceleration", t.max_acceleration, Positive(1e12)),
+        ]
+        .into_iter()
+        .find(|&(_, value, range)| !range.contains(value))
     }
 
     /// Reads a scenario file; relative model and motion paths are resolved against its
@@ -236,6 +305,33 @@ impl ScenarioConfig {
     }
 }
 
+/// The range of a numeric scenario key.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum KeyRange {
+    /// `[min, max]`.
+    Closed(f64, f64),
+    /// `(0, max]`.
+    Positive(f64),
+}
+
+impl KeyRange {
+    fn contains(self, value: f64) -> bool {
+        match self {
+            Self::Closed(min, max) => (min..=max).contains(&value),
+            Self::Positive(max) => value > 0.0 && value <= max,
+        }
+    }
+}
+
+impl std::fmt::Display for KeyRange {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Closed(min, max) => write!(f, "a value in [{min}, {max}]"),
+            Self::Positive(max) => write!(f, "a value in (0, {max}]"),
+        }
+    }
+}
+
 /// Loads the scenario's model with its variant.
 pub fn load_model(config: &ScenarioConfig) -> Result<Model, ScenarioError> {
     let wrap = |source| ScenarioError::Model {
@@ -246,5 +342,54 @@ pub fn load_model(config: &ScenarioConfig) -> Result<Model, ScenarioError> {
     match &config.model.variant {
         Some(variant) => model.with_variant(variant).map_err(wrap),
         None => Ok(model),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_built_in_scenario_lies_within_the_ranges() {
+        for name in super::super::builtin_scenarios() {
+            super::super::load_scenario(name).unwrap_or_else(|e| panic!("{name}: {e}"));
+        }
+    }
+
+    #[test]
+    fn values_out_of_range_are_errors_naming_file_key_and_range() {
+        for (section, key, bad) in [
+            ("model", "height_m", "0.0"),
+            ("reference", "period_s", "-1.0"),
+            ("reference", "start_s", "nan"),
+            ("reference", "clip_s", "inf"),
+            ("reference", "treadmill_speed_m_per_s", "1e30"),
+            ("reference", "vertical_offset_m", "-inf"),
+            ("episode", "control_interval_s", "1e30"),
+            ("episode", "horizon_steps", "0"),
+            ("reward", "pose_sigma", "-1.0"),
+            ("reward", "end_effector_sigma", "nan"),
+            ("reward", "center_of_mass_sigma", "1e300"),
+            ("reward", "imitation_weight", "-1.0"),
+            ("reward", "motor_work_weight", "inf"),
+            ("reward", "metabolic_weight", "-0.5"),
+            ("reward", "excitation_weight", "nan"),
+            ("reward", "landing_balance_weight", "1e9"),
+            ("reward", "landing_balance_sigma", "-2.0"),
+            ("termination", "min_pelvis_height_m", "1e99"),
+            ("termination", "max_limit_force", "0.0"),
+            ("termination", "max_acceleration", "nan"),
+        ] {
+            let text = format!("name = \"x\"\n[{section}]\n{key} = {bad}\n");
+            let error = ScenarioConfig::parse(&text, "bad.toml").unwrap_err();
+            let message = error.to_string();
+            assert!(
+                matches!(error, ConfigError::Invalid { .. })
+                    && message.starts_with("bad.toml: ")
+                    && message.contains(&format!("{section}.{key} = "))
+                    && message.contains("expected a value in"),
+                "{section}.{key} = {bad}: {message}"
+            );
+        }
     }
 }
