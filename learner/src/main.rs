@@ -9,6 +9,7 @@ use std::path::PathBuf;
 use std::sync::atomic::Ordering;
 
 use clap::Parser;
+use tokio::signal::unix::{SignalKind, signal};
 use gait_learner::config::DeviceChoice;
 use gait_learner::session::{Session, StartOptions, TlsPaths};
 
@@ -116,6 +117,10 @@ async fn run(cli: Cli) -> anyhow::Result<()> {
             client_ca: cli.tls_client_ca,
         },
     };
+    // Installed before the start: a SIGTERM while it loads (libtorch, a checkpoint) or as soon
+    // as `learner.addr` appears stops the run cleanly once started, instead of killing it.
+    let mut terminate = signal(SignalKind::terminate())?;
+    let mut interrupt = signal(SignalKind::interrupt())?;
     let session = Session::start(options).await?;
     announce(&format!(
         "gait-learner: run directory {}; listening on {}{}",
@@ -128,14 +133,11 @@ async fn run(cli: Cli) -> anyhow::Result<()> {
     ));
     let stop = session.stopper();
     let signals = tokio::spawn(async move {
-        let mut terminate =
-            tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())?;
         tokio::select! {
-            _ = tokio::signal::ctrl_c() => tracing::info!("SIGINT: checkpointing and stopping"),
+            _ = interrupt.recv() => tracing::info!("SIGINT: checkpointing and stopping"),
             _ = terminate.recv() => tracing::info!("SIGTERM: checkpointing and stopping"),
         }
         stop.store(true, Ordering::Relaxed);
-        anyhow::Ok(())
     });
     let outcome = session.wait().await;
     signals.abort();
