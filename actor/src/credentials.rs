@@ -31,10 +31,9 @@ impl ClientTls {
             std::fs::read(path).with_context(|| format!("{what} {}", path.display()))
         };
         let identity = match (client_certificate, client_key) {
-            (Some(cert), Some(key)) => Some((
-                read("client certificate", cert)?,
-                read("client key", key)?,
-            )),
+            (Some(cert), Some(key)) => {
+                Some((read("client certificate", cert)?, read("client key", key)?))
+            }
             (None, None) => None,
             _ => bail!("--client-cert and --client-key go together: give both or neither"),
         };
@@ -102,15 +101,23 @@ mod tests {
         std::fs::create_dir_all(&dir).unwrap();
         let file = dir.join("token");
         std::fs::write(&file, "  from-file\n").unwrap();
-        let token = |value: Option<&str>, file: Option<&Path>| {
-            read_token(value.map(String::from), file)
-        };
-        assert_eq!(token(Some("given\n"), Some(&file)).unwrap().as_deref(), Some("given"));
-        assert_eq!(token(Some(""), Some(&file)).unwrap().as_deref(), Some("from-file"));
+        let token =
+            |value: Option<&str>, file: Option<&Path>| read_token(value.map(String::from), file);
+        assert_eq!(
+            token(Some("given\n"), Some(&file)).unwrap().as_deref(),
+            Some("given")
+        );
+        assert_eq!(
+            token(Some(""), Some(&file)).unwrap().as_deref(),
+            Some("from-file")
+        );
         assert_eq!(token(None, None).unwrap(), None);
         std::fs::write(&file, "\n").unwrap();
         let error = token(None, Some(&file)).unwrap_err().to_string();
-        assert!(error.contains("empty") && error.contains("token"), "{error}");
+        assert!(
+            error.contains("empty") && error.contains("token"),
+            "{error}"
+        );
         let missing = dir.join("missing");
         let error = format!("{:#}", token(None, Some(&missing)).unwrap_err());
         assert!(error.contains("missing"), "{error}");

@@ -119,10 +119,20 @@ pub(crate) struct CredentialArgs {
     #[arg(long, env = "GAIT_CA_CERT", value_name = "FILE")]
     pub(crate) ca_cert: Option<PathBuf>,
     /// PEM client certificate, for a learner that requires one (mutual TLS).
-    #[arg(long, env = "GAIT_CLIENT_CERT", value_name = "FILE", requires = "client_key")]
+    #[arg(
+        long,
+        env = "GAIT_CLIENT_CERT",
+        value_name = "FILE",
+        requires = "client_key"
+    )]
     pub(crate) client_cert: Option<PathBuf>,
     /// PEM private key of --client-cert.
-    #[arg(long, env = "GAIT_CLIENT_KEY", value_name = "FILE", requires = "client_cert")]
+    #[arg(
+        long,
+        env = "GAIT_CLIENT_KEY",
+        value_name = "FILE",
+        requires = "client_cert"
+    )]
     pub(crate) client_key: Option<PathBuf>,
 }
 

@@ -87,7 +87,7 @@ impl ParsedBudget {
     fn checked(self, text: &str) -> Result<Budget, String> {
         match self {
             Self::Steps(steps)
-                if steps >= 1.0 && steps <= MAX_BUDGET_STEPS && steps.fract() == 0.0 =>
+                if (1.0..=MAX_BUDGET_STEPS).contains(&steps) && steps.fract() == 0.0 =>
             {
                 Ok(Budget::Steps(steps as u64))
             }
@@ -256,7 +256,10 @@ impl Console {
             return;
         }
         let mut stdout = std::io::stdout().lock();
-        if writeln!(stdout, "{text}").and_then(|()| stdout.flush()).is_err() {
+        if writeln!(stdout, "{text}")
+            .and_then(|()| stdout.flush())
+            .is_err()
+        {
             self.closed.store(true, Ordering::Relaxed);
         }
     }
@@ -414,7 +417,15 @@ mod tests {
         assert_eq!("1.5k".parse(), Ok(Budget::Steps(1500)));
         assert!("12x".parse::<Budget>().is_err());
         assert!("-5".parse::<Budget>().is_err());
-        for bad in ["0.5", "0", "0s", "0.0001k", "2000000000000000000", "300000h", "inf"] {
+        for bad in [
+            "0.5",
+            "0",
+            "0s",
+            "0.0001k",
+            "2000000000000000000",
+            "300000h",
+            "inf",
+        ] {
             let error = bad.parse::<Budget>().unwrap_err();
             assert!(error.contains("expected"), "{bad}: {error}");
         }

@@ -25,7 +25,6 @@ mod raster;
 mod recording;
 mod svg;
 
-
 use crate::args::ViewArgs;
 use filmstrip::Filmstrip;
 use inputs::Inputs;

@@ -360,16 +360,36 @@ fn read_token_file(path: &Path, source: &'static str) -> Result<TokenDigest, Con
 impl ExperimentSection {
     /// The numeric keys of `[experiment]`, each within its range.
     fn check_ranges(&self) -> Result<(), ConfigError> {
-        within("experiment.envs_per_actor", self.envs_per_actor, 1..=MAX_ENVS_PER_ACTOR)?;
-        within("experiment.chunk_steps", self.chunk_steps, 1..=MAX_CHUNK_STEPS)?;
-        within("experiment.budget_seconds", self.budget_seconds, 0.0..=MAX_SECONDS)?;
+        within(
+            "experiment.envs_per_actor",
+            self.envs_per_actor,
+            1..=MAX_ENVS_PER_ACTOR,
+        )?;
+        within(
+            "experiment.chunk_steps",
+            self.chunk_steps,
+            1..=MAX_CHUNK_STEPS,
+        )?;
+        within(
+            "experiment.budget_seconds",
+            self.budget_seconds,
+            0.0..=MAX_SECONDS,
+        )?;
         off_or_within(
             "experiment.checkpoint_every_seconds",
             self.checkpoint_every_seconds,
             1.0..=MAX_SECONDS,
         )?;
-        within("experiment.keep_checkpoints", self.keep_checkpoints, 1..=1000)?;
-        within("experiment.max_queue_chunks", self.max_queue_chunks, 1..=65_536)?;
+        within(
+            "experiment.keep_checkpoints",
+            self.keep_checkpoints,
+            1..=1000,
+        )?;
+        within(
+            "experiment.max_queue_chunks",
+            self.max_queue_chunks,
+            1..=65_536,
+        )?;
         within(
             "experiment.progress_interval_s",
             self.progress_interval_s,

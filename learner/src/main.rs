@@ -9,9 +9,9 @@ use std::path::PathBuf;
 use std::sync::atomic::Ordering;
 
 use clap::Parser;
-use tokio::signal::unix::{SignalKind, signal};
 use gait_learner::config::DeviceChoice;
 use gait_learner::session::{Session, StartOptions, TlsPaths};
+use tokio::signal::unix::{SignalKind, signal};
 
 /// Trains a gait-rl experiment: the learner of the actor–learner service.
 #[derive(Debug, Parser)]

@@ -184,7 +184,10 @@ async fn with_a_client_ca_only_clients_with_a_certificate_of_it_are_served() {
     session.wait().await.unwrap();
     // The run's config names the token file, never the token.
     let copy = std::fs::read_to_string(dir.join("run/config.toml")).unwrap();
-    assert!(copy.contains("token_file") && !copy.contains(TOKEN), "{copy}");
+    assert!(
+        copy.contains("token_file") && !copy.contains(TOKEN),
+        "{copy}"
+    );
     std::fs::remove_dir_all(dir).unwrap();
 }
 
@@ -256,7 +259,10 @@ fn walk(dir: &Path) -> Vec<PathBuf> {
 #[test]
 fn a_closed_stdout_ends_the_progress_lines_not_the_run() {
     let dir = scratch("stdout");
-    let config = config(&dir, &format!("listen = \"127.0.0.1:0\"\ntoken = \"{TOKEN}\"\n"));
+    let config = config(
+        &dir,
+        &format!("listen = \"127.0.0.1:0\"\ntoken = \"{TOKEN}\"\n"),
+    );
     let run = dir.join("run");
     let mut child = learner(
         &[config.as_os_str(), "--run-dir".as_ref(), run.as_os_str()],

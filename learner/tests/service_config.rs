@@ -185,50 +185,112 @@ fn scenario_files_travel_with_the_spec_and_the_run_directory() {
     std::fs::remove_dir_all(dir).unwrap();
 }
 
+/// Config texts with one numeric key out of its range, and that key.
+const OUT_OF_RANGE: &[(&str, &str)] = &[
+    (
+        "[experiment]\nprogress_interval_s = 1e30\n",
+        "experiment.progress_interval_s",
+    ),
+    (
+        "[experiment]\nprogress_interval_s = 0.0\n",
+        "experiment.progress_interval_s",
+    ),
+    (
+        "[experiment]\nenvs_per_actor = 5000\n",
+        "experiment.envs_per_actor",
+    ),
+    ("[experiment]\nchunk_steps = 0\n", "experiment.chunk_steps"),
+    (
+        "[experiment]\nbudget_seconds = inf\n",
+        "experiment.budget_seconds",
+    ),
+    (
+        "[experiment]\nbudget_seconds = -1.0\n",
+        "experiment.budget_seconds",
+    ),
+    (
+        "[experiment]\ncheckpoint_every_seconds = 0.5\n",
+        "experiment.checkpoint_every_seconds",
+    ),
+    (
+        "[experiment]\nkeep_checkpoints = 100000\n",
+        "experiment.keep_checkpoints",
+    ),
+    (
+        "[experiment]\nmax_queue_chunks = 0\n",
+        "experiment.max_queue_chunks",
+    ),
+    (
+        "[experiment]\nmax_queue_chunks = 1000000000\n",
+        "experiment.max_queue_chunks",
+    ),
+    ("[network]\nhidden = [0]\n", "network.hidden"),
+    ("[network]\nhidden = [100000000]\n", "network.hidden"),
+    ("[ppo]\ngamma = -0.1\n", "ppo.gamma"),
+    ("[ppo]\ngae_lambda = nan\n", "ppo.gae_lambda"),
+    ("[ppo]\nclip = 0.0\n", "ppo.clip"),
+    ("[ppo]\npolicy_lr = inf\n", "ppo.policy_lr"),
+    ("[ppo]\nvalue_lr = 2.0\n", "ppo.value_lr"),
+    ("[ppo]\nepochs = 0\n", "ppo.epochs"),
+    ("[ppo]\nminibatch_size = 0\n", "ppo.minibatch_size"),
+    ("[ppo]\nbatch_steps = 100000000000\n", "ppo.batch_steps"),
+    ("[ppo]\nentropy_coef = 1e30\n", "ppo.entropy_coef"),
+    ("[ppo]\nvalue_coef = -1.0\n", "ppo.value_coef"),
+    ("[ppo]\nmax_grad_norm = 0.0\n", "ppo.max_grad_norm"),
+    ("[ppo]\nmax_policy_lag = 100000000\n", "ppo.max_policy_lag"),
+    ("[ppo]\ninitial_log_std = 100.0\n", "ppo.initial_log_std"),
+    (
+        "[experiment]\nalgorithm = \"ddpg\"\n[ddpg]\ngamma = 2.0\n",
+        "ddpg.gamma",
+    ),
+    (
+        "[experiment]\nalgorithm = \"ddpg\"\n[ddpg]\nactor_lr = 0.0\n",
+        "ddpg.actor_lr",
+    ),
+    (
+        "[experiment]\nalgorithm = \"ddpg\"\n[ddpg]\ncritic_lr = nan\n",
+        "ddpg.critic_lr",
+    ),
+    (
+        "[experiment]\nalgorithm = \"ddpg\"\n[ddpg]\ntau = 1.5\n",
+        "ddpg.tau",
+    ),
+    (
+        "[experiment]\nalgorithm = \"ddpg\"\n[ddpg]\nbatch_size = 0\n",
+        "ddpg.batch_size",
+    ),
+    (
+        "[experiment]\nalgorithm = \"ddpg\"\n[ddpg]\nreplay_capacity = 10000000000\n",
+        "ddpg.replay_capacity",
+    ),
+    (
+        "[experiment]\nalgorithm = \"ddpg\"\n[ddpg]\nupdates_per_step = 1e9\n",
+        "ddpg.updates_per_step",
+    ),
+    (
+        "[experiment]\nalgorithm = \"ddpg\"\n[ddpg]\nou_theta = -1.0\n",
+        "ddpg.ou_theta",
+    ),
+    (
+        "[experiment]\nalgorithm = \"ddpg\"\n[ddpg]\nou_sigma = inf\n",
+        "ddpg.ou_sigma",
+    ),
+    (
+        "[experiment]\nalgorithm = \"ddpg\"\n[ddpg]\ncritic_hidden = [0]\n",
+        "ddpg.critic_hidden",
+    ),
+    (
+        "[experiment]\nalgorithm = \"ddpg\"\n[ddpg]\nreplay_capacity = 10\nlearning_starts = 20\n",
+        "ddpg.learning_starts",
+    ),
+];
+
 /// Every numeric key, out of its range, is an error naming the key, its value and the range
 /// (`progress_interval_s = 1e30` used to panic the training thread on its `Duration`).
 #[test]
 fn every_numeric_key_out_of_range_is_an_error_naming_it() {
     let dir = scratch("every-range");
-    let ddpg = "[experiment]\nalgorithm = \"ddpg\"\n";
-    for (text, key) in [
-        ("[experiment]\nprogress_interval_s = 1e30\n", "experiment.progress_interval_s"),
-        ("[experiment]\nprogress_interval_s = 0.0\n", "experiment.progress_interval_s"),
-        ("[experiment]\nenvs_per_actor = 5000\n", "experiment.envs_per_actor"),
-        ("[experiment]\nchunk_steps = 0\n", "experiment.chunk_steps"),
-        ("[experiment]\nbudget_seconds = inf\n", "experiment.budget_seconds"),
-        ("[experiment]\nbudget_seconds = -1.0\n", "experiment.budget_seconds"),
-        ("[experiment]\ncheckpoint_every_seconds = 0.5\n", "experiment.checkpoint_every_seconds"),
-        ("[experiment]\nkeep_checkpoints = 100000\n", "experiment.keep_checkpoints"),
-        ("[experiment]\nmax_queue_chunks = 0\n", "experiment.max_queue_chunks"),
-        ("[experiment]\nmax_queue_chunks = 1000000000\n", "experiment.max_queue_chunks"),
-        ("[network]\nhidden = [0]\n", "network.hidden"),
-        ("[network]\nhidden = [100000000]\n", "network.hidden"),
-        ("[ppo]\ngamma = -0.1\n", "ppo.gamma"),
-        ("[ppo]\ngae_lambda = nan\n", "ppo.gae_lambda"),
-        ("[ppo]\nclip = 0.0\n", "ppo.clip"),
-        ("[ppo]\npolicy_lr = inf\n", "ppo.policy_lr"),
-        ("[ppo]\nvalue_lr = 2.0\n", "ppo.value_lr"),
-        ("[ppo]\nepochs = 0\n", "ppo.epochs"),
-        ("[ppo]\nminibatch_size = 0\n", "ppo.minibatch_size"),
-        ("[ppo]\nbatch_steps = 100000000000\n", "ppo.batch_steps"),
-        ("[ppo]\nentropy_coef = 1e30\n", "ppo.entropy_coef"),
-        ("[ppo]\nvalue_coef = -1.0\n", "ppo.value_coef"),
-        ("[ppo]\nmax_grad_norm = 0.0\n", "ppo.max_grad_norm"),
-        ("[ppo]\nmax_policy_lag = 100000000\n", "ppo.max_policy_lag"),
-        ("[ppo]\ninitial_log_std = 100.0\n", "ppo.initial_log_std"),
-        (&format!("{ddpg}[ddpg]\ngamma = 2.0\n"), "ddpg.gamma"),
-        (&format!("{ddpg}[ddpg]\nactor_lr = 0.0\n"), "ddpg.actor_lr"),
-        (&format!("{ddpg}[ddpg]\ncritic_lr = nan\n"), "ddpg.critic_lr"),
-        (&format!("{ddpg}[ddpg]\ntau = 1.5\n"), "ddpg.tau"),
-        (&format!("{ddpg}[ddpg]\nbatch_size = 0\n"), "ddpg.batch_size"),
-        (&format!("{ddpg}[ddpg]\nreplay_capacity = 10000000000\n"), "ddpg.replay_capacity"),
-        (&format!("{ddpg}[ddpg]\nupdates_per_step = 1e9\n"), "ddpg.updates_per_step"),
-        (&format!("{ddpg}[ddpg]\nou_theta = -1.0\n"), "ddpg.ou_theta"),
-        (&format!("{ddpg}[ddpg]\nou_sigma = inf\n"), "ddpg.ou_sigma"),
-        (&format!("{ddpg}[ddpg]\ncritic_hidden = [0]\n"), "ddpg.critic_hidden"),
-        (&format!("{ddpg}[ddpg]\nreplay_capacity = 10\nlearning_starts = 20\n"), "ddpg.learning_starts"),
-    ] {
+    for (text, key) in OUT_OF_RANGE {
         let path = dir.join("range.toml");
         std::fs::write(&path, text).unwrap();
         let message = ExperimentConfig::read(&path).unwrap_err().to_string();

@@ -509,8 +509,22 @@ fn numeric_flags_out_of_range_are_refused_naming_the_flag() {
     let learner = ["status", "--learner", "http://127.0.0.1:9"];
     let sim = ["sim", "--torque", "--out", "x.sto"];
     let export = ["reference", "export", "walk", "--out", "x.mot"];
-    let id = ["analyze", "inverse-dynamics", "--motion", "x.mot", "--out", "y.sto"];
-    let so = ["analyze", "static-optimization", "--motion", "x.mot", "--out", "y.sto"];
+    let id = [
+        "analyze",
+        "inverse-dynamics",
+        "--motion",
+        "x.mot",
+        "--out",
+        "y.sto",
+    ];
+    let so = [
+        "analyze",
+        "static-optimization",
+        "--motion",
+        "x.mot",
+        "--out",
+        "y.sto",
+    ];
     let view = ["view", "x.mot", "--out", "y.svg"];
     let eval = ["eval", "--checkpoint", "runs/x"];
     let cases: Vec<(Vec<&str>, &str)> = vec![
@@ -524,19 +538,31 @@ fn numeric_flags_out_of_range_are_refused_naming_the_flag() {
         ([&eval[..], &["--episodes", "0"]].concat(), "--episodes"),
         ([&eval[..], &["--duration", "nan"]].concat(), "--duration"),
         ([&sim[..], &["--duration", "1e30"]].concat(), "--duration"),
-        ([&sim[..], &["--duration", "1", "--dt", "0"]].concat(), "--dt"),
-        ([&sim[..], &["--duration", "1", "--control-dt", "inf"]].concat(), "--control-dt"),
+        (
+            [&sim[..], &["--duration", "1", "--dt", "0"]].concat(),
+            "--dt",
+        ),
+        (
+            [&sim[..], &["--duration", "1", "--control-dt", "inf"]].concat(),
+            "--control-dt",
+        ),
         (vec!["bench", "sim", "--episodes", "0"], "--episodes"),
-        (vec!["bench", "sim", "--duration", "-1"], "--duration"),
+        (vec!["bench", "sim", "--duration=-1"], "--duration"),
         (vec!["bench", "env", "--envs", "0"], "--envs"),
         (vec!["bench", "env", "--steps", "0"], "--steps"),
         ([&export[..], &["--cycles", "0"]].concat(), "--cycles"),
         ([&export[..], &["--rate-hz", "1e9"]].concat(), "--rate-hz"),
-        (vec!["reference", "inspect", "x.mot", "--treadmill-speed", "inf"], "--treadmill-speed"),
-        ([&id[..], &["--filter-hz", "-1"]].concat(), "--filter-hz"),
+        (
+            vec!["reference", "inspect", "x.mot", "--treadmill-speed", "inf"],
+            "--treadmill-speed",
+        ),
+        ([&id[..], &["--filter-hz=-1"]].concat(), "--filter-hz"),
         ([&id[..], &["--start", "nan"]].concat(), "--start"),
         ([&so[..], &["--exponent", "1"]].concat(), "--exponent"),
-        ([&so[..], &["--reserve-optimal-force", "0"]].concat(), "--reserve-optimal-force"),
+        (
+            [&so[..], &["--reserve-optimal-force", "0"]].concat(),
+            "--reserve-optimal-force",
+        ),
         ([&view[..], &["--frames", "0"]].concat(), "--frames"),
         ([&view[..], &["--frames", "201"]].concat(), "--frames"),
         ([&view[..], &["--end", "inf"]].concat(), "--end"),

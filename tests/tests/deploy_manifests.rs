@@ -1045,7 +1045,10 @@ fn compose_publishes_on_loopback_and_generates_a_token_when_none_is_set() {
             .filter_map(|v| v.split(':').nth(1).map(String::from))
             .any(|target| Path::new(file).starts_with(target))
     };
-    assert!(mounted("token"), "{COMPOSE}: the token service's volume holds {file}");
+    assert!(
+        mounted("token"),
+        "{COMPOSE}: the token service's volume holds {file}"
+    );
     for name in ["learner", "actor"] {
         let environment = service(name).at("environment");
         assert_eq!(
@@ -1060,27 +1063,41 @@ fn compose_publishes_on_loopback_and_generates_a_token_when_none_is_set() {
             "{}: GAIT_TOKEN_FILE must be the file the token service writes",
             environment.place()
         );
-        assert!(mounted(name), "{COMPOSE}: services.{name} must mount {file}");
+        assert!(
+            mounted(name),
+            "{COMPOSE}: services.{name} must mount {file}"
+        );
         let after = service(name).path("depends_on.token.condition");
-        assert_eq!(after.str(), "service_completed_successfully", "{}", after.place());
+        assert_eq!(
+            after.str(),
+            "service_completed_successfully",
+            "{}",
+            after.place()
+        );
     }
     assert!(help_has_env(&help(ACTOR, &[]), "GAIT_TOKEN_FILE"));
 }
 
 #[test]
-fn the_tls_switches_of_compose_and_kubernetes_cover_learner_actors_and_probes() {
+fn the_tls_switch_of_compose_covers_learner_actors_and_health_check() {
     let learner_help = help(LEARNER, &[]);
     let actor_help = help(ACTOR, &[]);
     let status_help = help("gait", &["status"]);
     let script = read("deploy/make-certs.sh");
     for file in CERT_FILES {
-        assert!(script.contains(file.split('.').next().unwrap()), "make-certs.sh: {file}");
+        assert!(
+            script.contains(file.split('.').next().unwrap()),
+            "make-certs.sh: {file}"
+        );
     }
 
     // compose: the overlay mounts the certificates, every GAIT_* variable exists, the URLs
     // are https and the health check speaks TLS.
     let overlay = yaml_file(COMPOSE_TLS);
-    let grpc = address_port(&flag_value(&compose_learner_command(), "--listen", COMPOSE), COMPOSE);
+    let grpc = address_port(
+        &flag_value(&compose_learner_command(), "--listen", COMPOSE),
+        COMPOSE,
+    );
     for (name, help_text) in [("learner", &learner_help), ("actor", &actor_help)] {
         let service = overlay.path("services").at(name);
         let mount = service
@@ -1088,7 +1105,9 @@ fn the_tls_switches_of_compose_and_kubernetes_cover_learner_actors_and_probes() 
             .strings()
             .into_iter()
             .find(|v| v.starts_with("${GAIT_CERTS:-./certs}:"))
-            .unwrap_or_else(|| panic!("{COMPOSE_TLS}: {name} does not mount ${{GAIT_CERTS:-./certs}}"));
+            .unwrap_or_else(|| {
+                panic!("{COMPOSE_TLS}: {name} does not mount ${{GAIT_CERTS:-./certs}}")
+            });
         let target = mount.split(':').nth(2).unwrap().to_string();
         let environment = service.at("environment");
         for key in environment.keys() {
@@ -1098,21 +1117,45 @@ fn the_tls_switches_of_compose_and_kubernetes_cover_learner_actors_and_probes() 
                 || key == "GAIT_LEARNER";
             assert!(known, "{}: {key} is read by no binary", environment.place());
             if let Some(file) = value.strip_prefix(&format!("{target}/")) {
-                assert!(CERT_FILES.contains(&file), "{}: {key}: no such file", environment.place());
+                assert!(
+                    CERT_FILES.contains(&file),
+                    "{}: {key}: no such file",
+                    environment.place()
+                );
             }
         }
     }
-    let actor_url = overlay.path("services.actor.environment.GAIT_LEARNER").str();
-    assert_eq!(actor_url, format!("https://learner:{grpc}"), "{COMPOSE_TLS}: the actors' URL");
+    let actor_url = overlay
+        .path("services.actor.environment.GAIT_LEARNER")
+        .str();
+    assert_eq!(
+        actor_url,
+        format!("https://learner:{grpc}"),
+        "{COMPOSE_TLS}: the actors' URL"
+    );
     let check = overlay.path("services.learner.healthcheck.test").strings();
     let url = flag_value(&check, "--learner", COMPOSE_TLS);
-    assert_eq!(url, format!("https://localhost:{grpc}"), "{COMPOSE_TLS}: the health check");
+    assert_eq!(
+        url,
+        format!("https://localhost:{grpc}"),
+        "{COMPOSE_TLS}: the health check"
+    );
     assert!(check.contains(&"--health".to_string()));
     assert!(
         gitignored("deploy/certs"),
         ".gitignore must list /deploy/certs/ (make-certs.sh's default)"
     );
+}
 
+#[test]
+fn the_tls_overlay_of_kubernetes_covers_learner_actors_and_probes() {
+    let learner_help = help(LEARNER, &[]);
+    let actor_help = help(ACTOR, &[]);
+    let status_help = help("gait", &["status"]);
+    let grpc = address_port(
+        &flag_value(&compose_learner_command(), "--listen", COMPOSE),
+        COMPOSE,
+    );
     // Kubernetes: the overlay's Secrets come from make-certs.sh's files outside git, its
     // patches exist, and the probes run gait status over TLS on the gRPC port.
     let kustomization = yaml_file(&format!("{K8S_TLS}/kustomization.yaml"));
@@ -1124,7 +1167,10 @@ fn the_tls_switches_of_compose_and_kubernetes_cover_learner_actors_and_probes() 
                 "{}: {file} is not made by make-certs.sh",
                 generator.place()
             );
-            assert!(gitignored(&format!("{K8S_TLS}/{file}")), "{K8S_TLS}/{file} is not gitignored");
+            assert!(
+                gitignored(&format!("{K8S_TLS}/{file}")),
+                "{K8S_TLS}/{file} is not gitignored"
+            );
         }
     }
     for patch in kustomization.at("patches").items() {
@@ -1138,9 +1184,19 @@ fn the_tls_switches_of_compose_and_kubernetes_cover_learner_actors_and_probes() 
     let probes = yaml_file(&format!("{K8S_TLS}/learner-probes.yaml"));
     for operation in probes.items() {
         let command = operation.path("value.exec.command").strings();
-        assert_eq!(command[..2], ["/usr/local/bin/gait", "status"], "{}", operation.place());
+        assert_eq!(
+            command[..2],
+            ["/usr/local/bin/gait", "status"],
+            "{}",
+            operation.place()
+        );
         let url = flag_value(&command, "--learner", &operation.place());
-        assert_eq!(url, format!("https://localhost:{grpc}"), "{}", operation.place());
+        assert_eq!(
+            url,
+            format!("https://localhost:{grpc}"),
+            "{}",
+            operation.place()
+        );
     }
     let actor = yaml_file(&format!("{K8S_TLS}/actor.yaml"));
     let env = actor.path("spec.template.spec.containers").items()[0].at("env");
@@ -1150,9 +1206,19 @@ fn the_tls_switches_of_compose_and_kubernetes_cover_learner_actors_and_probes() 
         "{}",
         env.place()
     );
-    for file in [format!("{K8S_TLS}/learner.yaml"), format!("{K8S_TLS}/actor.yaml")] {
-        let help_text = if file.ends_with("learner.yaml") { &learner_help } else { &actor_help };
-        let container = yaml_file(&file).path("spec.template.spec.containers").items()[0].clone();
+    for file in [
+        format!("{K8S_TLS}/learner.yaml"),
+        format!("{K8S_TLS}/actor.yaml"),
+    ] {
+        let help_text = if file.ends_with("learner.yaml") {
+            &learner_help
+        } else {
+            &actor_help
+        };
+        let container = yaml_file(&file)
+            .path("spec.template.spec.containers")
+            .items()[0]
+            .clone();
         for entry in container.at("env").items() {
             let key = entry.at("name").str();
             let known = help_has_env(help_text, &key)

@@ -51,43 +51,9 @@ fn actors_and_gait_status_reach_a_mutual_tls_learner_with_the_generated_ca() {
         return;
     }
     let cert = |name: &str| certs.join(name).display().to_string();
-    let config = dir.join("tls.toml");
-    std::fs::write(
-        &config,
-        "[experiment]\nscenario = \"pendulum\"\nenvs_per_actor = 2\nchunk_steps = 32\n\
-         device = \"cpu\"\n\n[network]\nhidden = [8]\n\n[ppo]\nbatch_steps = 128\n\
-         minibatch_size = 64\nepochs = 1\n",
-    )
-    .unwrap();
-    let run = dir.join("run");
-    let learner = Running(
-        Command::new(sibling("gait-learner"))
-            .arg(&config)
-            .arg("--run-dir")
-            .arg(&run)
-            .args(["--listen", "127.0.0.1:0", "--quiet"])
-            .args(["--tls-cert", &cert("server.crt"), "--tls-key", &cert("server.key")])
-            .args(["--tls-client-ca", &cert("ca.crt")])
-            .env("GAIT_TOKEN", TOKEN)
-            .stdout(Stdio::null())
-            .stderr(std::fs::File::create(dir.join("learner.log")).unwrap())
-            .spawn()
-            .unwrap(),
-    );
-    let address = wait_for_address(&run, &dir.join("learner.log"));
+    let (learner, address) = start_learner(&dir, &certs);
     let url = format!("https://localhost:{}", address.rsplit(':').next().unwrap());
-    let _actor = Running(
-        Command::new(sibling("gait-actor"))
-            .args(["--learner", &url, "--name", "tls-actor"])
-            .args(["--ca-cert", &cert("ca.crt")])
-            .args(["--client-cert", &cert("client.crt")])
-            .args(["--client-key", &cert("client.key")])
-            .env("GAIT_TOKEN", TOKEN)
-            .stdout(Stdio::null())
-            .stderr(std::fs::File::create(dir.join("actor.log")).unwrap())
-            .spawn()
-            .unwrap(),
-    );
+    let _actor = start_actor(&dir, &certs, &url);
     let tls = [
         "--ca-cert".to_string(),
         cert("ca.crt"),
@@ -118,7 +84,11 @@ fn actors_and_gait_status_reach_a_mutual_tls_learner_with_the_generated_ca() {
 
     // Only the CA, no client certificate: refused.
     let anonymous = status(&url, &tls[..2]);
-    assert!(!anonymous.status.success(), "{}", common::stdout(&anonymous));
+    assert!(
+        !anonymous.status.success(),
+        "{}",
+        common::stdout(&anonymous)
+    );
     // Plain http to the TLS port: refused.
     let plain = status(&format!("http://{address}"), &[]);
     assert!(!plain.status.success());
@@ -127,6 +97,58 @@ fn actors_and_gait_status_reach_a_mutual_tls_learner_with_the_generated_ca() {
     }
     drop(learner);
     let _ = std::fs::remove_dir_all(dir);
+}
+
+/// The learner binary requiring client certificates of the CA in `certs`, with its address.
+fn start_learner(dir: &Path, certs: &Path) -> (Running, String) {
+    let cert = |name: &str| certs.join(name).display().to_string();
+    let config = dir.join("tls.toml");
+    std::fs::write(
+        &config,
+        "[experiment]\nscenario = \"pendulum\"\nenvs_per_actor = 2\nchunk_steps = 32\n\
+         device = \"cpu\"\n\n[network]\nhidden = [8]\n\n[ppo]\nbatch_steps = 128\n\
+         minibatch_size = 64\nepochs = 1\n",
+    )
+    .unwrap();
+    let run = dir.join("run");
+    let learner = Running(
+        Command::new(sibling("gait-learner"))
+            .arg(&config)
+            .arg("--run-dir")
+            .arg(&run)
+            .args(["--listen", "127.0.0.1:0", "--quiet"])
+            .args([
+                "--tls-cert",
+                &cert("server.crt"),
+                "--tls-key",
+                &cert("server.key"),
+            ])
+            .args(["--tls-client-ca", &cert("ca.crt")])
+            .env("GAIT_TOKEN", TOKEN)
+            .stdout(Stdio::null())
+            .stderr(std::fs::File::create(dir.join("learner.log")).unwrap())
+            .spawn()
+            .unwrap(),
+    );
+    let address = wait_for_address(&run, &dir.join("learner.log"));
+    (learner, address)
+}
+
+/// A `gait-actor` on `url` trusting the CA in `certs` and presenting its client certificate.
+fn start_actor(dir: &Path, certs: &Path, url: &str) -> Running {
+    let cert = |name: &str| certs.join(name).display().to_string();
+    Running(
+        Command::new(sibling("gait-actor"))
+            .args(["--learner", url, "--name", "tls-actor"])
+            .args(["--ca-cert", &cert("ca.crt")])
+            .args(["--client-cert", &cert("client.crt")])
+            .args(["--client-key", &cert("client.key")])
+            .env("GAIT_TOKEN", TOKEN)
+            .stdout(Stdio::null())
+            .stderr(std::fs::File::create(dir.join("actor.log")).unwrap())
+            .spawn()
+            .unwrap(),
+    )
 }
 
 /// The address the learner writes to its run directory.

@@ -223,13 +223,22 @@ impl ScenarioConfig {
     /// height or a negative weight.
     fn out_of_range(&self) -> Option<(&'static str, f64, KeyRange)> {
         use KeyRange::{Closed, Positive};
-        let (r, e, w, t) = (&self.reference, &self.episode, &self.reward, &self.termination);
+        let (r, e, w, t) = (
+            &self.reference,
+            &self.episode,
+            &self.reward,
+            &self.termination,
+        );
         let optional = |value: Option<f64>| value.unwrap_or(1.0);
         let weight = Closed(0.0, 1e6);
         [
             ("model.height_m", self.model.height_m, Positive(3.0)),
             ("reference.period_s", optional(r.period_s), Positive(100.0)),
-            ("reference.start_s", r.start_s.unwrap_or(0.0), Closed(0.0, 1e4)),
+            (
+                "reference.start_s",
+                r.start_s.unwrap_or(0.0),
+                Closed(0.0, 1e4),
+            ),
             ("reference.clip_s", optional(r.clip_s), Positive(1e4)),
             (
                 "reference.treadmill_speed_m_per_s",
@@ -241,24 +250,52 @@ impl ScenarioConfig {
                 r.vertical_offset_m.unwrap_or(0.0),
                 Closed(-10.0, 10.0),
             ),
-            ("episode.control_interval_s", e.control_interval_s, Positive(1.0)),
-            ("episode.horizon_steps", e.horizon_steps as f64, Closed(1.0, 1e7)),
+            (
+                "episode.control_interval_s",
+                e.control_interval_s,
+                Positive(1.0),
+            ),
+            (
+                "episode.horizon_steps",
+                e.horizon_steps as f64,
+                Closed(1.0, 1e7),
+            ),
             ("reward.pose_sigma", w.pose_sigma, weight),
             ("reward.end_effector_sigma", w.end_effector_sigma, weight),
-            ("reward.center_of_mass_sigma", w.center_of_mass_sigma, weight),
+            (
+                "reward.center_of_mass_sigma",
+                w.center_of_mass_sigma,
+                weight,
+            ),
             ("reward.imitation_weight", w.imitation_weight, weight),
             ("reward.motor_work_weight", w.motor_work_weight, weight),
             ("reward.metabolic_weight", w.metabolic_weight, weight),
             ("reward.excitation_weight", w.excitation_weight, weight),
-            ("reward.landing_balance_weight", w.landing_balance_weight, weight),
-            ("reward.landing_balance_sigma", w.landing_balance_sigma, weight),
+            (
+                "reward.landing_balance_weight",
+                w.landing_balance_weight,
+                weight,
+            ),
+            (
+                "reward.landing_balance_sigma",
+                w.landing_balance_sigma,
+                weight,
+            ),
             (
                 "termination.min_pelvis_height_m",
                 t.min_pelvis_height_m,
                 Closed(-10.0, 10.0),
             ),
-            ("termination.max_limit_force", t.max_limit_force, Positive(1e12)),
-            ("termination.max_acceleration", t.max_acceleration, Positive(1e12)),
+            (
+                "termination.max_limit_force",
+                t.max_limit_force,
+                Positive(1e12),
+            ),
+            (
+                "termination.max_acceleration",
+                t.max_acceleration,
+                Positive(1e12),
+            ),
         ]
         .into_iter()
         .find(|&(_, value, range)| !range.contains(value))
