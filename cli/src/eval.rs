@@ -1,12 +1,14 @@
 //! `gait eval`: deterministic episodes of a trained policy, from a running learner (`Evaluate`
-//! over gRPC) or from a checkpoint on disk (run here, without libtorch), with the gait measures
-//! printed and the first episode's motion written as OpenSim `.mot` and CSV.
+//! over gRPC) or from a checkpoint on disk (run here, without libtorch, once the checkpoint's
+//! files match their checksums and its weights are finite), with the gait measures printed and
+//! the first episode's motion written as OpenSim `.mot` and CSV.
 
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, bail};
 use gait_actor::PolicyNetwork;
 use gait_actor::evaluate::{EvaluateOptions, evaluate_policy};
+use gait_proto::manifest::{self, Integrity, STATE_FILE};
 use gait_proto::policy_file::{holds_policy, read_policy};
 use gait_proto::v1::{EvaluateRequest, EvaluateResponse};
 use sim_core::Table;
@@ -57,15 +59,44 @@ fn remote(args: &EvalArgs, url: &str) -> anyhow::Result<EvaluateResponse> {
     })
 }
 
-/// The checkpoint directory and the run's scenario for `dir`: a checkpoint itself, or a run
-/// directory (its newest checkpoint).
-fn locate(dir: &Path) -> anyhow::Result<(PathBuf, PathBuf)> {
-    if holds_policy(dir) {
+/// A checkpoint's policy, verified and ready to act.
+struct Loaded {
+    checkpoint: PathBuf,
+    policy: PolicyNetwork,
+}
+
+/// The policy of the checkpoint `dir`, once its files match their manifest (sizes and SHA-256;
+/// `gait_proto::manifest`) and its weights are finite.
+fn load(dir: &Path) -> anyhow::Result<Loaded> {
+    let verified = manifest::verify(dir)?;
+    if verified.integrity == Integrity::SizesOnly {
+        eprintln!(
+            "gait eval: checkpoint {} was written before checksums: only its files' sizes are \
+             checked",
+            dir.display()
+        );
+    }
+    let (architecture, update) = read_policy(dir)?;
+    let policy = PolicyNetwork::from_update(&architecture, &update)
+        .with_context(|| format!("the policy in {}", dir.display()))?;
+    Ok(Loaded {
+        checkpoint: dir.to_path_buf(),
+        policy,
+    })
+}
+
+/// The checkpoint to evaluate and its run's scenario file, for `dir`: a checkpoint itself
+/// (refused when it does not verify), or a run directory (its newest checkpoint that verifies;
+/// each newer one is named on stderr with why it was skipped, and the choice is said).
+fn locate(dir: &Path) -> anyhow::Result<(Loaded, PathBuf)> {
+    if holds_policy(dir) || dir.join(STATE_FILE).is_file() {
         let run = dir
             .parent()
             .and_then(Path::parent)
             .context("a checkpoint directory lies in <run>/checkpoints/")?;
-        return Ok((dir.to_path_buf(), run.join("scenario.toml")));
+        let loaded =
+            load(dir).with_context(|| format!("checkpoint {} cannot be used", dir.display()))?;
+        return Ok((loaded, run.join("scenario.toml")));
     }
     let checkpoints = dir.join("checkpoints");
     let mut versions: Vec<PathBuf> = std::fs::read_dir(&checkpoints)
@@ -78,25 +109,42 @@ fn locate(dir: &Path) -> anyhow::Result<(PathBuf, PathBuf)> {
         .filter_map(Result::ok)
         .map(|e| e.path())
         .filter(|p| {
-            holds_policy(p)
-                && p.file_name()
-                    .and_then(|n| n.to_str())
-                    .is_some_and(|n| n.bytes().all(|b| b.is_ascii_digit()))
+            p.file_name()
+                .and_then(|n| n.to_str())
+                .is_some_and(|n| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()))
         })
         .collect();
     versions.sort();
-    let newest = versions
-        .pop()
-        .with_context(|| format!("no complete checkpoint in {}", checkpoints.display()))?;
-    Ok((newest, dir.join("scenario.toml")))
+    let mut skipped = 0;
+    for version in versions.iter().rev() {
+        match load(version) {
+            Ok(loaded) => {
+                if skipped > 0 {
+                    println!(
+                        "using {}, the newest valid checkpoint ({skipped} newer skipped)",
+                        loaded.checkpoint.display()
+                    );
+                }
+                return Ok((loaded, dir.join("scenario.toml")));
+            }
+            Err(e) => {
+                eprintln!(
+                    "gait eval: skipping checkpoint {}: {e:#}",
+                    version.display()
+                );
+                skipped += 1;
+            }
+        }
+    }
+    bail!(
+        "no valid checkpoint in {} ({skipped} found, none verifies)",
+        checkpoints.display()
+    )
 }
 
 /// The episodes run here with the policy of the checkpoint in `dir` and its run's scenario.
 fn local(args: &EvalArgs, dir: &Path) -> anyhow::Result<EvaluateResponse> {
-    let (checkpoint, scenario_file) = locate(dir)?;
-    let (architecture, update) = read_policy(&checkpoint)?;
-    let mut policy = PolicyNetwork::from_update(&architecture, &update)
-        .with_context(|| format!("the policy in {}", checkpoint.display()))?;
+    let (Loaded { checkpoint, mut policy }, scenario_file) = locate(dir)?;
     let scenario = ScenarioConfig::read(&scenario_file)?;
     println!(
         "checkpoint {} (policy version {}), scenario '{}'",

@@ -87,11 +87,22 @@ fn describe(s: &Status, health: ServingStatus) -> String {
         .zip(&s.mean_term_returns)
         .map(|(name, value)| format!("{name} {value:.2}"))
         .collect();
+    let disk = if s.checkpoint_write_failures + s.refused_checkpoints + s.metrics_write_failures
+        > 0
+    {
+        format!(
+            "  disk faults: checkpoints not written {}, refused as not finite {}, metrics lines \
+             not written {}\n",
+            s.checkpoint_write_failures, s.refused_checkpoints, s.metrics_write_failures
+        )
+    } else {
+        String::new()
+    };
     format!(
         "{} [{}] policy version {}, {} env steps{budget}, {:.0} steps/s\n  \
          updates {}, episodes {}, actors streaming {} (registrations {})\n  \
          mean return {:.2} ({})\n  \
-         chunks rejected {}, stale {}, broken streams {}, mean policy lag {:.2}\n",
+         chunks rejected {}, stale {}, broken streams {}, mean policy lag {:.2}\n{disk}",
         s.run_name,
         health.as_str_name(),
         s.policy_version,
@@ -135,5 +146,8 @@ fn json(s: &Status, health: ServingStatus) -> serde_json::Value {
         "stale_chunks": s.stale_chunks,
         "broken_streams": s.broken_streams,
         "mean_policy_lag": s.mean_policy_lag,
+        "checkpoint_write_failures": s.checkpoint_write_failures,
+        "refused_checkpoints": s.refused_checkpoints,
+        "metrics_write_failures": s.metrics_write_failures,
     })
 }

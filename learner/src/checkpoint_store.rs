@@ -1,27 +1,29 @@
 //! Checkpoints on disk: `checkpoints/<version, 12 digits>/` holding the algorithm's files
 //! (weights as safetensors, optimiser, normaliser, RNG, optionally the replay buffer), the
 //! published policy (`policy_update.pb`, `policy_architecture.pb`: protobuf, readable without
-//! libtorch; [`gait_proto::policy_file`]) and `learner_state.json` (the learner's counters and a manifest of every file with its
-//! size).
+//! libtorch; [`gait_proto::policy_file`]), `learner_state.json` (the learner's counters and a
+//! manifest of every file with its size and SHA-256) and `learner_state.sha256` (the SHA-256 of
+//! the state file; [`gait_proto::manifest`]).
 //!
 //! A checkpoint is written into `checkpoints/.tmp-<version>`, every file and the directory are
 //! fsynced, it is renamed into place and the parent directory fsynced; the newest K are kept.
-//! One whose `learner_state.json` is missing or unreadable, or whose files do not match the
-//! manifest, is incomplete: it is set aside (`.corrupt-<version>`) with a warning and never
-//! loaded.
+//! A save that fails (disk full, a read-only volume, a tensor that is not finite) removes its
+//! temporary directory and leaves the checkpoints before it as they were.
+//! One whose state file is missing or fails its digest, or whose files do not match the
+//! manifest (missing, another size, another SHA-256), is incomplete: it is set aside
+//! (`.corrupt-<version>`) with an error naming the file, and never loaded. A checkpoint written
+//! before checksums (sizes only) is still read, with a warning.
 
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, bail};
+use anyhow::Context;
+pub use gait_proto::manifest::STATE_FILE;
+use gait_proto::manifest::{self, Integrity, Manifest};
 use serde::{Deserialize, Serialize};
 
-use crate::algo::{Algorithm, Ingest};
+use crate::algo::{AlgoError, Algorithm, Ingest};
 use crate::run_dir::sync_dir;
 use crate::wire;
-
-/// The learner's own state file in a checkpoint.
-pub const STATE_FILE: &str = "learner_state.json";
 
 /// What the learner counts besides the algorithm's state, restored on resume.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
@@ -49,9 +51,10 @@ pub struct TrainingState {
     pub policy_lag_sum: u64,
     /// FNV-1a hash of the run's config and scenario text when the checkpoint was written.
     pub config_hash: String,
-    /// Every other file of the checkpoint (relative path) with its size, bytes.
-    #[serde(default)]
-    pub files: BTreeMap<String, u64>,
+    /// Every other file of the checkpoint with its size and SHA-256 (the state file's `files`
+    /// and `sha256` keys).
+    #[serde(flatten)]
+    pub manifest: Manifest,
 }
 
 impl TrainingState {
@@ -91,6 +94,39 @@ pub struct Checkpoint {
     pub state: TrainingState,
 }
 
+/// A checkpoint found on disk that cannot be used.
+#[derive(Debug)]
+pub struct Rejected {
+    /// Its directory as found.
+    pub path: PathBuf,
+    /// Where it was set aside (`.corrupt-<version>`).
+    pub set_aside_as: PathBuf,
+    /// Why: the file at fault and what is wrong with it.
+    pub reason: anyhow::Error,
+}
+
+/// The checkpoints of a run as [`CheckpointStore::scan`] found them.
+#[derive(Debug, Default)]
+pub struct Scan {
+    /// The complete ones, newest first.
+    pub complete: Vec<Checkpoint>,
+    /// The incomplete or corrupt ones, newest first, now set aside.
+    pub rejected: Vec<Rejected>,
+}
+
+/// Why [`CheckpointStore::save`] wrote no checkpoint; either way its temporary directory is
+/// gone and the checkpoints before it are untouched.
+#[derive(Debug, thiserror::Error)]
+pub enum SaveError {
+    /// A tensor of the algorithm's state (policy, value or critic, optimiser, normaliser)
+    /// holds a NaN or an infinity: a checkpoint that would resume a diverged run is refused.
+    #[error("refused: {0}")]
+    NonFinite(AlgoError),
+    /// Writing failed (disk full, a read-only volume, a path that is not a directory).
+    #[error("{0:#}")]
+    Write(anyhow::Error),
+}
+
 /// The checkpoints directory of a run.
 #[derive(Debug, Clone)]
 pub struct CheckpointStore {
@@ -105,6 +141,11 @@ impl CheckpointStore {
             dir,
             keep: keep.max(1),
         }
+    }
+
+    /// The checkpoints directory.
+    pub fn dir(&self) -> &Path {
+        &self.dir
     }
 
     /// The directory of the checkpoint of `version`.
@@ -138,49 +179,59 @@ impl CheckpointStore {
     }
 
     /// Writes a checkpoint of `algorithm` with `state` (its manifest is filled in), atomically,
-    /// then removes all but the newest K. Returns its directory.
+    /// then removes all but the newest K. Returns its directory. On error nothing of it is
+    /// left: its temporary directory is removed, and a checkpoint of the same version it was to
+    /// replace is put back.
     pub fn save(
         &self,
         algorithm: &dyn Algorithm,
         include_replay: bool,
         state: &TrainingState,
-    ) -> anyhow::Result<PathBuf> {
+    ) -> Result<PathBuf, SaveError> {
         let version = state.version;
         let temporary = self.dir.join(format!(".tmp-{version:012}"));
-        if temporary.exists() {
-            std::fs::remove_dir_all(&temporary)?;
+        let saved = write_temporary(&temporary, algorithm, include_replay, state).and_then(|()| {
+            self.install(&temporary, version)
+                .map_err(|e| SaveError::Write(e.into()))
+        });
+        match saved {
+            Ok(target) => {
+                if let Err(e) = self.prune() {
+                    tracing::warn!("removing old checkpoints in {}: {e}", self.dir.display());
+                }
+                Ok(target)
+            }
+            Err(e) => {
+                if temporary.is_dir()
+                    && let Err(removing) = std::fs::remove_dir_all(&temporary)
+                {
+                    tracing::warn!(
+                        "removing the partial checkpoint {}: {removing}",
+                        temporary.display()
+                    );
+                }
+                Err(e)
+            }
         }
-        std::fs::create_dir_all(&temporary)
-            .with_context(|| format!("creating {}", temporary.display()))?;
-        algorithm.save(&temporary, include_replay).map_err(|e| {
-            anyhow::anyhow!("saving the algorithm into {}: {e}", temporary.display())
-        })?;
-        gait_proto::policy_file::write_policy(
-            &temporary,
-            &wire::policy_architecture(&algorithm.architecture()),
-            &wire::policy_update(&algorithm.policy()),
-        )?;
-        let mut state = state.clone();
-        state.files = BTreeMap::new();
-        manifest(&temporary, &temporary, &mut state.files)?;
-        std::fs::write(
-            temporary.join(STATE_FILE),
-            serde_json::to_vec_pretty(&state)?,
-        )?;
-        sync_tree(&temporary)?;
+    }
+
+    /// Renames the written `temporary` into place as the checkpoint of `version`.
+    fn install(&self, temporary: &Path, version: u64) -> std::io::Result<PathBuf> {
         let target = self.path_of(version);
         if target.exists() {
             // A checkpoint of the same version (no update since): replace it.
             let aside = self.dir.join(format!(".replaced-{version:012}"));
             std::fs::rename(&target, &aside)?;
-            std::fs::rename(&temporary, &target)?;
+            if let Err(e) = std::fs::rename(temporary, &target) {
+                std::fs::rename(&aside, &target)?;
+                return Err(e);
+            }
             sync_dir(&self.dir)?;
             std::fs::remove_dir_all(&aside)?;
         } else {
-            std::fs::rename(&temporary, &target)?;
+            std::fs::rename(temporary, &target)?;
         }
         sync_dir(&self.dir)?;
-        self.prune()?;
         Ok(target)
     }
 
@@ -204,21 +255,32 @@ impl CheckpointStore {
         Ok(found)
     }
 
-    /// The complete checkpoints, newest first. Incomplete ones are set aside (renamed
-    /// `.corrupt-<version>`, kept for inspection) with a warning, so they never count among
-    /// the K kept nor collide with a later checkpoint of their version.
+    /// The complete checkpoints, newest first (see [`Self::scan`]).
     pub fn complete(&self) -> std::io::Result<Vec<Checkpoint>> {
-        let mut complete = Vec::new();
+        Ok(self.scan()?.complete)
+    }
+
+    /// The complete checkpoints, newest first, and those that are not: incomplete or corrupt
+    /// ones are set aside (renamed `.corrupt-<version>`, kept for inspection) with an error
+    /// naming the file at fault, so they never count among the K kept nor collide with a later
+    /// checkpoint of their version.
+    pub fn scan(&self) -> std::io::Result<Scan> {
+        let mut scan = Scan::default();
         for (_, path) in self.versions()? {
             match check(&path) {
-                Ok(state) => complete.push(Checkpoint { path, state }),
-                Err(e) => {
-                    tracing::warn!("skipping checkpoint {}: {e:#}", path.display());
-                    self.set_aside(&path)?;
+                Ok(state) => scan.complete.push(Checkpoint { path, state }),
+                Err(reason) => {
+                    tracing::error!("checkpoint {} is not used: {reason:#}", path.display());
+                    let set_aside_as = self.set_aside(&path)?;
+                    scan.rejected.push(Rejected {
+                        path,
+                        set_aside_as,
+                        reason,
+                    });
                 }
             }
         }
-        Ok(complete)
+        Ok(scan)
     }
 
     /// Renames a checkpoint that cannot be used to `.corrupt-<version>`.
@@ -248,42 +310,64 @@ impl CheckpointStore {
     }
 }
 
-/// Reads a checkpoint's state and checks its files against the manifest.
-fn check(path: &Path) -> anyhow::Result<TrainingState> {
-    let text = std::fs::read(path.join(STATE_FILE))
-        .with_context(|| format!("{STATE_FILE} is missing or unreadable"))?;
-    let state: TrainingState =
-        serde_json::from_slice(&text).with_context(|| format!("{STATE_FILE} is malformed"))?;
-    if state.files.is_empty() {
-        bail!("{STATE_FILE} lists no files");
+/// Writes the checkpoint into the empty directory `temporary`: the algorithm's files, the
+/// published policy, then the state file with the manifest of them all; everything fsynced.
+fn write_temporary(
+    temporary: &Path,
+    algorithm: &dyn Algorithm,
+    include_replay: bool,
+    state: &TrainingState,
+) -> Result<(), SaveError> {
+    let write = |e: anyhow::Error| SaveError::Write(e);
+    if temporary.exists() {
+        std::fs::remove_dir_all(temporary)
+            .with_context(|| format!("removing {}", temporary.display()))
+            .map_err(write)?;
     }
-    for (file, size) in &state.files {
-        let found = std::fs::metadata(path.join(file))
-            .with_context(|| format!("{file} is missing"))?
-            .len();
-        if found != *size {
-            bail!("{file}: expected {size} bytes, found {found}");
-        }
-    }
-    Ok(state)
+    std::fs::create_dir_all(temporary)
+        .with_context(|| format!("creating {}", temporary.display()))
+        .map_err(write)?;
+    algorithm
+        .save(temporary, include_replay)
+        .map_err(|e| match e {
+            AlgoError::NonFinite { .. } => SaveError::NonFinite(e),
+            e => write(anyhow::Error::new(e).context("saving the algorithm")),
+        })?;
+    write_policy_and_state(temporary, algorithm, state)
+        .map_err(|e| write(e.context(format!("in {}", temporary.display()))))
 }
 
-/// Every file under `dir` (relative to `root`) with its size.
-fn manifest(root: &Path, dir: &Path, files: &mut BTreeMap<String, u64>) -> std::io::Result<()> {
-    for entry in std::fs::read_dir(dir)? {
-        let entry = entry?;
-        let path = entry.path();
-        if entry.file_type()?.is_dir() {
-            manifest(root, &path, files)?;
-        } else {
-            let relative = path.strip_prefix(root).unwrap_or(&path);
-            files.insert(
-                relative.to_string_lossy().into_owned(),
-                entry.metadata()?.len(),
-            );
-        }
+/// Writes the published policy and the state file with the manifest of every file, then
+/// fsyncs them all.
+fn write_policy_and_state(
+    temporary: &Path,
+    algorithm: &dyn Algorithm,
+    state: &TrainingState,
+) -> anyhow::Result<()> {
+    gait_proto::policy_file::write_policy(
+        temporary,
+        &wire::policy_architecture(&algorithm.architecture()),
+        &wire::policy_update(&algorithm.policy()),
+    )
+    .context("writing the published policy")?;
+    let mut state = state.clone();
+    state.manifest = Manifest::of(temporary).context("reading back the written files")?;
+    manifest::write_state(temporary, &serde_json::to_vec_pretty(&state)?)
+        .with_context(|| format!("writing {STATE_FILE}"))?;
+    sync_tree(temporary).context("syncing the files")
+}
+
+/// Reads a checkpoint's state and checks it and its files against their checksums.
+fn check(path: &Path) -> anyhow::Result<TrainingState> {
+    let verified = manifest::verify(path)?;
+    if verified.integrity == Integrity::SizesOnly {
+        tracing::warn!(
+            "checkpoint {} was written before checksums: only its files' sizes are checked",
+            path.display()
+        );
     }
-    Ok(())
+    serde_json::from_slice(&verified.state)
+        .with_context(|| format!("{}: malformed", path.join(STATE_FILE).display()))
 }
 
 /// fsync of every file and directory under `dir`, then `dir` itself.

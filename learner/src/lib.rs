@@ -9,7 +9,7 @@
 //!   [`trajectory::Trajectory`], and whose bounded queue feeds
 //! - [`training`]: the training loop on its own thread, the owner of the run's counters,
 //!   driving an [`algo::Algorithm`], with [`checkpoint_store`], [`metrics`] (Prometheus) and
-//!   [`progress`] (stdout, CSV, JSONL);
+//!   [`progress`] (stdout, CSV, JSONL), whose disk writes a fault does not stop ([`retry`]);
 //! - evaluation: deterministic episodes and gait measures, `gait_actor::evaluate` (no
 //!   libtorch, so `gait eval` shares it);
 //! - [`auth`]: the token check;
@@ -24,6 +24,7 @@ pub mod config;
 pub mod in_process;
 pub mod metrics;
 pub mod progress;
+pub mod retry;
 pub mod run_dir;
 pub mod service;
 pub mod session;

@@ -96,6 +96,13 @@ pub struct Metrics {
     pub broken_streams: AtomicU64,
     /// Chunks waiting for the training loop.
     pub queue_depth: AtomicU64,
+    /// Checkpoints not written after every retry (disk full, a read-only volume).
+    pub checkpoint_write_failures: AtomicU64,
+    /// Checkpoints refused because a tensor of the algorithm's state was not finite.
+    pub refused_checkpoints: AtomicU64,
+    /// Progress reports whose `metrics.csv` or `metrics.jsonl` line was not written after every
+    /// retry.
+    pub metrics_write_failures: AtomicU64,
     /// Environment steps per second over the last progress interval.
     pub steps_per_second: Gauge,
     /// Mean lag, versions, of the chunks of the last progress interval.
@@ -121,6 +128,9 @@ impl Metrics {
             registrations: AtomicU64::new(0),
             broken_streams: AtomicU64::new(0),
             queue_depth: AtomicU64::new(0),
+            checkpoint_write_failures: AtomicU64::new(0),
+            refused_checkpoints: AtomicU64::new(0),
+            metrics_write_failures: AtomicU64::new(0),
             steps_per_second: Gauge::default(),
             mean_policy_lag: Gauge::default(),
             rejected: Mutex::new(BTreeMap::new()),
@@ -177,7 +187,7 @@ impl Metrics {
         clippy::too_many_lines,
         reason = "a table of the metrics, one row each"
     )]
-    fn samples(&self) -> [(&'static str, &'static str, &'static str, f64); 14] {
+    fn samples(&self) -> [(&'static str, &'static str, &'static str, f64); 17] {
         let load = |a: &AtomicU64| a.load(Ordering::Relaxed);
         let (mean_return, _) = self.mean_returns();
         [
@@ -264,6 +274,24 @@ impl Metrics {
                 "counter",
                 "Trajectory streams ended by a transport error; their chunk in flight was dropped.",
                 load(&self.broken_streams) as f64,
+            ),
+            (
+                "checkpoint_write_failures_total",
+                "counter",
+                "Checkpoints not written after every retry (disk full, read-only volume); training went on.",
+                load(&self.checkpoint_write_failures) as f64,
+            ),
+            (
+                "checkpoints_refused_total",
+                "counter",
+                "Checkpoints refused because the policy, normaliser or optimiser state was not finite.",
+                load(&self.refused_checkpoints) as f64,
+            ),
+            (
+                "metrics_write_failures_total",
+                "counter",
+                "Progress reports not written to metrics.csv or metrics.jsonl after every retry.",
+                load(&self.metrics_write_failures) as f64,
             ),
         ]
     }

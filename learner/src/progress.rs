@@ -1,10 +1,21 @@
 //! The progress report: one line to stdout every interval, and the same numbers as a row of
 //! the run's `metrics.csv` and an object of its `metrics.jsonl` (which also carries the last
-//! update's losses).
+//! update's losses). Each file grows by whole lines: a failed append is cut back and retried
+//! ([`METRICS_RETRY`]), so a passing disk fault neither tears a row nor writes one twice.
 
 use std::fs::{File, OpenOptions};
-use std::io::{BufWriter, Write as _};
-use std::path::Path;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use crate::retry::Retry;
+
+/// Tries of one metrics line: three, 20 ms then 40 ms apart (a lasting fault costs the
+/// training loop 60 ms per file and report).
+pub const METRICS_RETRY: Retry = Retry {
+    attempts: 3,
+    first_delay: Duration::from_millis(20),
+};
 
 /// The numbers of one report.
 #[derive(Debug, Clone, PartialEq)]
@@ -64,17 +75,53 @@ pub fn bottleneck(queue_depth: u64, queue_capacity: u64, busy_s: f64, wait_s: f6
     }
 }
 
+/// A file opened for appending that grows by whole lines.
+struct LineFile {
+    path: PathBuf,
+    file: File,
+}
+
+impl LineFile {
+    fn open(path: &Path) -> std::io::Result<Self> {
+        Ok(Self {
+            path: path.to_path_buf(),
+            file: OpenOptions::new().create(true).append(true).open(path)?,
+        })
+    }
+
+    /// Appends `line` (with its newline), retried ([`METRICS_RETRY`]); a failed try is cut
+    /// back to where it began. The error names the file.
+    fn append(&mut self, line: &str) -> std::io::Result<()> {
+        let what = format!("appending to {}", self.path.display());
+        METRICS_RETRY
+            .run(
+                &what,
+                |_| true,
+                || {
+                    let start = self.file.metadata()?.len();
+                    let written = self.file.write_all(line.as_bytes());
+                    if written.is_err() {
+                        // Best effort: a device such as /dev/full cannot be truncated.
+                        let _ = self.file.set_len(start);
+                    }
+                    written
+                },
+            )
+            .map_err(|e| std::io::Error::new(e.kind(), format!("{what}: {e}")))
+    }
+}
+
 /// Writes the reports.
 pub struct ProgressWriter {
     terms: Vec<String>,
-    csv: BufWriter<File>,
-    jsonl: BufWriter<File>,
+    csv: LineFile,
+    jsonl: LineFile,
     print: bool,
 }
 
 impl ProgressWriter {
     /// Opens (appending, as a resumed run does) `csv` and `jsonl`; the CSV header is written
-    /// when the file is new. `print`: also print each line to stdout.
+    /// when the file is new.
     pub fn open(
         csv: &Path,
         jsonl: &Path,
@@ -82,127 +129,138 @@ impl ProgressWriter {
         print: bool,
     ) -> std::io::Result<Self> {
         let fresh = std::fs::metadata(csv).map(|m| m.len() == 0).unwrap_or(true);
-        let append = |path: &Path| OpenOptions::new().create(true).append(true).open(path);
-        let mut csv = BufWriter::new(append(csv)?);
-        if fresh {
-            let mut header = vec![
-                "time_s",
-                "env_steps",
-                "budget_fraction",
-                "steps_per_s",
-                "episodes",
-                "mean_return",
-            ]
-            .into_iter()
-            .map(String::from)
-            .collect::<Vec<_>>();
-            header.extend(terms.iter().map(|t| format!("term_{t}")));
-            header.extend(
-                [
-                    "policy_version",
-                    "mean_policy_lag",
-                    "updates",
-                    "busy_s",
-                    "wait_s",
-                    "bottleneck",
-                    "eta_s",
-                    "queue_depth",
-                    "actors",
-                    "rejected_chunks",
-                    "stale_chunks",
-                ]
-                .map(String::from),
-            );
-            writeln!(csv, "{}", header.join(","))?;
-            csv.flush()?;
-        }
-        Ok(Self {
+        let mut writer = Self {
             terms,
-            csv,
-            jsonl: BufWriter::new(append(jsonl)?),
+            csv: LineFile::open(csv)?,
+            jsonl: LineFile::open(jsonl)?,
             print,
-        })
+        };
+        if fresh {
+            writer.write_header()?;
+        }
+        Ok(writer)
     }
 
-    /// Reports one row: the line, the CSV row and the JSON object (flushed).
+    fn write_header(&mut self) -> std::io::Result<()> {
+        let mut header = vec![
+            "time_s",
+            "env_steps",
+            "budget_fraction",
+            "steps_per_s",
+            "episodes",
+            "mean_return",
+        ]
+        .into_iter()
+        .map(String::from)
+        .collect::<Vec<_>>();
+        header.extend(self.terms.iter().map(|t| format!("term_{t}")));
+        header.extend(
+            [
+                "policy_version",
+                "mean_policy_lag",
+                "updates",
+                "busy_s",
+                "wait_s",
+                "bottleneck",
+                "eta_s",
+                "queue_depth",
+                "actors",
+                "rejected_chunks",
+                "stale_chunks",
+            ]
+            .map(String::from),
+        );
+        self.csv.append(&format!("{}\n", header.join(",")))
+    }
+
+    /// Reports one row: the line, the CSV row and the JSON object, each appended whole (or
+    /// not at all). Both files are tried; the error is the first file's that failed.
     pub fn write(&mut self, row: &ProgressRow) -> std::io::Result<()> {
         if self.print {
             println!("{}", line(row, &self.terms));
         }
-        let optional = |v: Option<f64>| v.map(|v| v.to_string()).unwrap_or_default();
-        let mut cells = vec![
-            format!("{:.3}", row.time_s),
-            row.env_steps.to_string(),
-            optional(row.budget_fraction),
-            format!("{:.1}", row.steps_per_s),
-            row.episodes.to_string(),
-            row.mean_return.to_string(),
-        ];
-        cells.extend(row.mean_terms.iter().map(f64::to_string));
-        cells.extend([
-            row.policy_version.to_string(),
-            format!("{:.3}", row.mean_policy_lag),
-            row.updates.to_string(),
-            format!("{:.3}", row.busy_s),
-            format!("{:.3}", row.wait_s),
-            row.bottleneck.to_string(),
-            optional(row.eta_s),
-            row.queue_depth.to_string(),
-            row.actors.to_string(),
-            row.rejected_chunks.to_string(),
-            row.stale_chunks.to_string(),
-        ]);
-        writeln!(self.csv, "{}", cells.join(","))?;
-        self.csv.flush()?;
-        let finite = |v: f64| {
-            if v.is_finite() {
-                serde_json::Value::from(v)
-            } else {
-                serde_json::Value::Null
-            }
-        };
-        let mut object = serde_json::Map::new();
-        object.insert("time_s".into(), finite(row.time_s));
-        object.insert("env_steps".into(), row.env_steps.into());
-        object.insert(
-            "budget_fraction".into(),
-            row.budget_fraction.map(finite).unwrap_or_default(),
-        );
-        object.insert("steps_per_s".into(), finite(row.steps_per_s));
-        object.insert("episodes".into(), row.episodes.into());
-        object.insert("mean_return".into(), finite(row.mean_return));
-        object.insert(
-            "mean_terms".into(),
-            self.terms
-                .iter()
-                .zip(&row.mean_terms)
-                .map(|(t, v)| (t.clone(), finite(*v)))
-                .collect::<serde_json::Map<_, _>>()
-                .into(),
-        );
-        object.insert("policy_version".into(), row.policy_version.into());
-        object.insert("mean_policy_lag".into(), finite(row.mean_policy_lag));
-        object.insert("updates".into(), row.updates.into());
-        object.insert("busy_s".into(), finite(row.busy_s));
-        object.insert("wait_s".into(), finite(row.wait_s));
-        object.insert("bottleneck".into(), row.bottleneck.into());
-        object.insert("eta_s".into(), row.eta_s.map(finite).unwrap_or_default());
-        object.insert("queue_depth".into(), row.queue_depth.into());
-        object.insert("actors".into(), row.actors.into());
-        object.insert("rejected_chunks".into(), row.rejected_chunks.into());
-        object.insert("stale_chunks".into(), row.stale_chunks.into());
-        object.insert(
-            "losses".into(),
-            row.losses
-                .iter()
-                .map(|(k, v)| (k.to_string(), finite(*v)))
-                .collect::<serde_json::Map<_, _>>()
-                .into(),
-        );
-        serde_json::to_writer(&mut self.jsonl, &serde_json::Value::Object(object))?;
-        writeln!(self.jsonl)?;
-        self.jsonl.flush()
+        let csv = self.csv.append(&csv_row(row));
+        let jsonl = self.jsonl.append(&json_object(row, &self.terms));
+        csv.and(jsonl)
     }
+}
+
+/// The CSV row of `row`, with its newline.
+fn csv_row(row: &ProgressRow) -> String {
+    let optional = |v: Option<f64>| v.map(|v| v.to_string()).unwrap_or_default();
+    let mut cells = vec![
+        format!("{:.3}", row.time_s),
+        row.env_steps.to_string(),
+        optional(row.budget_fraction),
+        format!("{:.1}", row.steps_per_s),
+        row.episodes.to_string(),
+        row.mean_return.to_string(),
+    ];
+    cells.extend(row.mean_terms.iter().map(f64::to_string));
+    cells.extend([
+        row.policy_version.to_string(),
+        format!("{:.3}", row.mean_policy_lag),
+        row.updates.to_string(),
+        format!("{:.3}", row.busy_s),
+        format!("{:.3}", row.wait_s),
+        row.bottleneck.to_string(),
+        optional(row.eta_s),
+        row.queue_depth.to_string(),
+        row.actors.to_string(),
+        row.rejected_chunks.to_string(),
+        row.stale_chunks.to_string(),
+    ]);
+    format!("{}\n", cells.join(","))
+}
+
+/// The JSON object of `row`, on one line with its newline.
+fn json_object(row: &ProgressRow, terms: &[String]) -> String {
+    let finite = |v: f64| {
+        if v.is_finite() {
+            serde_json::Value::from(v)
+        } else {
+            serde_json::Value::Null
+        }
+    };
+    let mut object = serde_json::Map::new();
+    object.insert("time_s".into(), finite(row.time_s));
+    object.insert("env_steps".into(), row.env_steps.into());
+    object.insert(
+        "budget_fraction".into(),
+        row.budget_fraction.map(finite).unwrap_or_default(),
+    );
+    object.insert("steps_per_s".into(), finite(row.steps_per_s));
+    object.insert("episodes".into(), row.episodes.into());
+    object.insert("mean_return".into(), finite(row.mean_return));
+    object.insert(
+        "mean_terms".into(),
+        terms
+            .iter()
+            .zip(&row.mean_terms)
+            .map(|(t, v)| (t.clone(), finite(*v)))
+            .collect::<serde_json::Map<_, _>>()
+            .into(),
+    );
+    object.insert("policy_version".into(), row.policy_version.into());
+    object.insert("mean_policy_lag".into(), finite(row.mean_policy_lag));
+    object.insert("updates".into(), row.updates.into());
+    object.insert("busy_s".into(), finite(row.busy_s));
+    object.insert("wait_s".into(), finite(row.wait_s));
+    object.insert("bottleneck".into(), row.bottleneck.into());
+    object.insert("eta_s".into(), row.eta_s.map(finite).unwrap_or_default());
+    object.insert("queue_depth".into(), row.queue_depth.into());
+    object.insert("actors".into(), row.actors.into());
+    object.insert("rejected_chunks".into(), row.rejected_chunks.into());
+    object.insert("stale_chunks".into(), row.stale_chunks.into());
+    object.insert(
+        "losses".into(),
+        row.losses
+            .iter()
+            .map(|(k, v)| (k.to_string(), finite(*v)))
+            .collect::<serde_json::Map<_, _>>()
+            .into(),
+    );
+    format!("{}\n", serde_json::Value::Object(object))
 }
 
 /// The progress line, e.g. `[  2m04s] steps 1.23M (12.3%) 10.2k/s | episodes 1234 | return

@@ -468,6 +468,9 @@ impl Learner for LearnerService {
             budget_env_steps: m.budget_env_steps,
             registrations: load(&m.registrations),
             broken_streams: load(&m.broken_streams),
+            checkpoint_write_failures: load(&m.checkpoint_write_failures),
+            metrics_write_failures: load(&m.metrics_write_failures),
+            refused_checkpoints: load(&m.refused_checkpoints),
         }))
     }
 }

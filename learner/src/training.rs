@@ -2,6 +2,13 @@
 //! validated chunks from the service's queue → the algorithm → updates while it is ready →
 //! the new policy to every `WatchPolicy` stream → metrics and progress → checkpoints on
 //! schedule → at the budget or a stop request, a final checkpoint.
+//!
+//! A disk fault does not end the run: a checkpoint or metrics write that still fails after its
+//! retries ([`CHECKPOINT_RETRY`], [`crate::progress::METRICS_RETRY`]) is logged as an error and
+//! counted (`checkpoint_write_failures_total`, `metrics_write_failures_total`), and training
+//! goes on; the next checkpoint is tried on schedule. A checkpoint whose state is not finite is
+//! refused the same way (`checkpoints_refused_total`). Only the final checkpoint's failure
+//! fails the run.
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -12,15 +19,23 @@ use gait_proto::v1::PolicyUpdate;
 use tokio::sync::{mpsc, watch};
 
 use crate::algo::Algorithm;
-use crate::checkpoint_store::{CheckpointStore, TrainingState};
+use crate::checkpoint_store::{CheckpointStore, SaveError, TrainingState};
 use crate::config::ExperimentSection;
 use crate::metrics::Metrics;
 use crate::progress::{ProgressRow, ProgressWriter, bottleneck};
+use crate::retry::Retry;
 use crate::trajectory::Trajectory;
 use crate::wire;
 
 /// Longest wait for a chunk before the loop looks at its clocks.
 const POLL: Duration = Duration::from_millis(50);
+
+/// Tries of one checkpoint write: three, 0.2 s then 0.4 s apart (a lasting fault holds the
+/// training loop 0.6 s per scheduled checkpoint).
+pub const CHECKPOINT_RETRY: Retry = Retry {
+    attempts: 3,
+    first_delay: Duration::from_millis(200),
+};
 
 /// When the run ends.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -193,7 +208,8 @@ impl Trainer {
                 losses = stats.metrics();
                 let every = self.schedule.checkpoint_every_updates;
                 if every > 0 && self.state.updates - updates_at_checkpoint >= every {
-                    self.checkpoint()?;
+                    // A checkpoint not written is logged and counted; the next is on schedule.
+                    self.checkpoint();
                     updates_at_checkpoint = self.state.updates;
                     last_checkpoint = Instant::now();
                 }
@@ -201,12 +217,12 @@ impl Trainer {
             window.busy += busy.elapsed();
             let every = self.schedule.checkpoint_every_seconds;
             if every > 0.0 && last_checkpoint.elapsed().as_secs_f64() >= every {
-                self.checkpoint()?;
+                self.checkpoint();
                 updates_at_checkpoint = self.state.updates;
                 last_checkpoint = Instant::now();
             }
             if window.start.elapsed() >= self.schedule.progress_interval {
-                self.report(&window, &losses)?;
+                self.report(&window, &losses);
                 window = Window::new(self.state.env_steps);
             }
         };
@@ -215,8 +231,14 @@ impl Trainer {
         if let Some(on_end) = self.on_end.take() {
             on_end();
         }
-        self.report(&window, &losses)?;
-        let checkpoint = self.checkpoint()?;
+        self.report(&window, &losses);
+        let checkpoint = self.checkpoint().ok_or_else(|| {
+            anyhow::anyhow!(
+                "the final checkpoint was not written (see the error above); the newest \
+                 complete one in {} is what a resume starts from",
+                self.store.dir().display()
+            )
+        })?;
         Ok(Outcome {
             reason,
             state: self.state,
@@ -257,24 +279,51 @@ impl Trainer {
             .store(self.chunks.len() as u64, Ordering::Relaxed);
     }
 
-    fn checkpoint(&mut self) -> anyhow::Result<PathBuf> {
+    /// Writes a checkpoint, retrying a failed write ([`CHECKPOINT_RETRY`]). One not written
+    /// (refused as not finite, or failed on every try) is logged as an error and counted;
+    /// `None` then.
+    fn checkpoint(&mut self) -> Option<PathBuf> {
         self.state.version = self.algorithm.version();
         let started = Instant::now();
-        let path = self.store.save(
-            self.algorithm.as_ref(),
-            self.schedule.include_replay,
-            &self.state,
-        )?;
-        tracing::info!(
-            "checkpoint {} ({} env steps) in {:.2} s",
-            path.display(),
-            self.state.env_steps,
-            started.elapsed().as_secs_f64()
+        let saved = CHECKPOINT_RETRY.run(
+            "writing a checkpoint",
+            |e| matches!(e, SaveError::Write(_)),
+            || {
+                self.store.save(
+                    self.algorithm.as_ref(),
+                    self.schedule.include_replay,
+                    &self.state,
+                )
+            },
         );
-        Ok(path)
+        match saved {
+            Ok(path) => {
+                tracing::info!(
+                    "checkpoint {} ({} env steps) in {:.2} s",
+                    path.display(),
+                    self.state.env_steps,
+                    started.elapsed().as_secs_f64()
+                );
+                Some(path)
+            }
+            Err(e) => {
+                let counter = match e {
+                    SaveError::NonFinite(_) => &self.metrics.refused_checkpoints,
+                    SaveError::Write(_) => &self.metrics.checkpoint_write_failures,
+                };
+                counter.fetch_add(1, Ordering::Relaxed);
+                tracing::error!(
+                    "checkpoint of policy version {} not written: {e}; training goes on",
+                    self.state.version
+                );
+                None
+            }
+        }
     }
 
-    fn report(&mut self, window: &Window, losses: &[(&'static str, f64)]) -> std::io::Result<()> {
+    /// Reports the window (stdout, metrics files); a line not written is logged as an error
+    /// and counted.
+    fn report(&mut self, window: &Window, losses: &[(&'static str, f64)]) {
         let seconds = window.start.elapsed().as_secs_f64();
         let steps = self.state.env_steps - window.env_steps;
         let rate = if seconds > 0.0 {
@@ -326,6 +375,11 @@ impl Trainer {
             stale_chunks: self.state.stale_chunks,
             losses: losses.to_vec(),
         };
-        self.progress.write(&row)
+        if let Err(e) = self.progress.write(&row) {
+            self.metrics
+                .metrics_write_failures
+                .fetch_add(1, Ordering::Relaxed);
+            tracing::error!("progress report not written: {e}; training goes on");
+        }
     }
 }

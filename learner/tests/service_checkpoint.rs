@@ -61,8 +61,8 @@ fn checkpoints_are_atomic_the_newest_k_are_kept_and_incomplete_ones_skipped() {
     assert_eq!(complete.len(), 2);
     assert_eq!(complete[0].state.version, 3);
     assert_eq!(complete[0].state.env_steps, 300);
-    assert!(complete[0].state.files.contains_key(POLICY_FILE));
-    assert!(complete[0].state.files.contains_key("policy.safetensors"));
+    assert!(complete[0].state.manifest.files.contains_key(POLICY_FILE));
+    assert!(complete[0].state.manifest.files.contains_key("policy.safetensors"));
 
     // Saving the same version again replaces it.
     let state = TrainingState {

@@ -1,9 +1,10 @@
 //! The gait-rl gRPC protocol, package `gait.v1` (`proto/gait.proto`): registration with the
 //! experiment spec, the policy-weights stream, trajectory upload, evaluation and status; and
-//! the one owner of each wire layout: [`chunk`] (a trajectory chunk) and [`policy_file`] (the
-//! published policy in a checkpoint).
+//! the one owner of each wire layout: [`chunk`] (a trajectory chunk), [`policy_file`] (the
+//! published policy in a checkpoint) and [`manifest`] (a checkpoint's file sizes and checksums).
 
 pub mod chunk;
+pub mod manifest;
 pub mod policy_file;
 
 /// The messages and services of `gait.v1`.

@@ -37,12 +37,16 @@ fn io_error(path: PathBuf, source: std::io::Error) -> AlgoError {
     AlgoError::Io { path, source }
 }
 
-/// Writes named tensors (moved to the CPU, made contiguous) to `dir/file`.
+/// Writes named tensors (moved to the CPU, made contiguous) to `dir/file`; refuses, writing
+/// nothing, when a floating-point tensor holds a NaN or an infinity.
 pub fn write_tensors(
     dir: &Path,
     file: &str,
     tensors: &[(String, Tensor)],
 ) -> Result<(), AlgoError> {
+    if let Some(name) = first_non_finite(tensors.iter().map(|(n, t)| (n.as_str(), t))) {
+        return Err(non_finite(dir, file, name));
+    }
     let cpu: Vec<(&str, Tensor)> = tensors
         .iter()
         .map(|(name, t)| {
@@ -55,7 +59,8 @@ pub fn write_tensors(
     Tensor::write_safetensors(&cpu, dir.join(file)).map_err(|e| error(dir, file, e.to_string()))
 }
 
-/// Reads every tensor of `dir/file` onto `device`.
+/// Reads every tensor of `dir/file` onto `device`; refuses a file whose floating-point tensors
+/// are not all finite (a checkpoint of a diverged policy is never restored).
 pub fn read_tensors(
     dir: &Path,
     file: &str,
@@ -66,10 +71,29 @@ pub fn read_tensors(
         return Err(error(dir, file, "file is missing"));
     }
     let tensors = Tensor::read_safetensors(&path).map_err(|e| error(dir, file, e.to_string()))?;
+    if let Some(name) = first_non_finite(tensors.iter().map(|(n, t)| (n.as_str(), t))) {
+        return Err(non_finite(dir, file, name));
+    }
     Ok(tensors
         .into_iter()
         .map(|(name, t)| (name, t.to_device(device)))
         .collect())
+}
+
+/// The name of the first floating-point tensor holding a NaN or an infinity.
+fn first_non_finite<'a>(
+    mut tensors: impl Iterator<Item = (&'a str, &'a Tensor)>,
+) -> Option<&'a str> {
+    tensors
+        .find(|(_, t)| t.is_floating_point() && t.isfinite().all().int64_value(&[]) == 0)
+        .map(|(name, _)| name)
+}
+
+fn non_finite(dir: &Path, file: &str, tensor: &str) -> AlgoError {
+    AlgoError::NonFinite {
+        path: dir.join(file),
+        tensor: tensor.to_string(),
+    }
 }
 
 /// Writes `value` as pretty JSON to `dir/file`.

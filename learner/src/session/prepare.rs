@@ -11,7 +11,7 @@ use sim_core::task::Environment;
 
 use super::StartOptions;
 use crate::algo::{self, Algorithm};
-use crate::checkpoint_store::{CheckpointStore, TrainingState, fingerprint};
+use crate::checkpoint_store::{Checkpoint, CheckpointStore, TrainingState, fingerprint};
 use crate::config::{ExperimentConfig, ResolvedScenario};
 use crate::metrics::Metrics;
 use crate::run_dir::RunDir;
@@ -160,16 +160,20 @@ fn resume_started(path: &Path, config_path: &Path, name: &str) -> anyhow::Result
 }
 
 /// The algorithm restored from the newest checkpoint that loads, with its counters, or a fresh
-/// one when the run has no complete checkpoint. Checkpoints newer than the one resumed that
-/// failed to load are set aside; when complete checkpoints exist but none loads (a config that
-/// no longer fits them, say), nothing is renamed and the start fails.
+/// one when the run has no complete checkpoint. Corrupt checkpoints (a file missing or failing
+/// its checksum) were set aside by the scan; those newer than the one resumed that failed to
+/// load (a tensor not finite, say) are set aside too, and the resume says which it fell back
+/// from. When complete checkpoints exist but none loads (a config that no longer fits them,
+/// say), nothing more is renamed and the start fails.
 fn restore(
     store: &CheckpointStore,
     hash: &str,
     build: impl Fn() -> Box<dyn Algorithm>,
 ) -> anyhow::Result<(Box<dyn Algorithm>, TrainingState, Option<PathBuf>)> {
+    let scan = store.scan()?;
+    let mut skipped: Vec<PathBuf> = scan.rejected.into_iter().map(|r| r.path).collect();
     let mut failed: Vec<(PathBuf, algo::AlgoError)> = Vec::new();
-    for checkpoint in store.complete()? {
+    for checkpoint in scan.complete {
         let mut algorithm = build();
         match algorithm.load(&checkpoint.path) {
             Ok(()) => {
@@ -179,30 +183,33 @@ fn restore(
                         checkpoint.path.display()
                     );
                 }
-                tracing::info!(
-                    "resuming from {} (policy version {}, {} env steps)",
-                    checkpoint.path.display(),
-                    algorithm.version(),
-                    checkpoint.state.env_steps
-                );
                 for (path, _) in &failed {
                     store.set_aside(path)?;
                 }
+                skipped.extend(failed.into_iter().map(|(path, _)| path));
+                announce(&checkpoint, algorithm.version(), &skipped);
                 let mut state = checkpoint.state;
                 state.version = algorithm.version();
                 state.config_hash = hash.to_string();
                 return Ok((algorithm, state, Some(checkpoint.path)));
             }
             Err(e) => {
-                tracing::warn!("skipping checkpoint {}: {e}", checkpoint.path.display());
+                tracing::error!("checkpoint {} is not used: {e}", checkpoint.path.display());
                 failed.push((checkpoint.path, e));
             }
         }
     }
     if let Some((path, error)) = failed.first() {
         bail!(
-            "no checkpoint of this run loads (the newest, {}: {error}); has the config changed?              The checkpoints are left as they are",
+            "no checkpoint of this run loads (the newest, {}: {error}); has the config changed? \
+             The checkpoints are left as they are",
             path.display()
+        );
+    }
+    if !skipped.is_empty() {
+        tracing::warn!(
+            "no usable checkpoint ({} set aside as corrupt): the run starts afresh",
+            skipped.len()
         );
     }
     let state = TrainingState {
@@ -210,4 +217,26 @@ fn restore(
         ..TrainingState::default()
     };
     Ok((build(), state, None))
+}
+
+/// Logs the checkpoint a run resumes from, and the newer ones it could not use.
+fn announce(checkpoint: &Checkpoint, version: u64, skipped: &[PathBuf]) {
+    tracing::info!(
+        "resuming from {} (policy version {version}, {} env steps)",
+        checkpoint.path.display(),
+        checkpoint.state.env_steps
+    );
+    let newer: Vec<String> = skipped
+        .iter()
+        .filter(|path| path.file_name() > checkpoint.path.file_name())
+        .map(|path| path.display().to_string())
+        .collect();
+    if !newer.is_empty() {
+        tracing::warn!(
+            "fell back to the previous complete checkpoint {}: the newer {} could not be used \
+             (see the errors above; set aside as .corrupt-<version>)",
+            checkpoint.path.display(),
+            newer.join(", ")
+        );
+    }
 }
