@@ -144,7 +144,13 @@ fn locate(dir: &Path) -> anyhow::Result<(Loaded, PathBuf)> {
 
 /// The episodes run here with the policy of the checkpoint in `dir` and its run's scenario.
 fn local(args: &EvalArgs, dir: &Path) -> anyhow::Result<EvaluateResponse> {
-    let (Loaded { checkpoint, mut policy }, scenario_file) = locate(dir)?;
+    let (
+        Loaded {
+            checkpoint,
+            mut policy,
+        },
+        scenario_file,
+    ) = locate(dir)?;
     let scenario = ScenarioConfig::read(&scenario_file)?;
     println!(
         "checkpoint {} (policy version {}), scenario '{}'",

@@ -87,8 +87,7 @@ fn describe(s: &Status, health: ServingStatus) -> String {
         .zip(&s.mean_term_returns)
         .map(|(name, value)| format!("{name} {value:.2}"))
         .collect();
-    let disk = if s.checkpoint_write_failures + s.refused_checkpoints + s.metrics_write_failures
-        > 0
+    let disk = if s.checkpoint_write_failures + s.refused_checkpoints + s.metrics_write_failures > 0
     {
         format!(
             "  disk faults: checkpoints not written {}, refused as not finite {}, metrics lines \

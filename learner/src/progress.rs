@@ -349,9 +349,8 @@ fn duration(seconds: f64) -> String {
 mod tests {
     use super::*;
 
-    #[test]
-    fn the_line_reads_well() {
-        let row = ProgressRow {
+    fn row() -> ProgressRow {
+        ProgressRow {
             time_s: 124.0,
             env_steps: 1_234_567,
             budget_fraction: Some(0.123),
@@ -372,7 +371,12 @@ mod tests {
             rejected_chunks: 0,
             stale_chunks: 0,
             losses: vec![],
-        };
+        }
+    }
+
+    #[test]
+    fn the_line_reads_well() {
+        let row = row();
         let text = line(&row, &["angle".into(), "speed".into()]);
         assert_eq!(
             text,
@@ -387,5 +391,29 @@ mod tests {
         assert_eq!(bottleneck(60, 64, 2.0, 0.0), "learner-bound");
         assert_eq!(bottleneck(0, 64, 1.0, 1.0), "actor-bound");
         assert_eq!(bottleneck(1, 64, 1.9, 0.1), "balanced");
+    }
+
+    #[test]
+    fn a_file_that_cannot_be_written_is_an_error_naming_it_and_the_other_still_gets_its_row() {
+        let dir = std::env::temp_dir().join(format!("gait-progress-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let csv = dir.join("metrics.csv");
+        let _ = std::fs::remove_file(&csv);
+        // /dev/full fails every write with ENOSPC, as a full disk does (root included).
+        let full = Path::new("/dev/full");
+        let terms = vec!["angle".to_string(), "speed".to_string()];
+        let mut writer = ProgressWriter::open(&csv, full, terms, false).unwrap();
+        let error = writer.write(&row()).unwrap_err();
+        assert_eq!(error.kind(), std::io::ErrorKind::StorageFull);
+        assert!(error.to_string().contains("/dev/full"), "{error}");
+        writer.write(&row()).unwrap_err();
+        let text = std::fs::read_to_string(&csv).unwrap();
+        assert_eq!(
+            text.lines().count(),
+            3,
+            "the header and two whole rows:\n{text}"
+        );
+        assert!(text.lines().all(|l| l.split(',').count() == 19), "{text}");
+        std::fs::remove_dir_all(dir).unwrap();
     }
 }

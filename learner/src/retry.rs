@@ -93,7 +93,7 @@ mod tests {
         let mut tries = 0;
         let result: Result<(), String> = QUICK.run(
             "writing",
-            |e| !e.contains("refused"),
+            |e: &String| !e.contains("refused"),
             || {
                 tries += 1;
                 Err("refused: not finite".to_string())

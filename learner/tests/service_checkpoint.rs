@@ -1,12 +1,19 @@
 //! The checkpoint store: atomic writes, the newest K kept, incomplete checkpoints skipped,
-//! interrupted saves tidied, the policy readable without libtorch.
+//! interrupted saves tidied, the policy readable without libtorch; a flipped byte in any file
+//! caught by its checksum, a failed or refused (non-finite) save leaving nothing behind, a
+//! non-finite tensor never loaded.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
-use gait_learner::algo::{self, AlgorithmConfig, NetworkConfig, PpoConfig};
-use gait_learner::checkpoint_store::{CheckpointStore, STATE_FILE, TrainingState};
+use gait_learner::algo::{
+    self, AlgoError, Algorithm, AlgorithmConfig, Ingest, NetworkConfig, PolicyShape,
+    PolicySnapshot, PpoConfig, UpdateStats, checkpoint,
+};
+use gait_learner::checkpoint_store::{CheckpointStore, STATE_FILE, SaveError, TrainingState};
+use gait_learner::trajectory::Trajectory;
 use gait_learner::wire;
-use gait_proto::policy_file::{POLICY_FILE, read_policy};
+use gait_proto::manifest::STATE_DIGEST_FILE;
+use gait_proto::policy_file::{ARCHITECTURE_FILE, POLICY_FILE, read_policy};
 
 fn scratch(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("gait-learner-{name}-{}", std::process::id()));
@@ -62,7 +69,13 @@ fn checkpoints_are_atomic_the_newest_k_are_kept_and_incomplete_ones_skipped() {
     assert_eq!(complete[0].state.version, 3);
     assert_eq!(complete[0].state.env_steps, 300);
     assert!(complete[0].state.manifest.files.contains_key(POLICY_FILE));
-    assert!(complete[0].state.manifest.files.contains_key("policy.safetensors"));
+    assert!(
+        complete[0]
+            .state
+            .manifest
+            .files
+            .contains_key("policy.safetensors")
+    );
 
     // Saving the same version again replaces it.
     let state = TrainingState {
@@ -125,4 +138,223 @@ fn checkpoints_are_atomic_the_newest_k_are_kept_and_incomplete_ones_skipped() {
     store.recover().unwrap();
     assert!(!dir.join(".tmp-000000000009").exists());
     std::fs::remove_dir_all(dir).unwrap();
+}
+
+fn tiny_ppo() -> Box<dyn Algorithm> {
+    let network = NetworkConfig {
+        hidden: vec![16, 16],
+        ..NetworkConfig::default()
+    };
+    algo::build(
+        AlgorithmConfig::Ppo(PpoConfig::default()),
+        &network,
+        3,
+        1,
+        7,
+        tch::Device::Cpu,
+    )
+}
+
+fn state_of(version: u64) -> TrainingState {
+    TrainingState {
+        version,
+        env_steps: 100 * version,
+        ..TrainingState::default()
+    }
+}
+
+#[test]
+fn a_flipped_byte_in_any_file_of_the_newest_checkpoint_falls_back_to_the_previous() {
+    let dir = scratch("flipped-byte");
+    let algorithm = tiny_ppo();
+    let store = CheckpointStore::new(dir.clone(), 3);
+    store.recover().unwrap();
+    store.save(algorithm.as_ref(), false, &state_of(1)).unwrap();
+    let newest = store.save(algorithm.as_ref(), false, &state_of(2)).unwrap();
+    let mut files: Vec<String> = store.complete().unwrap()[0]
+        .state
+        .manifest
+        .files
+        .keys()
+        .cloned()
+        .collect();
+    // Every file the algorithm writes, the published policy, the state file and its digest.
+    for file in [
+        "policy.safetensors",
+        "value.safetensors",
+        "optimizer.safetensors",
+        "normalizer.safetensors",
+        "batch.safetensors",
+        "state.json",
+        POLICY_FILE,
+        ARCHITECTURE_FILE,
+    ] {
+        assert!(files.iter().any(|f| f == file), "{file} in {files:?}");
+    }
+    files.extend([STATE_FILE.to_string(), STATE_DIGEST_FILE.to_string()]);
+    for file in &files {
+        let path = newest.join(file);
+        let original = std::fs::read(&path).unwrap();
+        let mut damaged = original.clone();
+        damaged[original.len() / 2] ^= 0x10;
+        std::fs::write(&path, &damaged).unwrap();
+
+        let scan = store.scan().unwrap();
+        assert_eq!(scan.complete.len(), 1, "{file}");
+        assert_eq!(
+            scan.complete[0].state.version, 1,
+            "{file}: the previous is next"
+        );
+        assert_eq!(scan.rejected.len(), 1, "{file}");
+        let rejected = &scan.rejected[0];
+        assert_eq!(rejected.path, newest);
+        let reason = format!("{:#}", rejected.reason);
+        assert!(reason.contains(file.as_str()), "{file}: {reason}");
+        assert!(!newest.exists(), "{file}: set aside");
+
+        // Repaired and put back, it is complete again.
+        std::fs::rename(&rejected.set_aside_as, &newest).unwrap();
+        std::fs::write(&path, &original).unwrap();
+        assert_eq!(store.complete().unwrap()[0].state.version, 2, "{file}");
+    }
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+/// A real algorithm whose disk fails: with a fault, its `save` writes the real files and then
+/// fails as a full disk does, or writes a policy tensor holding a NaN.
+struct FaultyDisk {
+    inner: Box<dyn Algorithm>,
+    fault: Option<Fault>,
+}
+
+#[derive(Clone, Copy)]
+enum Fault {
+    Full,
+    NanPolicy,
+}
+
+impl Algorithm for FaultyDisk {
+    fn ingest(&mut self, trajectory: Trajectory) -> Ingest {
+        self.inner.ingest(trajectory)
+    }
+    fn ready(&self) -> bool {
+        self.inner.ready()
+    }
+    fn update(&mut self) -> UpdateStats {
+        self.inner.update()
+    }
+    fn version(&self) -> u64 {
+        self.inner.version()
+    }
+    fn policy(&self) -> PolicySnapshot {
+        self.inner.policy()
+    }
+    fn architecture(&self) -> PolicyShape {
+        self.inner.architecture()
+    }
+    fn save(&self, dir: &Path, include_replay: bool) -> Result<(), AlgoError> {
+        match self.fault {
+            None => self.inner.save(dir, include_replay),
+            Some(Fault::Full) => {
+                self.inner.save(dir, include_replay)?;
+                Err(AlgoError::Io {
+                    path: dir.join("replay.safetensors"),
+                    source: std::io::Error::from(std::io::ErrorKind::StorageFull),
+                })
+            }
+            Some(Fault::NanPolicy) => {
+                let weight = tch::Tensor::from_slice(&[0.5f32, f32::NAN]);
+                checkpoint::write_tensors(
+                    dir,
+                    "policy.safetensors",
+                    &[("layers.0.weight".to_string(), weight)],
+                )
+            }
+        }
+    }
+    fn load(&mut self, dir: &Path) -> Result<(), AlgoError> {
+        self.inner.load(dir)
+    }
+}
+
+#[test]
+fn a_failed_or_refused_save_leaves_no_partial_checkpoint_and_the_next_one_is_complete() {
+    let dir = scratch("failed-save");
+    let store = CheckpointStore::new(dir.clone(), 3);
+    store.recover().unwrap();
+    let mut algorithm = FaultyDisk {
+        inner: tiny_ppo(),
+        fault: None,
+    };
+    store.save(&algorithm, false, &state_of(1)).unwrap();
+    for fault in [Fault::Full, Fault::NanPolicy] {
+        algorithm.fault = Some(fault);
+        // A new version, and a replacement of the one on disk: neither leaves anything.
+        for version in [2, 1] {
+            let error = store
+                .save(&algorithm, false, &state_of(version))
+                .unwrap_err();
+            match (fault, &error) {
+                (Fault::Full, SaveError::Write(_)) => {}
+                (Fault::NanPolicy, SaveError::NonFinite(_)) => {
+                    let text = error.to_string();
+                    assert!(
+                        text.contains("policy.safetensors") && text.contains("layers.0.weight"),
+                        "{text}"
+                    );
+                }
+                _ => panic!("unexpected error: {error}"),
+            }
+            assert_eq!(names(&dir), ["000000000001"], "{error}");
+            let complete = store.complete().unwrap();
+            assert_eq!(complete.len(), 1);
+            assert_eq!(complete[0].state.env_steps, 100);
+        }
+    }
+    algorithm.fault = None;
+    let path = store.save(&algorithm, false, &state_of(2)).unwrap();
+    assert_eq!(names(&dir), ["000000000001", "000000000002"]);
+    assert_eq!(store.complete().unwrap()[0].path, path);
+    tiny_ppo().load(&path).unwrap();
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn a_checkpoint_holding_a_non_finite_tensor_is_never_loaded() {
+    let dir = scratch("non-finite-load");
+    let store = CheckpointStore::new(dir.clone(), 3);
+    store.recover().unwrap();
+    let path = store
+        .save(tiny_ppo().as_ref(), false, &state_of(1))
+        .unwrap();
+    for file in [
+        "policy.safetensors",
+        "value.safetensors",
+        "optimizer.safetensors",
+        "normalizer.safetensors",
+    ] {
+        let original = std::fs::read(path.join(file)).unwrap();
+        poison(&path, file);
+        let error = tiny_ppo().load(&path).unwrap_err().to_string();
+        assert!(
+            error.contains(file) && error.contains("non-finite"),
+            "{file}: {error}"
+        );
+        std::fs::write(path.join(file), original).unwrap();
+    }
+    tiny_ppo().load(&path).unwrap();
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+/// Writes a NaN into the first floating-point tensor of `dir/file` (the file stays valid
+/// safetensors of the same names and shapes).
+fn poison(dir: &Path, file: &str) {
+    let tensors = tch::Tensor::read_safetensors(dir.join(file)).unwrap();
+    let (_, first) = tensors
+        .iter()
+        .find(|(_, t)| t.is_floating_point() && t.numel() > 0)
+        .unwrap();
+    let mut cell = first.flatten(0, -1).get(0);
+    let _ = cell.fill_(f64::NAN);
+    tch::Tensor::write_safetensors(&tensors, dir.join(file)).unwrap();
 }

@@ -279,7 +279,10 @@ mod tests {
         std::fs::write(dir.join("a.bin"), b"weight").unwrap();
         let error = verify(&dir).unwrap_err();
         assert_eq!(error.path, dir.join("a.bin"));
-        assert!(error.problem.contains("expected 7 bytes, found 6"), "{error}");
+        assert!(
+            error.problem.contains("expected 7 bytes, found 6"),
+            "{error}"
+        );
         std::fs::remove_file(dir.join("a.bin")).unwrap();
         assert_eq!(verify(&dir).unwrap_err().path, dir.join("a.bin"));
         std::fs::remove_file(dir.join(STATE_DIGEST_FILE)).unwrap();

@@ -126,7 +126,10 @@ mod tests {
             }),
         };
         write_policy(&dir, &architecture, &update).unwrap();
-        assert_eq!(read_policy(&dir).unwrap(), (architecture.clone(), update.clone()));
+        assert_eq!(
+            read_policy(&dir).unwrap(),
+            (architecture.clone(), update.clone())
+        );
 
         update.weights[0].data[0] = f32::NAN;
         write_policy(&dir, &architecture, &update).unwrap();

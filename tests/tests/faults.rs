@@ -2,8 +2,10 @@
 //! binaries over loopback gRPC): an actor killed with SIGKILL mid-run (the learner keeps
 //! training, a new actor joins), and the learner killed with SIGKILL and restarted on its run
 //! directory (it resumes from its newest checkpoint at the same address, and the surviving actors
-//! reconnect by themselves). Malformed chunks from a raw client are in
-//! `learner/tests/service.rs`.
+//! reconnect by themselves); and `gait eval --checkpoint` on a run whose newest checkpoint is
+//! corrupt (it takes the previous one and says so). Malformed chunks from a raw client are in
+//! `learner/tests/service.rs`, disk faults of a running learner in
+//! `learner/tests/checkpoint_faults.rs`.
 
 mod common;
 
@@ -168,6 +170,95 @@ max_policy_lag = 4
     for child in [&mut second, &mut third, &mut learner] {
         let _ = terminate(child);
     }
+}
+
+#[test]
+fn gait_eval_skips_a_corrupt_newest_checkpoint_and_says_which_it_used() {
+    let dir = common::scratch("eval-corrupt");
+    let config = dir.join("pendulum.toml");
+    std::fs::write(
+        &config,
+        r#"[experiment]
+name = "eval-corrupt"
+scenario = "pendulum"
+algorithm = "ppo"
+envs_per_actor = 2
+chunk_steps = 64
+checkpoint_every_updates = 1
+keep_checkpoints = 3
+budget_env_steps = 1536
+progress_interval_s = 0.5
+
+[network]
+hidden = [16, 16]
+
+[ppo]
+batch_steps = 256
+minibatch_size = 64
+epochs = 2
+max_policy_lag = 4
+"#,
+    )
+    .unwrap();
+    let run = dir.join("run");
+    let mut learner = start_learner(&config, &run, "127.0.0.1:0");
+    let url = format!("http://{}", address(&run));
+    let mut actor = start_actor(&url, &dir.join("actor.log"));
+    wait_for("the budget", Duration::from_secs(120), || {
+        learner.try_wait().unwrap().is_some()
+    });
+    let _ = terminate(&mut actor);
+    assert!(learner.wait().unwrap().success(), "the learner ends cleanly");
+    let newest = newest_checkpoint(&run);
+    let newest_dir = run.join("checkpoints").join(format!("{newest:012}"));
+    let mut older: Vec<u64> = std::fs::read_dir(run.join("checkpoints"))
+        .unwrap()
+        .filter_map(|e| e.ok()?.file_name().to_str()?.parse::<u64>().ok())
+        .filter(|&v| v < newest)
+        .collect();
+    older.sort();
+    let previous = *older.last().expect("at least two checkpoints");
+
+    // One flipped byte in the newest's published policy.
+    let policy = newest_dir.join("policy_update.pb");
+    let mut bytes = std::fs::read(&policy).unwrap();
+    let middle = bytes.len() / 2;
+    bytes[middle] ^= 0x01;
+    std::fs::write(&policy, bytes).unwrap();
+    let eval = |target: &Path| {
+        Command::new(common::gait())
+            .arg("eval")
+            .arg("--checkpoint")
+            .arg(target)
+            .args(["--episodes", "1", "--duration", "1"])
+            .output()
+            .expect("gait eval runs")
+    };
+    let output = eval(&run);
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&output.stdout),
+        String::from_utf8_lossy(&output.stderr),
+    );
+    assert!(output.status.success(), "{stdout}\n{stderr}");
+    assert!(
+        stderr.contains(&format!("skipping checkpoint {}", newest_dir.display()))
+            && stderr.contains("policy_update.pb: SHA-256"),
+        "{stderr}"
+    );
+    let previous_dir = run.join("checkpoints").join(format!("{previous:012}"));
+    assert!(
+        stdout.contains(&format!(
+            "using {}, the newest valid checkpoint (1 newer skipped)",
+            previous_dir.display()
+        )) && stdout.contains(&format!("policy version {previous}")),
+        "{stdout}"
+    );
+    // Named directly, the corrupt checkpoint is refused with the file at fault.
+    let output = eval(&newest_dir);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(!output.status.success());
+    assert!(stderr.contains("policy_update.pb"), "{stderr}");
+    std::fs::remove_dir_all(dir).unwrap();
 }
 
 /// Ends a child: SIGTERM through `kill`, then SIGKILL after a grace period.

@@ -193,7 +193,8 @@ pub enum AlgoError {
         path: PathBuf,
         /// What is wrong.
         message: String,
-    },    /// A tensor to be saved or loaded holds a NaN or an infinity: refused, never written or
+    },
+    /// A tensor to be saved or loaded holds a NaN or an infinity: refused, never written or
     /// restored.
     #[error("{}: tensor {tensor} holds a non-finite value", path.display())]
     NonFinite {
