@@ -1,19 +1,26 @@
 //! The checkpoint store: atomic writes, the newest K kept, incomplete checkpoints skipped,
 //! interrupted saves tidied, the policy readable without libtorch; a flipped byte in any file
 //! caught by its checksum, a failed or refused (non-finite) save leaving nothing behind, a
-//! non-finite tensor never loaded.
+//! non-finite tensor never loaded; the training loop counting a refused or failed checkpoint.
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::time::Duration;
 
 use gait_learner::algo::{
     self, AlgoError, Algorithm, AlgorithmConfig, Ingest, NetworkConfig, PolicyShape,
     PolicySnapshot, PpoConfig, UpdateStats, checkpoint,
 };
 use gait_learner::checkpoint_store::{CheckpointStore, STATE_FILE, SaveError, TrainingState};
+use gait_learner::metrics::Metrics;
+use gait_learner::progress::ProgressWriter;
+use gait_learner::training::{Budget, Schedule, Trainer};
 use gait_learner::trajectory::Trajectory;
 use gait_learner::wire;
 use gait_proto::manifest::STATE_DIGEST_FILE;
 use gait_proto::policy_file::{ARCHITECTURE_FILE, POLICY_FILE, read_policy};
+use gait_proto::v1::PolicyUpdate;
 
 fn scratch(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("gait-learner-{name}-{}", std::process::id()));
@@ -357,4 +364,57 @@ fn poison(dir: &Path, file: &str) {
     let mut cell = first.flatten(0, -1).get(0);
     let _ = cell.fill_(f64::NAN);
     tch::Tensor::write_safetensors(&tensors, dir.join(file)).unwrap();
+}
+
+#[test]
+fn a_refused_or_failing_final_checkpoint_is_counted_and_fails_the_run() {
+    type Counter = fn(&Metrics) -> &AtomicU64;
+    let refused: Counter = |m| &m.refused_checkpoints;
+    let failed: Counter = |m| &m.checkpoint_write_failures;
+    for (name, fault, counter) in [
+        ("refused", Fault::NanPolicy, refused),
+        ("failed", Fault::Full, failed),
+    ] {
+        let dir = scratch(name);
+        // No service: the loop ends at once and writes its final checkpoint.
+        let (_, chunks) = tokio::sync::mpsc::channel(1);
+        let (policy, _) = tokio::sync::watch::channel(Arc::new(PolicyUpdate::default()));
+        let metrics = Arc::new(Metrics::new(Vec::new(), 0));
+        let trainer = Trainer {
+            algorithm: Box::new(FaultyDisk {
+                inner: tiny_ppo(),
+                fault: Some(fault),
+            }),
+            chunks,
+            queue_capacity: 1,
+            policy,
+            metrics: Arc::clone(&metrics),
+            store: CheckpointStore::new(dir.join("checkpoints"), 3),
+            state: TrainingState::default(),
+            budget: Budget::default(),
+            schedule: Schedule {
+                checkpoint_every_updates: 0,
+                checkpoint_every_seconds: 0.0,
+                include_replay: false,
+                progress_interval: Duration::from_secs(3600),
+            },
+            progress: ProgressWriter::open(
+                &dir.join("metrics.csv"),
+                &dir.join("metrics.jsonl"),
+                Vec::new(),
+                false,
+            )
+            .unwrap(),
+            stop: Arc::new(AtomicBool::new(false)),
+            on_end: None,
+        };
+        let error = trainer.run().unwrap_err().to_string();
+        assert!(
+            error.contains("the final checkpoint was not written"),
+            "{name}: {error}"
+        );
+        assert_eq!(counter(&metrics).load(Ordering::Relaxed), 1, "{name}");
+        assert!(names(&dir.join("checkpoints")).is_empty(), "{name}");
+        std::fs::remove_dir_all(dir).unwrap();
+    }
 }

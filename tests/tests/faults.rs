@@ -172,9 +172,9 @@ max_policy_lag = 4
     }
 }
 
-#[test]
-fn gait_eval_skips_a_corrupt_newest_checkpoint_and_says_which_it_used() {
-    let dir = common::scratch("eval-corrupt");
+/// A pendulum run trained to its small budget by the learner binary and one actor, checkpointing
+/// after every update (three kept).
+fn trained_run(dir: &Path) -> PathBuf {
     let config = dir.join("pendulum.toml");
     std::fs::write(
         &config,
@@ -208,7 +208,28 @@ max_policy_lag = 4
         learner.try_wait().unwrap().is_some()
     });
     let _ = terminate(&mut actor);
-    assert!(learner.wait().unwrap().success(), "the learner ends cleanly");
+    assert!(
+        learner.wait().unwrap().success(),
+        "the learner ends cleanly"
+    );
+    run
+}
+
+/// `gait eval --checkpoint TARGET` for one short episode.
+fn eval(target: &Path) -> std::process::Output {
+    Command::new(common::gait())
+        .arg("eval")
+        .arg("--checkpoint")
+        .arg(target)
+        .args(["--episodes", "1", "--duration", "1"])
+        .output()
+        .expect("gait eval runs")
+}
+
+#[test]
+fn gait_eval_skips_a_corrupt_newest_checkpoint_and_says_which_it_used() {
+    let dir = common::scratch("eval-corrupt");
+    let run = trained_run(&dir);
     let newest = newest_checkpoint(&run);
     let newest_dir = run.join("checkpoints").join(format!("{newest:012}"));
     let mut older: Vec<u64> = std::fs::read_dir(run.join("checkpoints"))
@@ -225,15 +246,6 @@ max_policy_lag = 4
     let middle = bytes.len() / 2;
     bytes[middle] ^= 0x01;
     std::fs::write(&policy, bytes).unwrap();
-    let eval = |target: &Path| {
-        Command::new(common::gait())
-            .arg("eval")
-            .arg("--checkpoint")
-            .arg(target)
-            .args(["--episodes", "1", "--duration", "1"])
-            .output()
-            .expect("gait eval runs")
-    };
     let output = eval(&run);
     let (stdout, stderr) = (
         String::from_utf8_lossy(&output.stdout),

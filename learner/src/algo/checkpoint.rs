@@ -11,6 +11,10 @@
 //! | `state.json` | format, algorithm, sizes, policy version, generator state, algorithm-specific state (DDPG: gradient-step budget, replay length and position) |
 //! | `batch.safetensors` | PPO: the partly filled batch, its trajectories concatenated: `steps` (i64, one per trajectory), `observations`, `actions`, `log_probs`, `rewards`, `terminated`, `truncated` (0/1), `truncated_observations` (f32) |
 //! | `replay.safetensors` | DDPG, when saved with the replay: `observations`, `actions`, `rewards`, `terminated` (0/1), `next_observations` (f32, rows in storage order) |
+//!
+//! Every floating-point tensor must be finite: [`write_tensors`] refuses to write, and
+//! [`read_tensors`] to restore, one holding a NaN or an infinity ([`AlgoError::NonFinite`]), so a
+//! diverged policy is neither checkpointed nor resumed.
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
