@@ -136,8 +136,11 @@ fn locate(dir: &Path) -> anyhow::Result<(Loaded, PathBuf)> {
             }
         }
     }
+    if skipped == 0 {
+        bail!("no checkpoint in {}", checkpoints.display());
+    }
     bail!(
-        "no valid checkpoint in {} ({skipped} found, none verifies)",
+        "no valid checkpoint in {}: all {skipped} were skipped (above)",
         checkpoints.display()
     )
 }

@@ -318,23 +318,22 @@ fn write_temporary(
     include_replay: bool,
     state: &TrainingState,
 ) -> Result<(), SaveError> {
-    let write = |e: anyhow::Error| SaveError::Write(e);
     if temporary.exists() {
         std::fs::remove_dir_all(temporary)
             .with_context(|| format!("removing {}", temporary.display()))
-            .map_err(write)?;
+            .map_err(SaveError::Write)?;
     }
     std::fs::create_dir_all(temporary)
         .with_context(|| format!("creating {}", temporary.display()))
-        .map_err(write)?;
+        .map_err(SaveError::Write)?;
     algorithm
         .save(temporary, include_replay)
         .map_err(|e| match e {
             AlgoError::NonFinite { .. } => SaveError::NonFinite(e),
-            e => write(anyhow::Error::new(e).context("saving the algorithm")),
+            e => SaveError::Write(anyhow::Error::new(e).context("saving the algorithm")),
         })?;
     write_policy_and_state(temporary, algorithm, state)
-        .map_err(|e| write(e.context(format!("in {}", temporary.display()))))
+        .map_err(|e| SaveError::Write(e.context(format!("in {}", temporary.display()))))
 }
 
 /// Writes the published policy and the state file with the manifest of every file, then
