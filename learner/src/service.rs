@@ -470,6 +470,9 @@ impl Learner for LearnerService {
             broken_streams: load(&m.broken_streams),
             skipped_gradient_steps: load(&m.skipped_gradient_steps),
             withheld_policies: load(&m.withheld_policies),
+            checkpoint_write_failures: load(&m.checkpoint_write_failures),
+            metrics_write_failures: load(&m.metrics_write_failures),
+            refused_checkpoints: load(&m.refused_checkpoints),
         }))
     }
 }

@@ -201,6 +201,15 @@ pub enum AlgoError {
         /// What is wrong.
         message: String,
     },
+    /// A tensor to be saved or loaded holds a NaN or an infinity: refused, never written or
+    /// restored.
+    #[error("{}: tensor {tensor} holds a non-finite value", path.display())]
+    NonFinite {
+        /// The file.
+        path: PathBuf,
+        /// The tensor.
+        tensor: String,
+    },
 }
 
 /// The algorithm of `algorithm` for the given sizes, initialised from `seed`, computing on
