@@ -11,8 +11,12 @@
 //!   learner reads slower than the environments produce, the rollout thread blocks on it.
 //! - Resilience: any end of a session (learner restart, network loss, a chunk the learner
 //!   rejects, a policy stream that ends) is logged and followed by a reconnection after a
-//!   [`Backoff`] delay; every session registers anew (a new actor_id) and builds its
-//!   environments afresh (new run_ids).
+//!   [`Backoff`] delay; every session registers anew (a new actor_id and secret) and builds
+//!   its environments afresh (new run_ids). A refusal marked register-again (the learner
+//!   forgot the registration: it expired, or the learner restarted) is the expected end of a
+//!   registration, logged as such rather than as a failure.
+//! - Identity: the secret of the registration goes as `x-gait-actor-secret` metadata on the
+//!   policy and trajectory streams ([`gait_proto::credential`]).
 //! - Shutdown: when the `shutdown` signal fires, the rollout stops, the chunks already queued
 //!   are sent, the stream is closed (the learner's summary is logged) and [`run`] returns.
 //! - Progress: env steps/s, chunks sent, the acting policy version and its lag behind the
@@ -28,6 +32,7 @@ use gait_proto::v1::{
     ExperimentSpec, PolicyArchitecture, PolicyUpdate, RegisterRequest, TrajectoryChunk,
     WatchPolicyRequest,
 };
+use gait_proto::credential::{ACTOR_SECRET_METADATA, asks_to_register_again, secret_value};
 use gait_proto::{MAX_MESSAGE_BYTES, PROTOCOL_VERSION};
 use tokio::sync::{mpsc, watch};
 use tokio_stream::wrappers::ReceiverStream;
@@ -86,22 +91,56 @@ impl ActorOptions {
     }
 }
 
-/// Adds `authorization: Bearer <token>` to every call when a token is set.
+/// Adds `authorization: Bearer <token>` to every call when a token is set, and the
+/// registration's secret once registered.
 #[derive(Debug, Clone)]
-struct Auth(Option<MetadataValue<Ascii>>);
+struct Auth {
+    bearer: Option<MetadataValue<Ascii>>,
+    secret: Option<MetadataValue<Ascii>>,
+}
 
 impl Interceptor for Auth {
     fn call(
         &mut self,
         mut request: tonic::Request<()>,
     ) -> Result<tonic::Request<()>, tonic::Status> {
-        if let Some(value) = &self.0 {
-            request
-                .metadata_mut()
-                .insert("authorization", value.clone());
+        let metadata = request.metadata_mut();
+        if let Some(value) = &self.bearer {
+            metadata.insert("authorization", value.clone());
+        }
+        if let Some(value) = &self.secret {
+            metadata.insert(ACTOR_SECRET_METADATA, value.clone());
         }
         Ok(request)
     }
+}
+
+/// The learner no longer knows the registration: a refusal marked register-again.
+#[derive(Debug, thiserror::Error)]
+#[error("the learner no longer knows actor {actor_id} ({message}); registering again")]
+struct Forgotten {
+    actor_id: u64,
+    message: String,
+}
+
+/// The error of a session ended by `status`, in `what` (a stream's name).
+fn session_error(what: &str, actor_id: u64, status: &tonic::Status) -> anyhow::Error {
+    if asks_to_register_again(status) {
+        return Forgotten {
+            actor_id,
+            message: status.message().to_string(),
+        }
+        .into();
+    }
+    anyhow!("{what}: {} ({:?})", status.message(), status.code())
+}
+
+/// A client of `channel` with the service's message limits and compression.
+fn learner_client(channel: Channel, auth: Auth) -> Client {
+    LearnerClient::with_interceptor(channel, auth)
+        .max_decoding_message_size(MAX_MESSAGE_BYTES)
+        .max_encoding_message_size(MAX_MESSAGE_BYTES)
+        .accept_compressed(CompressionEncoding::Gzip)
 }
 
 type Client = LearnerClient<InterceptedService<Channel, Auth>>;
@@ -164,14 +203,15 @@ fn endpoint(options: &ActorOptions) -> anyhow::Result<Endpoint> {
 /// or the network does is retried.
 pub async fn run(options: ActorOptions, mut shutdown: watch::Receiver<bool>) -> anyhow::Result<()> {
     let endpoint = endpoint(&options)?;
-    let auth = Auth(
-        options
+    let auth = Auth {
+        bearer: options
             .token
             .as_ref()
             .map(|t| MetadataValue::try_from(format!("Bearer {t}")))
             .transpose()
             .context("the token must be printable ASCII")?,
-    );
+        secret: None,
+    };
     let progress = Arc::new(Progress::default());
     let reporter = tokio::spawn(report_progress(Arc::clone(&progress)));
     let mut backoff = Backoff::new(options.backoff);
@@ -181,11 +221,15 @@ pub async fn run(options: ActorOptions, mut shutdown: watch::Receiver<bool>) -> 
             SessionEnd::Shutdown => break,
             SessionEnd::Failed(e) => {
                 let delay = backoff.next_delay(started.elapsed());
-                warn!(
-                    "session with {} ended: {e:#}; reconnecting in {:.2} s",
-                    options.learner,
-                    delay.as_secs_f64()
-                );
+                if e.is::<Forgotten>() {
+                    info!("{e} in {:.2} s", delay.as_secs_f64());
+                } else {
+                    warn!(
+                        "session with {} ended: {e:#}; reconnecting in {:.2} s",
+                        options.learner,
+                        delay.as_secs_f64()
+                    );
+                }
                 tokio::select! {
                     () = tokio::time::sleep(delay) => {}
                     () = stopped(&mut shutdown) => break,
@@ -208,10 +252,7 @@ async fn session(
 ) -> SessionEnd {
     let setup = async {
         let channel = endpoint.connect().await.context("connect")?;
-        let mut client = LearnerClient::with_interceptor(channel, auth.clone())
-            .max_decoding_message_size(MAX_MESSAGE_BYTES)
-            .max_encoding_message_size(MAX_MESSAGE_BYTES)
-            .accept_compressed(CompressionEncoding::Gzip);
+        let mut client = learner_client(channel.clone(), auth.clone());
         let request = RegisterRequest {
             actor_name: options.name.clone(),
             requested_envs: options.envs,
@@ -222,7 +263,12 @@ async fn session(
             .map_err(|_| anyhow!("register: no answer in {REGISTER_TIMEOUT:?}"))?
             .map_err(|s| anyhow!("register: {} ({:?})", s.message(), s.code()))?
             .into_inner();
-        anyhow::Ok((client, spec))
+        let secret = secret_value(&spec.actor_secret).context("the learner's spec")?;
+        let registered = Auth {
+            secret: Some(secret),
+            ..auth.clone()
+        };
+        anyhow::Ok((learner_client(channel, registered), spec))
     };
     let (client, spec) = tokio::select! {
         setup = setup => match setup {
@@ -275,7 +321,11 @@ enum Event {
 
 /// What ended a session means: Ok after a shutdown (once the learner has taken the queued
 /// chunks, or [`DRAIN_TIMEOUT`] has passed), Err for anything that calls for a reconnection.
-async fn conclude<F>(event: Event, stream: std::pin::Pin<&mut F>) -> anyhow::Result<()>
+async fn conclude<F>(
+    event: Event,
+    actor_id: u64,
+    stream: std::pin::Pin<&mut F>,
+) -> anyhow::Result<()>
 where
     F: std::future::Future<
             Output = Result<tonic::Response<gait_proto::v1::StreamSummary>, tonic::Status>,
@@ -306,11 +356,7 @@ where
             "the learner closed the trajectory stream ({} chunks accepted)",
             summary.into_inner().accepted_chunks
         )),
-        Event::Stream(Err(status)) => Err(anyhow!(
-            "trajectory stream: {} ({:?})",
-            status.message(),
-            status.code()
-        )),
+        Event::Stream(Err(status)) => Err(session_error("trajectory stream", actor_id, &status)),
         Event::Policy(e) | Event::Rollout(e) => Err(e),
     }
 }
@@ -331,6 +377,7 @@ async fn serve(
         );
     }
     let envs = env_count(&spec, options.envs)?;
+    let actor_id = spec.actor_id;
     let checked = RolloutSpec::from_spec(&spec)?;
     info!(
         actor_id = spec.actor_id,
@@ -391,7 +438,7 @@ async fn serve(
     };
     let _ = stop_tx.send(true);
     let rollout_awaited = matches!(event, Event::Rollout(_));
-    let result = conclude(event, stream.as_mut()).await;
+    let result = conclude(event, actor_id, stream.as_mut()).await;
     drop(stream);
     if !rollout_awaited {
         // The thread ends now (stopped, or its queue is gone): wait for it, so two rollouts
@@ -412,7 +459,7 @@ async fn watch_policies(
     policies: watch::Sender<Option<Arc<PolicyUpdate>>>,
     progress: Arc<Progress>,
 ) -> anyhow::Error {
-    let status = |s: tonic::Status| anyhow!("policy stream: {} ({:?})", s.message(), s.code());
+    let status = |s: tonic::Status| session_error("policy stream", actor_id, &s);
     let mut stream = match client.watch_policy(WatchPolicyRequest { actor_id }).await {
         Ok(response) => response.into_inner(),
         Err(s) => return status(s),

@@ -21,6 +21,7 @@
 //!   centre-of-mass travel between them per step.
 
 use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use crate::policy::PolicyNetwork;
 use gait_proto::v1::{CoordinateError, EpisodeEvaluation, EvaluateResponse, Trajectory};
@@ -59,6 +60,12 @@ pub enum EvaluateError {
         /// Environment action size.
         env_actions: usize,
     },
+    /// The caller asked it to stop (its flag was set) before it ended.
+    #[error("the evaluation was cancelled after {steps} steps")]
+    Cancelled {
+        /// Environment steps it had run.
+        steps: u64,
+    },
 }
 
 /// What to run.
@@ -79,6 +86,17 @@ pub fn evaluate_policy(
     config: &ScenarioConfig,
     policy: &mut PolicyNetwork,
     options: &EvaluateOptions,
+) -> Result<EvaluateResponse, EvaluateError> {
+    evaluate_policy_until(config, policy, options, &AtomicBool::new(false))
+}
+
+/// [`evaluate_policy`], stopping with [`EvaluateError::Cancelled`] at the first step after
+/// `cancel` is set (it is read before every environment step).
+pub fn evaluate_policy_until(
+    config: &ScenarioConfig,
+    policy: &mut PolicyNetwork,
+    options: &EvaluateOptions,
+    cancel: &AtomicBool,
 ) -> Result<EvaluateResponse, EvaluateError> {
     let env = evaluation_env(config, options)?;
     let (obs, act) = (env.observation_size(), env.action_space().len());
@@ -101,10 +119,10 @@ pub fn evaluate_policy(
         reward_terms: env.reward_terms().to_vec(),
         ..Default::default()
     };
-    let mut evaluation = Evaluation::new(env, policy, limit);
+    let mut evaluation = Evaluation::new(env, policy, limit, cancel);
     for k in 0..options.episodes {
         let seed = episode_seed(options.seed, 0, 0, u64::from(k));
-        let (result, trajectory) = evaluation.episode(seed, options.trajectory && k == 0);
+        let (result, trajectory) = evaluation.episode(seed, options.trajectory && k == 0)?;
         response.episodes.push(result);
         if trajectory.is_some() {
             response.trajectory = trajectory;
@@ -144,10 +162,18 @@ struct Evaluation<'a> {
     normalised: Vec<f32>,
     action: Vec<f64>,
     step_terms: Vec<f64>,
+    cancel: &'a AtomicBool,
+    /// Steps run over all episodes so far.
+    steps: u64,
 }
 
 impl<'a> Evaluation<'a> {
-    fn new(env: TaskEnv, policy: &'a mut PolicyNetwork, limit: usize) -> Self {
+    fn new(
+        env: TaskEnv,
+        policy: &'a mut PolicyNetwork,
+        limit: usize,
+        cancel: &'a AtomicBool,
+    ) -> Self {
         let (obs, act) = (env.observation_size(), env.action_space().len());
         let terms = env.reward_terms();
         Self {
@@ -162,12 +188,18 @@ impl<'a> Evaluation<'a> {
             env,
             policy,
             limit,
+            cancel,
+            steps: 0,
         }
     }
 
     /// One episode from `seed` with the policy's deterministic action, its measures and, with
-    /// `record`, its coordinates.
-    fn episode(&mut self, seed: u64, record: bool) -> (EpisodeEvaluation, Option<Trajectory>) {
+    /// `record`, its coordinates; Err when cancelled.
+    fn episode(
+        &mut self,
+        seed: u64,
+        record: bool,
+    ) -> Result<(EpisodeEvaluation, Option<Trajectory>), EvaluateError> {
         let env = &mut self.env;
         let dt = env.control_interval_s();
         env.reset(seed, &mut self.observation);
@@ -185,6 +217,11 @@ impl<'a> Evaluation<'a> {
         let mut end = "truncated".to_string();
         let mut fell = false;
         while steps < self.limit {
+            if self.cancel.load(Ordering::Relaxed) {
+                return Err(EvaluateError::Cancelled {
+                    steps: self.steps + steps as u64,
+                });
+            }
             for (f, &o) in self.observation_f32.iter_mut().zip(&self.observation) {
                 *f = o as f32;
             }
@@ -215,6 +252,7 @@ impl<'a> Evaluation<'a> {
                 }
             }
         }
+        self.steps += steps as u64;
         result.length = steps as u32;
         result.duration_s = steps as f64 * dt;
         result.fell = fell;
@@ -230,7 +268,7 @@ impl<'a> Evaluation<'a> {
             let metabolic = self.metabolic_term.map(|i| term_returns[i]).unwrap_or(0.0);
             gait.finish(model, energy, metabolic, result.duration_s, &mut result);
         }
-        (result, trajectory.map(TrajectoryRecorder::finish))
+        Ok((result, trajectory.map(TrajectoryRecorder::finish)))
     }
 }
 

@@ -1,5 +1,6 @@
-//! The actor against an in-process fake learner: registration, policy, streaming, a learner
-//! restart on the same port, a learner that rejects every chunk, SIGTERM on the binary.
+//! The actor against an in-process fake learner: registration, policy, streaming with the
+//! registration's secret, a learner restart on the same port, a learner that rejects every
+//! chunk, one that forgot the registration, SIGTERM on the binary.
 
 mod common;
 
@@ -40,6 +41,8 @@ struct Seen {
     chunks: Mutex<Vec<Received>>,
     /// Streams that ended with the actor closing them.
     closed_streams: AtomicU64,
+    /// Calls of the actor's streams whose `x-gait-actor-secret` was not its actor's.
+    wrong_secrets: AtomicU64,
 }
 
 impl Seen {
@@ -58,6 +61,8 @@ struct Behaviour {
     reject: bool,
     /// Reads one chunk per this interval.
     read_interval: Duration,
+    /// Refuses the first trajectory stream as the learner refuses a registration it forgot.
+    forget_first: bool,
 }
 
 impl Behaviour {
@@ -69,6 +74,7 @@ impl Behaviour {
             policies: vec![(Duration::ZERO, policy)],
             reject: false,
             read_interval: Duration::ZERO,
+            forget_first: false,
         }
     }
 }
@@ -77,6 +83,22 @@ struct FakeLearner {
     behaviour: Behaviour,
     seen: Arc<Seen>,
     next_actor: AtomicU64,
+    streams: AtomicU64,
+}
+
+/// The secret the fake learner hands actor `actor_id`.
+fn secret_of(actor_id: u64) -> String {
+    format!("{actor_id:064x}")
+}
+
+impl FakeLearner {
+    /// Counts a call whose secret is not `actor_id`'s.
+    fn check_secret(&self, metadata: &tonic::metadata::MetadataMap, actor_id: u64) {
+        if gait_proto::credential::presented_secret(metadata) != Some(secret_of(actor_id).as_str())
+        {
+            self.seen.wrong_secrets.fetch_add(1, Ordering::SeqCst);
+        }
+    }
 }
 
 /// The spec of most tests: two pendulums, 16-step chunks, a small PPO network.
@@ -105,6 +127,7 @@ impl Learner for FakeLearner {
             .push((r.actor_name.clone(), r.requested_envs));
         let mut spec = self.behaviour.spec.clone();
         spec.actor_id = self.next_actor.fetch_add(1, Ordering::SeqCst);
+        spec.actor_secret = secret_of(spec.actor_id);
         Ok(Response::new(spec))
     }
 
@@ -113,8 +136,9 @@ impl Learner for FakeLearner {
 
     async fn watch_policy(
         &self,
-        _request: Request<WatchPolicyRequest>,
+        request: Request<WatchPolicyRequest>,
     ) -> Result<Response<Self::WatchPolicyStream>, tonic::Status> {
+        self.check_secret(request.metadata(), request.get_ref().actor_id);
         let (tx, rx) = tokio::sync::mpsc::channel(4);
         let script = self.behaviour.policies.clone();
         tokio::spawn(async move {
@@ -137,9 +161,17 @@ impl Learner for FakeLearner {
         &self,
         request: Request<tonic::Streaming<TrajectoryChunk>>,
     ) -> Result<Response<StreamSummary>, tonic::Status> {
+        let metadata = request.metadata().clone();
         let mut stream = request.into_inner();
         let (mut chunks, mut steps) = (0, 0);
+        let first = self.streams.fetch_add(1, Ordering::SeqCst) == 0;
         while let Some(c) = stream.message().await? {
+            self.check_secret(&metadata, c.actor_id);
+            if first && self.behaviour.forget_first {
+                return Err(gait_proto::credential::register_again(
+                    tonic::Status::failed_precondition("test: actor expired"),
+                ));
+            }
             tokio::time::sleep(self.behaviour.read_interval).await;
             if self.behaviour.reject {
                 return Err(tonic::Status::invalid_argument(
@@ -218,6 +250,7 @@ fn start_server(port: u16, first_actor: u64, behaviour: Behaviour) -> Server {
         behaviour,
         seen: Arc::clone(&seen),
         next_actor: AtomicU64::new(first_actor),
+        streams: AtomicU64::new(0),
     };
     runtime.spawn(async move {
         let listener = tokio::net::TcpListener::from_std(listener).unwrap();
@@ -348,7 +381,41 @@ fn streams_and_reconnects_by_itself_after_a_learner_restart() {
     // Shutdown: the stream is closed, not cut.
     actor.stop(Duration::from_secs(20)).unwrap();
     assert_eq!(seen_second.closed_streams.load(Ordering::SeqCst), 1);
+    for seen in [&seen_first, &seen_second] {
+        assert_eq!(
+            seen.wrong_secrets.load(Ordering::SeqCst),
+            0,
+            "every stream carries its registration's secret"
+        );
+    }
     drop(second.runtime);
+}
+
+#[test]
+fn an_actor_the_learner_forgot_registers_again_and_goes_on() {
+    let server = start_server(
+        0,
+        1,
+        Behaviour {
+            forget_first: true,
+            ..Behaviour::new(pendulum())
+        },
+    );
+    let actor = start_actor(ActorOptions::new(format!(
+        "http://127.0.0.1:{}",
+        server.port
+    )));
+    let seen = Arc::clone(&server.seen);
+    wait_until("20 chunks of a new registration", Duration::from_secs(60), || {
+        seen.chunks.lock().unwrap().iter().filter(|c| c.actor_id == 2).count() >= 20
+    });
+    assert_eq!(seen.registrations.lock().unwrap().len(), 2);
+    let chunks = seen.chunks.lock().unwrap().clone();
+    assert!(chunks.iter().all(|c| c.actor_id == 2), "the forgotten id is not used again");
+    check_sequences(&chunks);
+    assert_eq!(seen.wrong_secrets.load(Ordering::SeqCst), 0);
+    actor.stop(Duration::from_secs(20)).unwrap();
+    drop(server.runtime);
 }
 
 #[test]

@@ -1,5 +1,6 @@
 //! The experiment config: one TOML file with `[experiment]` (what to train, how long, where to
-//! listen, when to checkpoint), `[network]`, `[ppo]` and `[ddpg]`. Every key has a default, so
+//! listen, when to checkpoint), `[network]`, `[ppo]`, `[ddpg]` and `[limits]` (the service's
+//! bounds, [`crate::limits`]). Every key has a default, so
 //! a file states only what differs; an unknown key is an error naming the key and the file.
 //!
 //! ```toml
@@ -22,6 +23,7 @@ use serde::Deserialize;
 use sim_core::task::{DEFAULT_SCENARIO, ScenarioConfig};
 
 use crate::algo::{AlgorithmConfig, DdpgConfig, NetworkConfig, PpoConfig};
+use crate::limits::LimitsConfig;
 
 /// Environment variable holding the shared token when the config has none.
 pub const TOKEN_ENV: &str = "GAIT_TOKEN";
@@ -42,6 +44,9 @@ pub struct ExperimentConfig {
     /// DDPG's hyper-parameters (used when `experiment.algorithm = "ddpg"`).
     #[serde(default)]
     pub ddpg: DdpgConfig,
+    /// The service's bounds on connections, calls, actors, streams and time.
+    #[serde(default)]
+    pub limits: LimitsConfig,
 }
 
 /// Which learning algorithm.
@@ -98,7 +103,8 @@ pub struct ExperimentSection {
     /// Seed of the experiment: network initialisation, minibatches, replay sampling and the
     /// actors' episode seeds. Default 0.
     pub seed: u64,
-    /// Environments per actor when the actor does not ask for a number. Default 16.
+    /// Environments per actor when the actor does not ask for a number (at most
+    /// `limits.max_envs_per_actor`). Default 16.
     pub envs_per_actor: u32,
     /// Steps per trajectory chunk (T). Default 128.
     pub chunk_steps: u32,
@@ -288,6 +294,13 @@ impl ExperimentConfig {
         if !(e.progress_interval_s.is_finite() && e.progress_interval_s > 0.0) {
             return invalid("experiment.progress_interval_s", "must be > 0");
         }
+        self.limits.validate()?;
+        if e.envs_per_actor > self.limits.max_envs_per_actor {
+            return invalid(
+                "experiment.envs_per_actor",
+                "must not exceed limits.max_envs_per_actor",
+            );
+        }
         if e.tls_cert.is_some() != e.tls_key.is_some() {
             return invalid(
                 "experiment.tls_cert / experiment.tls_key",
@@ -320,7 +333,7 @@ impl ExperimentConfig {
     }
 }
 
-/// Largest `envs_per_actor` (and granted `requested_envs`).
+/// Largest `envs_per_actor` and `limits.max_envs_per_actor`.
 pub const MAX_ENVS_PER_ACTOR: u32 = 4096;
 
 /// Largest `chunk_steps`.

@@ -76,6 +76,8 @@ impl InProcess {
             algorithm: wire::algorithm(config) as i32,
             chunk_steps: options.chunk_steps,
             exploration: Some(wire::exploration(config)),
+            // No service in between: nothing to present a secret to.
+            actor_secret: String::new(),
         };
         let rollout = Rollout::new(&spec, options.envs as usize, policy_network(algorithm)?)?;
         Ok(Self {

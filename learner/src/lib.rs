@@ -13,6 +13,7 @@
 //! - evaluation: deterministic episodes and gait measures, `gait_actor::evaluate` (no
 //!   libtorch, so `gait eval` shares it);
 //! - [`auth`]: the token check;
+//! - [`limits`]: the service's bounds (`[limits]`);
 //! - [`session`]: all of it started and stopped together, what the `gait-learner` binary runs;
 //! - [`in_process`]: the actor's rollout and an algorithm in one process, without gRPC (the
 //!   learning checks and algorithm tests).
@@ -22,6 +23,7 @@ pub mod auth;
 pub mod checkpoint_store;
 pub mod config;
 pub mod in_process;
+pub mod limits;
 pub mod metrics;
 pub mod progress;
 pub mod run_dir;

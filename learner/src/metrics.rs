@@ -96,11 +96,23 @@ pub struct Metrics {
     pub broken_streams: AtomicU64,
     /// Chunks waiting for the training loop.
     pub queue_depth: AtomicU64,
+    /// Open connections to the gRPC server.
+    pub connections: AtomicU64,
+    /// Live registrations (actors not expired).
+    pub live_actors: AtomicU64,
+    /// Open `WatchPolicy` streams.
+    pub policy_watches: AtomicU64,
+    /// Registrations forgotten after `limits.actor_expiry_s` without a stream or an upload.
+    pub expired_actors: AtomicU64,
+    /// Evaluations stopped before their end (the caller went away or the deadline passed).
+    pub evaluations_cancelled: AtomicU64,
     /// Environment steps per second over the last progress interval.
     pub steps_per_second: Gauge,
     /// Mean lag, versions, of the chunks of the last progress interval.
     pub mean_policy_lag: Gauge,
     rejected: Mutex<BTreeMap<Reason, u64>>,
+    refused_watches: Mutex<BTreeMap<Reason, u64>>,
+    limit_refusals: Mutex<BTreeMap<&'static str, u64>>,
     recent: Mutex<RecentEpisodes>,
 }
 
@@ -121,9 +133,16 @@ impl Metrics {
             registrations: AtomicU64::new(0),
             broken_streams: AtomicU64::new(0),
             queue_depth: AtomicU64::new(0),
+            connections: AtomicU64::new(0),
+            live_actors: AtomicU64::new(0),
+            policy_watches: AtomicU64::new(0),
+            expired_actors: AtomicU64::new(0),
+            evaluations_cancelled: AtomicU64::new(0),
             steps_per_second: Gauge::default(),
             mean_policy_lag: Gauge::default(),
             rejected: Mutex::new(BTreeMap::new()),
+            refused_watches: Mutex::new(BTreeMap::new()),
+            limit_refusals: Mutex::new(BTreeMap::new()),
             recent: Mutex::new(RecentEpisodes::default()),
         }
     }
@@ -148,6 +167,22 @@ impl Metrics {
     /// Rejected chunks per reason.
     pub fn rejected(&self) -> BTreeMap<Reason, u64> {
         lock(&self.rejected).clone()
+    }
+
+    /// Counts a `WatchPolicy` call refused (unknown actor, missing or wrong secret).
+    pub fn refuse_watch(&self, reason: Reason) {
+        *lock(&self.refused_watches).entry(reason).or_default() += 1;
+    }
+
+    /// Counts a connection, call or stream refused or cut by the limit of config key `limit`
+    /// (`limits.max_connections`, ...; `evaluations` for the one evaluation at a time).
+    pub fn refuse_by_limit(&self, limit: &'static str) {
+        *lock(&self.limit_refusals).entry(limit).or_default() += 1;
+    }
+
+    /// Refusals by limit so far.
+    pub fn limit_refusals(&self) -> BTreeMap<&'static str, u64> {
+        lock(&self.limit_refusals).clone()
     }
 
     /// Rejected chunks in total.
@@ -177,7 +212,7 @@ impl Metrics {
         clippy::too_many_lines,
         reason = "a table of the metrics, one row each"
     )]
-    fn samples(&self) -> [(&'static str, &'static str, &'static str, f64); 14] {
+    fn samples(&self) -> [(&'static str, &'static str, &'static str, f64); 19] {
         let load = |a: &AtomicU64| a.load(Ordering::Relaxed);
         let (mean_return, _) = self.mean_returns();
         [
@@ -265,6 +300,36 @@ impl Metrics {
                 "Trajectory streams ended by a transport error; their chunk in flight was dropped.",
                 load(&self.broken_streams) as f64,
             ),
+            (
+                "connections",
+                "gauge",
+                "Open connections to the gRPC server.",
+                load(&self.connections) as f64,
+            ),
+            (
+                "live_actors",
+                "gauge",
+                "Live registrations (actors not expired).",
+                load(&self.live_actors) as f64,
+            ),
+            (
+                "policy_watches",
+                "gauge",
+                "Open WatchPolicy streams.",
+                load(&self.policy_watches) as f64,
+            ),
+            (
+                "expired_actors_total",
+                "counter",
+                "Registrations forgotten after limits.actor_expiry_s without a stream or upload.",
+                load(&self.expired_actors) as f64,
+            ),
+            (
+                "evaluations_cancelled_total",
+                "counter",
+                "Evaluations stopped before their end (caller gone or deadline passed).",
+                load(&self.evaluations_cancelled) as f64,
+            ),
         ]
     }
 
@@ -303,6 +368,27 @@ impl Metrics {
                 reason.label(),
                 rejected.get(&reason).copied().unwrap_or(0)
             );
+        }
+        let _ = writeln!(
+            out,
+            "# HELP gait_refused_policy_watches_total WatchPolicy calls refused, by reason."
+        );
+        let _ = writeln!(out, "# TYPE gait_refused_policy_watches_total counter");
+        for (reason, count) in lock(&self.refused_watches).iter() {
+            let _ = writeln!(
+                out,
+                "gait_refused_policy_watches_total{{reason=\"{}\"}} {count}",
+                reason.label()
+            );
+        }
+        let _ = writeln!(
+            out,
+            "# HELP gait_limit_refusals_total Connections, calls and streams refused or cut by a \
+             limit, by its config key."
+        );
+        let _ = writeln!(out, "# TYPE gait_limit_refusals_total counter");
+        for (limit, count) in self.limit_refusals() {
+            let _ = writeln!(out, "gait_limit_refusals_total{{limit=\"{limit}\"}} {count}");
         }
         out
     }

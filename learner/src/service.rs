@@ -5,16 +5,21 @@
 //! The service never touches libtorch: accepted chunks go through a bounded queue to the
 //! training loop (a thread of its own), and policies come back through a watch channel.
 //!
+//! Every resource a client can take is bounded ([`crate::limits`]): connections
+//! ([`connections`]), calls per connection, live registrations, environments and streams per
+//! actor ([`registry`]), upload streams in total, message size (the experiment's largest legal
+//! chunk: [`max_request_bytes`]), idle streams, unary deadlines ([`deadlines`]) and one
+//! evaluation at a time ([`evaluation`]).
+//!
 //! How a run ends, as actors see it: the health status of `gait.v1.Learner` turns
 //! NOT_SERVING, `WatchPolicy` streams end with OK, `StreamTrajectories` calls return OK with
 //! their summary, and the server closes its connections. A learner that died instead leaves
 //! transport errors (UNAVAILABLE).
 
-use std::collections::HashMap;
 use std::net::SocketAddr;
 use std::pin::Pin;
+use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::{Arc, Mutex};
 
 use gait_proto::v1::learner_server::{Learner, LearnerServer};
 use gait_proto::v1::{
@@ -22,9 +27,11 @@ use gait_proto::v1::{
     PolicyArchitecture, PolicyUpdate, RegisterRequest, StatusRequest, StreamSummary,
     TrajectoryChunk, WatchPolicyRequest,
 };
+use gait_proto::credential::presented_secret;
 use gait_proto::{MAX_MESSAGE_BYTES, PROTOCOL_VERSION};
+use prost::Message;
 use sim_core::task::ScenarioConfig;
-use tokio::sync::{Semaphore, mpsc, watch};
+use tokio::sync::{OwnedSemaphorePermit, Semaphore, mpsc, watch};
 use tokio_stream::Stream;
 use tokio_stream::wrappers::ReceiverStream;
 use tonic::codec::CompressionEncoding;
@@ -32,11 +39,19 @@ use tonic::service::interceptor::InterceptedService;
 use tonic::{Code, Request, Response, Status, Streaming};
 
 use crate::auth::TokenCheck;
-use crate::config::MAX_ENVS_PER_ACTOR;
+use crate::limits::LimitsConfig;
 use crate::metrics::Metrics;
 use crate::trajectory::Trajectory;
-use crate::wire::{self, ChunkShape, Reason, ServiceError, StreamRuns, validate};
-use gait_actor::evaluate::{EvaluateOptions, evaluate_policy};
+use crate::wire::{self, ChunkShape, Reason, ServiceError, validate};
+use deadlines::{UnaryDeadlines, WithDeadlines};
+use evaluation::{EvaluationJob, Evaluator};
+use gait_actor::evaluate::EvaluateOptions;
+use registry::{ActorRegistry, Registration, RegistryLimits, StreamKind, StreamLease};
+
+pub mod connections;
+pub mod deadlines;
+pub mod evaluation;
+pub mod registry;
 
 /// HTTP/2 flow-control window of each trajectory stream and connection, bytes.
 const TRANSPORT_WINDOW_BYTES: u32 = 64 * 1024;
@@ -54,6 +69,29 @@ pub const MAX_EVALUATION_EPISODES: u32 = 1000;
 
 /// Longest evaluation episode, s.
 pub const MAX_EVALUATION_SECONDS: f64 = 3600.0;
+
+/// How often registrations are checked for expiry.
+const EXPIRY_SWEEP_INTERVAL: std::time::Duration = std::time::Duration::from_secs(1);
+
+/// The largest message the service accepts for chunks of `shape`, bytes: the largest legal
+/// chunk ([`gait_proto::chunk::ChunkLayout::max_encoded_len`]) with a margin of 1/16 and
+/// 4 KiB (every other request the service takes is smaller).
+pub fn max_request_bytes(shape: &ChunkShape) -> usize {
+    let chunk = shape.layout.max_encoded_len(shape.chunk_steps as usize);
+    chunk + chunk / 16 + 4096
+}
+
+/// The largest message the service sends, bytes: the policy update of `initial`'s network
+/// (at the widest version number) with the margin of [`max_request_bytes`], or the protocol's
+/// [`MAX_MESSAGE_BYTES`] for evaluation responses when that is larger.
+fn max_response_bytes(initial: &PolicyUpdate) -> usize {
+    let widest = PolicyUpdate {
+        version: u64::MAX,
+        ..initial.clone()
+    };
+    let policy = widest.encoded_len();
+    (policy + policy / 16 + 4096).max(MAX_MESSAGE_BYTES)
+}
 
 /// What the service tells actors and checks their chunks against.
 #[derive(Debug, Clone)]
@@ -81,16 +119,18 @@ pub struct ServiceConfig {
     /// High 32 bits of the actor ids of this learner start (ids of different starts on one run
     /// directory never collide).
     pub actor_epoch: u64,
+    /// The bounds on what clients take of the service.
+    pub limits: LimitsConfig,
 }
 
 impl ServiceConfig {
-    /// The experiment spec `Register` hands actor `actor_id` with `envs` environments:
-    /// everything it needs to run the experiment's rollouts.
-    pub fn spec(&self, actor_id: u64, envs: u32) -> ExperimentSpec {
+    /// The experiment spec `Register` hands a registration with `envs` environments:
+    /// everything it needs to run the experiment's rollouts, and its secret.
+    pub fn spec(&self, registration: &Registration, envs: u32) -> ExperimentSpec {
         ExperimentSpec {
             protocol_version: PROTOCOL_VERSION,
             run_name: self.run_name.clone(),
-            actor_id,
+            actor_id: registration.actor_id,
             experiment_seed: self.experiment_seed,
             envs,
             scenario_toml: self.scenario_toml.clone(),
@@ -106,25 +146,23 @@ impl ServiceConfig {
             algorithm: self.algorithm as i32,
             chunk_steps: self.shape.chunk_steps,
             exploration: Some(self.exploration),
+            actor_secret: registration.secret.clone(),
         }
     }
 }
 
-/// A registered actor.
-#[derive(Debug, Clone)]
-struct Registered {
-    envs: u32,
-}
-
 struct Inner {
     config: ServiceConfig,
-    actors: Mutex<HashMap<u64, Registered>>,
-    next_actor: AtomicU64,
+    registry: Arc<ActorRegistry>,
+    /// One permit per trajectory stream that may be open (`limits.max_upload_streams`).
+    upload_streams: Arc<Semaphore>,
+    /// Bytes of the largest message accepted and sent.
+    message_bytes: (usize, usize),
     policy: watch::Receiver<Arc<PolicyUpdate>>,
     chunks: mpsc::Sender<Trajectory>,
     stopping: watch::Receiver<bool>,
     metrics: Arc<Metrics>,
-    evaluations: Semaphore,
+    evaluator: Evaluator,
 }
 
 /// The service (cheap to clone: shared state).
@@ -153,18 +191,30 @@ impl LearnerService {
         metrics: Arc<Metrics>,
     ) -> (Self, ServiceChannels) {
         let (chunk_tx, chunk_rx) = mpsc::channel(queue_chunks.max(1));
+        let message_bytes = (max_request_bytes(&config.shape), max_response_bytes(&initial));
         let (policy_tx, policy_rx) = watch::channel(Arc::new(initial));
         let (stop_tx, stop_rx) = watch::channel(false);
+        let limits = &config.limits;
+        let registry = ActorRegistry::new(
+            RegistryLimits {
+                max_actors: limits.max_actors,
+                max_streams_per_actor: limits.max_streams_per_actor,
+                expiry: limits.actor_expiry(),
+            },
+            config.actor_epoch,
+            Arc::clone(&metrics),
+        );
         let service = Self {
             inner: Arc::new(Inner {
+                upload_streams: Arc::new(Semaphore::new(limits.max_upload_streams)),
+                registry: Arc::new(registry),
+                message_bytes,
                 config,
-                actors: Mutex::new(HashMap::new()),
-                next_actor: AtomicU64::new(1),
                 policy: policy_rx,
                 chunks: chunk_tx,
                 stopping: stop_rx,
+                evaluator: Evaluator::new(Arc::clone(&metrics)),
                 metrics,
-                evaluations: Semaphore::new(1),
             }),
         };
         (
@@ -177,37 +227,73 @@ impl LearnerService {
         )
     }
 
-    fn registered_envs(&self, actor_id: u64) -> Option<u32> {
-        lock(&self.inner.actors).get(&actor_id).map(|a| a.envs)
-    }
-
     fn current_version(&self) -> u64 {
         self.inner.policy.borrow().version
     }
 
-    /// Validates one chunk of a stream and decodes it; on success its run is recorded.
+    /// Bytes of the largest message the service accepts (from the experiment's chunk shape)
+    /// and sends.
+    pub fn message_limits(&self) -> (usize, usize) {
+        self.inner.message_bytes
+    }
+
+    /// Validates one chunk of the stream `lease` holds and decodes it; on success its run is
+    /// recorded.
     fn admit(
         &self,
-        runs: &mut StreamRuns,
+        lease: &StreamLease,
         chunk: TrajectoryChunk,
     ) -> Result<Trajectory, wire::Rejection> {
-        let envs = self
-            .registered_envs(chunk.actor_id)
-            .ok_or_else(|| validate::unknown_actor(chunk.actor_id))?;
-        validate::check_env_index(&chunk, envs)?;
+        let stream_actor = lease.actor_id();
+        if chunk.actor_id != stream_actor {
+            return Err(if self.inner.registry.is_live(chunk.actor_id) {
+                validate::actor_mismatch(stream_actor, chunk.actor_id)
+            } else {
+                validate::unknown_actor(chunk.actor_id)
+            });
+        }
+        validate::check_env_index(&chunk, lease.envs())?;
         let trajectory = wire::decode_trajectory(chunk, &self.inner.config.shape)?;
         let origin = trajectory.origin();
         validate::check_version(&origin, self.current_version())?;
-        runs.check(&origin)?;
-        runs.record(&origin);
+        self.inner.registry.record_chunk(lease, &origin)?;
         Ok(trajectory)
     }
-}
 
-fn lock<T>(mutex: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
-    mutex
-        .lock()
-        .unwrap_or_else(|poisoned| poisoned.into_inner())
+    /// The lease of the stream whose first chunk is `chunk`, for the secret it `presented`.
+    fn open_upload(
+        &self,
+        chunk: &TrajectoryChunk,
+        presented: Option<&str>,
+    ) -> Result<StreamLease, ServiceError> {
+        let opened = self
+            .inner
+            .registry
+            .open(chunk.actor_id, presented, StreamKind::Upload);
+        if let Err(error) = &opened {
+            match error {
+                ServiceError::Rejected(rejection) => self.inner.metrics.reject(rejection.reason),
+                ServiceError::Limit { key, .. } => self.inner.metrics.refuse_by_limit(key),
+                _ => {}
+            }
+        }
+        opened
+    }
+
+    /// The environments granted to an actor that asked for `requested` (0: the default).
+    fn granted_envs(&self, requested: u32) -> u32 {
+        let config = &self.inner.config;
+        let max = config.limits.max_envs_per_actor;
+        match requested {
+            0 => config.envs_per_actor,
+            n if n > max => {
+                self.inner.metrics.refuse_by_limit("limits.max_envs_per_actor");
+                tracing::warn!("an actor asked for {n} environments: granted {max} (limits.max_envs_per_actor)");
+                max
+            }
+            n => n,
+        }
+    }
 }
 
 /// Watches one trajectory upload: counts it among the open streams while it lives, and as
@@ -283,23 +369,23 @@ impl Learner for LearnerService {
                 ServiceError::Unavailable("the run is over: the learner is shutting down").into(),
             );
         }
-        let config = &self.inner.config;
-        let envs = match request.requested_envs {
-            0 => config.envs_per_actor,
-            n => n.min(MAX_ENVS_PER_ACTOR),
-        };
-        let serial = self.inner.next_actor.fetch_add(1, Ordering::Relaxed);
-        let actor_id = (config.actor_epoch << 32) | (serial & 0xFFFF_FFFF);
-        lock(&self.inner.actors).insert(actor_id, Registered { envs });
+        let envs = self.granted_envs(request.requested_envs);
+        let registration = self.inner.registry.register(envs).inspect_err(|e| {
+            if let ServiceError::Limit { key, .. } = e {
+                self.inner.metrics.refuse_by_limit(key);
+            }
+            tracing::warn!("refused to register '{}': {e}", request.actor_name);
+        })?;
         self.inner
             .metrics
             .registrations
             .fetch_add(1, Ordering::Relaxed);
         tracing::info!(
-            "registered actor {actor_id} ('{}') with {envs} environments",
+            "registered actor {} ('{}') with {envs} environments",
+            registration.actor_id,
             request.actor_name
         );
-        Ok(Response::new(config.spec(actor_id, envs)))
+        Ok(Response::new(self.inner.config.spec(&registration, envs)))
     }
 
     type WatchPolicyStream = PolicyStream;
@@ -308,28 +394,26 @@ impl Learner for LearnerService {
         &self,
         request: Request<WatchPolicyRequest>,
     ) -> Result<Response<Self::WatchPolicyStream>, Status> {
+        let presented = presented_secret(request.metadata()).map(str::to_owned);
         let actor_id = request.into_inner().actor_id;
-        if actor_id != 0 && self.registered_envs(actor_id).is_none() {
-            return Err(ServiceError::from(validate::unknown_actor(actor_id)).into());
-        }
-        let mut policy = self.inner.policy.clone();
+        let metrics = Arc::clone(&self.inner.metrics);
+        let lease = self
+            .inner
+            .registry
+            .open(actor_id, presented.as_deref(), StreamKind::Watch)
+            .inspect_err(|e| match e {
+                ServiceError::Rejected(rejection) => metrics.refuse_watch(rejection.reason),
+                ServiceError::Limit { key, .. } => metrics.refuse_by_limit(key),
+                _ => {}
+            })?;
+        let policy = self.inner.policy.clone();
         let stopping = self.inner.stopping.clone();
         let (tx, rx) = mpsc::channel(1);
         tokio::spawn(async move {
-            let stop = stopped(stopping);
-            tokio::pin!(stop);
-            loop {
-                let update = Arc::clone(&policy.borrow_and_update());
-                tokio::select! {
-                    _ = &mut stop => return,
-                    sent = tx.send(Ok((*update).clone())) => if sent.is_err() { return },
-                }
-                tokio::select! {
-                    _ = &mut stop => return,
-                    changed = policy.changed() => if changed.is_err() { return },
-                    _ = tx.closed() => return,
-                }
-            }
+            metrics.policy_watches.fetch_add(1, Ordering::Relaxed);
+            follow_policy(policy, stopping, tx).await;
+            metrics.policy_watches.fetch_sub(1, Ordering::Relaxed);
+            drop(lease);
         });
         Ok(Response::new(Box::pin(ReceiverStream::new(rx))))
     }
@@ -340,55 +424,23 @@ impl Learner for LearnerService {
     ) -> Result<Response<StreamSummary>, Status> {
         let metrics = &self.inner.metrics;
         let mut watch = UploadWatch::new(metrics);
-        let mut stream = request.into_inner();
-        let mut runs = StreamRuns::default();
-        let mut summary = StreamSummary::default();
-        let stop = stopped(self.inner.stopping.clone());
-        tokio::pin!(stop);
-        loop {
-            let next = tokio::select! {
-                _ = &mut stop => return watch.finish(Ok(Response::new(summary))),
-                next = stream.message() => next,
-            };
-            let chunk = match next {
-                Ok(Some(chunk)) => chunk,
-                Ok(None) => return watch.finish(Ok(Response::new(summary))),
-                Err(status) if is_decode_failure(&status) => {
-                    metrics.reject(Reason::Decode);
-                    tracing::warn!("rejected a chunk: {}", status.message());
-                    return watch.finish(Err(status));
-                }
-                // A broken transport: the watch counts it when dropped.
-                Err(status) => return Err(status),
-            };
-            let actor_id = chunk.actor_id;
-            watch.actor = Some(actor_id);
-            let trajectory = match self.admit(&mut runs, chunk) {
-                Ok(trajectory) => trajectory,
-                Err(rejection) => {
-                    metrics.reject(rejection.reason);
-                    tracing::warn!(
-                        "rejected a chunk of actor {actor_id} ({}): {}",
-                        rejection.reason.label(),
-                        rejection.message
-                    );
-                    return watch.finish(Err(ServiceError::from(rejection).into()));
-                }
-            };
-            let steps = trajectory.steps() as u64;
-            // Back-pressure: with the queue full this waits, and the stream is not read on.
-            tokio::select! {
-                _ = &mut stop => return watch.finish(Ok(Response::new(summary))),
-                sent = self.inner.chunks.send(trajectory) => if sent.is_err() {
-                    return watch.finish(Err(
-                        ServiceError::Unavailable("the training loop has stopped").into(),
-                    ));
-                },
+        let Ok(slot) = Arc::clone(&self.inner.upload_streams).try_acquire_owned() else {
+            metrics.refuse_by_limit("limits.max_upload_streams");
+            return watch.finish(Err(ServiceError::Limit {
+                what: "open trajectory streams",
+                limit: self.inner.config.limits.max_upload_streams as u64,
+                key: "limits.max_upload_streams",
             }
-            summary.accepted_chunks += 1;
-            summary.accepted_steps += steps;
-            watch.accepted_chunks = summary.accepted_chunks;
-        }
+            .into()));
+        };
+        let presented = presented_secret(request.metadata()).map(str::to_owned);
+        let upload = Upload {
+            stream: request.into_inner(),
+            presented,
+            lease: None,
+            _slot: slot,
+        };
+        self.receive(upload, &mut watch).await
     }
 
     async fn evaluate(
@@ -418,30 +470,18 @@ impl Learner for LearnerService {
             }
             .into());
         }
-        let _permit = self
-            .inner
-            .evaluations
-            .acquire()
-            .await
-            .map_err(|_| ServiceError::Unavailable("the learner is shutting down"))?;
-        let update = Arc::clone(&self.inner.policy.borrow());
-        let architecture = self.inner.config.architecture.clone();
-        let scenario = self.inner.config.scenario.clone();
-        let options = EvaluateOptions {
-            episodes: request.episodes.max(1),
-            duration_s: request.duration_s,
-            seed: request.seed,
-            trajectory: request.trajectory,
+        let job = EvaluationJob {
+            scenario: self.inner.config.scenario.clone(),
+            architecture: self.inner.config.architecture.clone(),
+            update: Arc::clone(&self.inner.policy.borrow()),
+            options: EvaluateOptions {
+                episodes: request.episodes.max(1),
+                duration_s: request.duration_s,
+                seed: request.seed,
+                trajectory: request.trajectory,
+            },
         };
-        let response = tokio::task::spawn_blocking(move || {
-            let mut policy = gait_actor::policy::PolicyNetwork::from_update(&architecture, &update)
-                .map_err(|e| ServiceError::Evaluation(format!("the current policy: {e}")))?;
-            evaluate_policy(&scenario, &mut policy, &options)
-                .map_err(|e| ServiceError::Evaluation(format!("evaluation: {e}")))
-        })
-        .await
-        .map_err(|e| ServiceError::Evaluation(format!("evaluation failed: {e}")))??;
-        Ok(Response::new(response))
+        Ok(Response::new(self.inner.evaluator.run(job).await?))
     }
 
     async fn get_status(
@@ -469,6 +509,116 @@ impl Learner for LearnerService {
             registrations: load(&m.registrations),
             broken_streams: load(&m.broken_streams),
         }))
+    }
+}
+
+/// One trajectory upload in progress: its stream, the secret its call presented, the lease
+/// taken at its first chunk, and its place among the open streams.
+struct Upload {
+    stream: Streaming<TrajectoryChunk>,
+    presented: Option<String>,
+    lease: Option<StreamLease>,
+    _slot: OwnedSemaphorePermit,
+}
+
+impl LearnerService {
+    /// Reads an upload's chunks into the training queue until it ends, is refused, idles
+    /// past `limits.idle_stream_timeout_s`, or the run ends.
+    async fn receive(
+        &self,
+        mut upload: Upload,
+        watch: &mut UploadWatch<'_>,
+    ) -> Result<Response<StreamSummary>, Status> {
+        let metrics = &self.inner.metrics;
+        let idle = self.inner.config.limits.idle_stream_timeout();
+        let mut summary = StreamSummary::default();
+        let stop = stopped(self.inner.stopping.clone());
+        tokio::pin!(stop);
+        loop {
+            let next = tokio::select! {
+                _ = &mut stop => return watch.finish(Ok(Response::new(summary))),
+                next = tokio::time::timeout(idle, upload.stream.message()) => next,
+            };
+            let chunk = match next {
+                Ok(Ok(Some(chunk))) => chunk,
+                Ok(Ok(None)) => return watch.finish(Ok(Response::new(summary))),
+                Ok(Err(status)) if is_decode_failure(&status) => {
+                    metrics.reject(Reason::Decode);
+                    tracing::warn!("rejected a chunk: {}", status.message());
+                    return watch.finish(Err(status));
+                }
+                // A broken transport: the watch counts it when dropped.
+                Ok(Err(status)) => return Err(status),
+                Err(_) => {
+                    metrics.refuse_by_limit("limits.idle_stream_timeout_s");
+                    let error = ServiceError::IdleStream {
+                        seconds: idle.as_secs_f64(),
+                    };
+                    tracing::warn!("closed the trajectory stream of actor {:?}: {error}", watch.actor);
+                    return watch.finish(Err(error.into()));
+                }
+            };
+            let actor_id = chunk.actor_id;
+            watch.actor = Some(actor_id);
+            let lease = match &mut upload.lease {
+                Some(lease) => lease,
+                None => match self.open_upload(&chunk, upload.presented.as_deref()) {
+                    Ok(lease) => upload.lease.insert(lease),
+                    Err(error) => {
+                        tracing::warn!("refused the trajectory stream of actor {actor_id}: {error}");
+                        return watch.finish(Err(error.into()));
+                    }
+                },
+            };
+            let trajectory = match self.admit(lease, chunk) {
+                Ok(trajectory) => trajectory,
+                Err(rejection) => {
+                    metrics.reject(rejection.reason);
+                    tracing::warn!(
+                        "rejected a chunk of actor {actor_id} ({}): {}",
+                        rejection.reason.label(),
+                        rejection.message
+                    );
+                    return watch.finish(Err(ServiceError::from(rejection).into()));
+                }
+            };
+            let steps = trajectory.steps() as u64;
+            // Back-pressure: with the queue full this waits, and the stream is not read on.
+            tokio::select! {
+                _ = &mut stop => return watch.finish(Ok(Response::new(summary))),
+                sent = self.inner.chunks.send(trajectory) => if sent.is_err() {
+                    return watch.finish(Err(
+                        ServiceError::Unavailable("the training loop has stopped").into(),
+                    ));
+                },
+            }
+            summary.accepted_chunks += 1;
+            summary.accepted_steps += steps;
+            watch.accepted_chunks = summary.accepted_chunks;
+        }
+    }
+}
+
+/// Sends the current policy to `tx`, then every new version, until the run ends or the
+/// caller goes away.
+async fn follow_policy(
+    mut policy: watch::Receiver<Arc<PolicyUpdate>>,
+    stopping: watch::Receiver<bool>,
+    tx: mpsc::Sender<Result<PolicyUpdate, Status>>,
+) {
+    let stop = stopped(stopping);
+    tokio::pin!(stop);
+    loop {
+        let update = Arc::clone(&policy.borrow_and_update());
+        tokio::select! {
+            _ = &mut stop => return,
+            sent = tx.send(Ok((*update).clone())) => if sent.is_err() { return },
+        }
+        tokio::select! {
+            _ = &mut stop => return,
+            changed = policy.changed() => if changed.is_err() { return },
+            _ = tx.closed() => return,
+        }
     }
 }
 
@@ -505,12 +655,30 @@ where
     H: tonic_health::pb::health_server::Health,
 {
     let metrics = Arc::clone(&service.inner.metrics);
+    let limits = service.inner.config.limits.clone();
+    let (request_bytes, response_bytes) = service.message_limits();
+    tracing::info!(
+        "messages: at most {request_bytes} bytes accepted (the experiment's largest chunk), \
+         {response_bytes} sent"
+    );
+    tokio::spawn(sweep_expired(
+        Arc::clone(&service.inner.registry),
+        stopped(service.inner.stopping.clone()),
+    ));
     let learner = LearnerServer::new(service)
-        .max_decoding_message_size(MAX_MESSAGE_BYTES)
-        .max_encoding_message_size(MAX_MESSAGE_BYTES)
+        .max_decoding_message_size(request_bytes)
+        .max_encoding_message_size(response_bytes)
         .accept_compressed(CompressionEncoding::Gzip)
         .send_compressed(CompressionEncoding::Gzip);
-    let learner = InterceptedService::new(learner, TokenCheck::new(options.token, metrics));
+    let deadlines = UnaryDeadlines {
+        request: limits.request_timeout(),
+        evaluation: limits.evaluation_timeout(),
+    };
+    let learner = WithDeadlines::new(learner, deadlines, Arc::clone(&metrics));
+    let learner = InterceptedService::new(
+        learner,
+        TokenCheck::new(options.token, Arc::clone(&metrics)),
+    );
     let reflection = tonic_reflection::server::Builder::configure()
         .register_encoded_file_descriptor_set(gait_proto::v1::FILE_DESCRIPTOR_SET)
         .register_encoded_file_descriptor_set(tonic_health::pb::FILE_DESCRIPTOR_SET)
@@ -523,22 +691,14 @@ where
         .initial_stream_window_size(Some(TRANSPORT_WINDOW_BYTES))
         .initial_connection_window_size(Some(TRANSPORT_WINDOW_BYTES))
         .http2_keepalive_interval(Some(KEEP_ALIVE_INTERVAL))
-        .http2_keepalive_timeout(Some(KEEP_ALIVE_TIMEOUT));
+        .http2_keepalive_timeout(Some(KEEP_ALIVE_TIMEOUT))
+        .concurrency_limit_per_connection(limits.max_calls_per_connection);
     if let Some((cert, key)) = options.tls {
         let identity = tonic::transport::Identity::from_pem(cert, key);
         builder =
             builder.tls_config(tonic::transport::ServerTlsConfig::new().identity(identity))?;
     }
-    let incoming = tokio_stream::StreamExt::map(
-        tokio_stream::wrappers::TcpListenerStream::new(listener),
-        |connection| {
-            if let Ok(stream) = &connection {
-                // Small chunks and policy updates should not wait for Nagle's algorithm.
-                let _ = stream.set_nodelay(true);
-            }
-            connection
-        },
-    );
+    let incoming = connections::bounded(listener, limits.max_connections, metrics);
     builder
         .add_service(health)
         .add_service(reflection)
@@ -546,6 +706,19 @@ where
         .serve_with_incoming_shutdown(incoming, shutdown)
         .await?;
     Ok(())
+}
+
+/// Forgets expired registrations every [`EXPIRY_SWEEP_INTERVAL`] until `shutdown` resolves
+/// (an expired actor is refused at once anyway: this frees its place and its memory).
+async fn sweep_expired(registry: Arc<ActorRegistry>, shutdown: impl std::future::Future<Output = ()>) {
+    tokio::pin!(shutdown);
+    let mut ticker = tokio::time::interval(EXPIRY_SWEEP_INTERVAL);
+    loop {
+        tokio::select! {
+            _ = &mut shutdown => return,
+            _ = ticker.tick() => { registry.sweep(); }
+        }
+    }
 }
 
 /// Binds the service's address (port 0: a free port) and says which it got.

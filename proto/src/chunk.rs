@@ -16,6 +16,10 @@
 
 use crate::v1::{EpisodeStats, TrajectoryChunk};
 
+/// Longest `EpisodeStats.end` the bound on a chunk's size leaves room for, bytes (`truncated` and
+/// the termination names are under 20).
+pub const MAX_EPISODE_END_BYTES: usize = 64;
+
 /// The sizes that fix a chunk's layout for one experiment.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct ChunkLayout {
@@ -88,6 +92,34 @@ impl ChunkLayout {
                 "truncated steps × observation size",
             ),
         ]
+    }
+
+    /// Bytes of the largest chunk of at most `chunk_steps` steps legal in this layout, encoded:
+    /// every step truncated (its cut observation sent) and ending an episode whose `end` has
+    /// [`MAX_EPISODE_END_BYTES`], log-probabilities sent, every integer at its widest varint.
+    pub fn max_encoded_len(&self, chunk_steps: usize) -> usize {
+        use prost::encoding::encoded_len_varint;
+        let t = chunk_steps;
+        // Every field number is below 16: a one-byte key.
+        let varint = |value: u64| 1 + encoded_len_varint(value);
+        let delimited = |bytes: usize| 1 + encoded_len_varint(bytes as u64) + bytes;
+        let floats = |n: usize| delimited(4 * n);
+        let episode = delimited(
+            (1 + 8)
+                + varint(u32::MAX.into())
+                + delimited(8 * self.reward_terms)
+                + delimited(MAX_EPISODE_END_BYTES),
+        );
+        let obs = self.observation_size;
+        4 * varint(u64::MAX)
+            + 2 * varint(u32::MAX.into())
+            + floats((t + 1) * obs)
+            + floats(t * self.action_size)
+            + 2 * floats(t)
+            + floats(t * self.reward_terms)
+            + 2 * delimited(t)
+            + floats(t * obs)
+            + t * episode
     }
 
     /// The T pre-step observation rows of `observations` ((T + 1) rows): the last row is the
@@ -251,6 +283,44 @@ impl ChunkOrigin {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use prost::Message;
+
+    #[test]
+    fn the_largest_legal_chunk_encodes_to_the_bound() {
+        let layout = ChunkLayout {
+            observation_size: 3,
+            action_size: 2,
+            reward_terms: 2,
+            log_probs: true,
+        };
+        let t = 5;
+        let chunk = TrajectoryChunk {
+            actor_id: u64::MAX,
+            run_id: u64::MAX,
+            env_index: u32::MAX,
+            sequence: u64::MAX,
+            policy_version: u64::MAX,
+            steps: u32::MAX,
+            observations: vec![1.0; (t + 1) * 3],
+            actions: vec![1.0; t * 2],
+            log_probs: vec![1.0; t],
+            rewards: vec![1.0; t],
+            reward_terms: vec![1.0; t * 2],
+            terminated: vec![false; t],
+            truncated: vec![true; t],
+            truncated_observations: vec![1.0; t * 3],
+            episodes: vec![
+                EpisodeStats {
+                    total_return: 1.0,
+                    length: u32::MAX,
+                    term_returns: vec![1.0; 2],
+                    end: "e".repeat(MAX_EPISODE_END_BYTES),
+                };
+                t
+            ],
+        };
+        assert_eq!(chunk.encoded_len(), layout.max_encoded_len(t));
+    }
 
     const LAYOUT: ChunkLayout = ChunkLayout {
         observation_size: 2,

@@ -1,9 +1,10 @@
 //! The gait-rl gRPC protocol, package `gait.v1` (`proto/gait.proto`): registration with the
 //! experiment spec, the policy-weights stream, trajectory upload, evaluation and status; and
-//! the one owner of each wire layout: [`chunk`] (a trajectory chunk) and [`policy_file`] (the
-//! published policy in a checkpoint).
+//! the one owner of each wire layout: [`chunk`] (a trajectory chunk), [`credential`] (an actor's
+//! secret in metadata) and [`policy_file`] (the published policy in a checkpoint).
 
 pub mod chunk;
+pub mod credential;
 pub mod policy_file;
 
 /// The messages and services of `gait.v1`.
@@ -16,10 +17,13 @@ pub mod v1 {
         tonic::include_file_descriptor_set!("gait_v1_descriptor");
 }
 
-/// Protocol version spoken by this build (`RegisterRequest.protocol_version`).
-pub const PROTOCOL_VERSION: u32 = 1;
+/// Protocol version spoken by this build (`RegisterRequest.protocol_version`). Version 2: the
+/// actor's streams carry the secret of its registration ([`credential`]).
+pub const PROTOCOL_VERSION: u32 = 2;
 
-/// Largest message either side sends or accepts, bytes: a PolicyUpdate of the largest network
-/// the study tried (1024 × 512 hidden, 133 observations, 14 actions ≈ 0.68 M f32 ≈ 2.7 MB) and a
-/// 128-step chunk of the muscle model (≈ 0.1 MB) fit with ample room.
+/// Largest message a client sends or accepts, bytes, and the learner's bound on what it sends
+/// (evaluation responses; a larger network's PolicyUpdate raises it): a PolicyUpdate of the
+/// largest network the study tried (1024 × 512 hidden, 133 observations, 14 actions ≈ 0.68 M
+/// f32 ≈ 2.7 MB) fits with ample room. What the learner accepts is bounded by the experiment's
+/// largest legal chunk instead ([`chunk::ChunkLayout::max_encoded_len`]).
 pub const MAX_MESSAGE_BYTES: usize = 64 * 1024 * 1024;

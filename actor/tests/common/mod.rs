@@ -98,6 +98,8 @@ pub fn ppo_spec(
         exploration: Some(Exploration {
             noise: Some(Noise::Gaussian(GaussianPolicy {})),
         }),
+        // A fake learner hands out its own.
+        actor_secret: String::new(),
     }
 }
 

@@ -80,6 +80,7 @@ pub(super) fn prepare(run: &RunDir, options: &StartOptions) -> anyhow::Result<Pr
             chunk_steps: e.chunk_steps,
         },
         actor_epoch: run.count_start()?,
+        limits: config.limits.clone(),
     };
     Ok(Prepared {
         config,

@@ -14,7 +14,7 @@ pub mod validate;
 
 use crate::algo::{Activation, AlgorithmConfig, PolicyShape, PolicySnapshot};
 use crate::trajectory::{EpisodeSummary, Trajectory, TrajectoryParts};
-pub use validate::{ChunkShape, Reason, Rejection, StreamRuns};
+pub use validate::{ChunkShape, Reason, Rejection, RunLedger};
 
 /// The checked trajectory of `chunk`: its contents are checked against `shape` (lengths,
 /// finite values, flags, episode summaries) and its vectors moved, not copied.
@@ -144,6 +144,38 @@ pub enum ServiceError {
     /// An evaluation failed inside the learner.
     #[error("{0}")]
     Evaluation(String),
+    /// A bounded resource is at its limit (connections, streams, registrations).
+    #[error("{what}: the limit of {limit} is reached ({key})")]
+    Limit {
+        /// What is counted.
+        what: &'static str,
+        /// The limit.
+        limit: u64,
+        /// The config key that sets it.
+        key: &'static str,
+    },
+    /// A trajectory stream sent nothing for the idle-stream timeout.
+    #[error(
+        "no chunk for {seconds} s (experiment.idle_stream_timeout_s): the stream is closed; open \
+         a new one to go on"
+    )]
+    IdleStream {
+        /// The timeout, s.
+        seconds: f64,
+    },
+    /// A unary call ran past its deadline.
+    #[error("the call ran past its deadline of {seconds} s ({key})")]
+    Deadline {
+        /// The deadline, s.
+        seconds: f64,
+        /// The config key that sets it.
+        key: &'static str,
+    },
+    /// An evaluation is running already.
+    #[error(
+        "another evaluation is running: the learner runs one at a time; retry when it has ended"
+    )]
+    EvaluationBusy,
 }
 
 impl From<Rejection> for ServiceError {
@@ -162,22 +194,38 @@ impl From<ServiceError> for tonic::Status {
             ServiceError::Unauthenticated(_) => Code::Unauthenticated,
             ServiceError::Unavailable(_) => Code::Unavailable,
             ServiceError::Evaluation(_) => Code::Internal,
+            ServiceError::Limit { .. } | ServiceError::EvaluationBusy => Code::ResourceExhausted,
+            ServiceError::IdleStream { .. } | ServiceError::Deadline { .. } => {
+                Code::DeadlineExceeded
+            }
         };
-        tonic::Status::new(code, error.to_string())
+        let status = tonic::Status::new(code, error.to_string());
+        match error {
+            ServiceError::Rejected(Rejection {
+                reason: Reason::UnknownActor,
+                ..
+            }) => gait_proto::credential::register_again(status),
+            _ => status,
+        }
     }
 }
 
 /// The gRPC code a chunk rejected for `reason` ends its stream with: INVALID_ARGUMENT for a
 /// malformed chunk, FAILED_PRECONDITION when the chunk is well formed but does not fit the
-/// learner's state (unknown actor or run, a version from the future).
+/// learner's state (unknown actor or run, a replayed or skipped sequence, a version from the
+/// future; an unknown actor's refusal is marked to register again), UNAUTHENTICATED without
+/// the actor's secret, PERMISSION_DENIED for another actor's chunk.
 pub fn rejection_code(reason: Reason) -> tonic::Code {
     use tonic::Code;
     match reason {
-        Reason::UnknownActor | Reason::UnknownRun | Reason::FutureVersion => {
-            Code::FailedPrecondition
-        }
+        Reason::UnknownActor
+        | Reason::UnknownRun
+        | Reason::Replayed
+        | Reason::SequenceGap
+        | Reason::FutureVersion => Code::FailedPrecondition,
+        Reason::ActorSecret => Code::Unauthenticated,
+        Reason::ActorMismatch => Code::PermissionDenied,
         Reason::EnvIndex
-        | Reason::Sequence
         | Reason::Steps
         | Reason::Shape
         | Reason::NonFinite

@@ -1,11 +1,10 @@
 //! Validation of incoming trajectory chunks against the experiment spec: shapes, finite
-//! numbers, a registered actor, a known run with increasing sequence numbers, a policy version
-//! not from the future. A failure says which field is wrong, what was expected and what came,
+//! numbers, a registered actor, a known run whose sequence numbers follow each other across
+//! streams, a policy version not from the future. A failure says which field is wrong, what was expected and what came,
 //! and carries the gRPC code the stream ends with.
 
-use std::collections::HashMap;
-
 use gait_proto::chunk::{ChunkLayout, ChunkOrigin};
+use gait_proto::credential::ACTOR_SECRET_METADATA;
 use gait_proto::v1::TrajectoryChunk;
 
 /// What every chunk of the experiment must look like.
@@ -20,14 +19,22 @@ pub struct ChunkShape {
 /// Why a chunk was rejected (the label of `rejected_chunks_total{reason}`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Reason {
-    /// `actor_id` was not handed out by this learner (not registered, or before a restart).
+    /// `actor_id` is not a live registration of this learner (never registered, expired, or
+    /// before a restart).
     UnknownActor,
+    /// The call's `x-gait-actor-secret` is missing or not the secret of the chunk's actor.
+    ActorSecret,
+    /// A chunk of another actor than the stream's first chunk.
+    ActorMismatch,
     /// `env_index` beyond the environments granted to the actor.
     EnvIndex,
-    /// The first chunk of a `run_id` in a stream does not have sequence 0.
+    /// The first chunk of a `run_id` does not have sequence 0, or the run does not fit its
+    /// environment index.
     UnknownRun,
-    /// The sequence number did not increase within the run.
-    Sequence,
+    /// The sequence number is one already accepted in the run (a replayed chunk).
+    Replayed,
+    /// The sequence number skips chunks of the run.
+    SequenceGap,
     /// `steps` is 0 or more than the spec's chunk length.
     Steps,
     /// A vector's length does not match the spec.
@@ -44,11 +51,14 @@ pub enum Reason {
 
 impl Reason {
     /// Every reason, in label order of the metrics.
-    pub const ALL: [Reason; 10] = [
+    pub const ALL: [Reason; 13] = [
         Reason::UnknownActor,
+        Reason::ActorSecret,
+        Reason::ActorMismatch,
         Reason::EnvIndex,
         Reason::UnknownRun,
-        Reason::Sequence,
+        Reason::Replayed,
+        Reason::SequenceGap,
         Reason::Steps,
         Reason::Shape,
         Reason::NonFinite,
@@ -61,9 +71,12 @@ impl Reason {
     pub fn label(self) -> &'static str {
         match self {
             Self::UnknownActor => "unknown_actor",
+            Self::ActorSecret => "actor_secret",
+            Self::ActorMismatch => "actor_mismatch",
             Self::EnvIndex => "env_index",
             Self::UnknownRun => "unknown_run",
-            Self::Sequence => "sequence",
+            Self::Replayed => "replayed",
+            Self::SequenceGap => "sequence_gap",
             Self::Steps => "steps",
             Self::Shape => "shape",
             Self::NonFinite => "non_finite",
@@ -188,49 +201,83 @@ pub fn check_version(chunk: &ChunkOrigin, current: u64) -> Result<(), Rejection>
     Ok(())
 }
 
-/// The runs of one trajectory stream: each `run_id` starts at sequence 0 and its sequence
-/// numbers increase. A run lives within one `StreamTrajectories` call; an actor that opens a
-/// new call starts new runs.
-#[derive(Debug, Default)]
-pub struct StreamRuns {
-    last_sequence: HashMap<u64, (u32, u64)>,
+/// The runs of one registration, across all its streams: one run per environment index, its
+/// first chunk with sequence 0 and each next chunk with the last one's sequence plus 1, so a
+/// chunk replayed (in any stream) or one after a gap is refused. Holds one entry per
+/// environment granted, no more.
+#[derive(Debug)]
+pub struct RunLedger {
+    /// Per environment index, its run: (run_id, last accepted sequence).
+    runs: Vec<Option<(u64, u64)>>,
 }
 
-impl StreamRuns {
-    /// Checks the chunk's run and sequence without recording it.
+impl RunLedger {
+    /// The ledger of an actor granted `envs` environments, no run started.
+    pub fn new(envs: u32) -> Self {
+        Self {
+            runs: vec![None; envs as usize],
+        }
+    }
+
+    /// Checks the chunk's run and sequence without recording it (the environment index is
+    /// checked against the grant first: [`check_env_index`]).
     pub fn check(&self, chunk: &ChunkOrigin) -> Result<(), Rejection> {
-        match self.last_sequence.get(&chunk.run_id) {
+        let run = chunk.run_id;
+        let current = self.runs.get(chunk.env_index as usize).copied().flatten();
+        match current {
             None if chunk.sequence != 0 => Err(Rejection::new(
                 Reason::UnknownRun,
                 format!(
-                    "run_id {:#x}: unknown in this stream: expected its first chunk (sequence 0), \
-                     got sequence {} (a run starts anew with every stream)",
-                    chunk.run_id, chunk.sequence
+                    "run_id {run:#x}: unknown to this learner for env_index {}: expected its \
+                     first chunk (sequence 0), got sequence {}",
+                    chunk.env_index, chunk.sequence
                 ),
             )),
-            None => Ok(()),
-            Some(&(env, _)) if env != chunk.env_index => Err(Rejection::new(
+            None => match self.runs.iter().flatten().find(|(id, _)| *id == run) {
+                Some(_) => Err(Rejection::new(
+                    Reason::UnknownRun,
+                    format!(
+                        "run_id {run:#x}: already runs on another env_index than {}",
+                        chunk.env_index
+                    ),
+                )),
+                None => Ok(()),
+            },
+            Some((id, _)) if id != run => Err(Rejection::new(
                 Reason::UnknownRun,
                 format!(
-                    "run_id {:#x}: env_index: expected {env} (as in its first chunk), got {}",
-                    chunk.run_id, chunk.env_index
+                    "run_id {run:#x}: env_index {} carries run {id:#x} (one run per \
+                     environment and registration)",
+                    chunk.env_index
                 ),
             )),
-            Some(&(_, last)) if chunk.sequence <= last => Err(Rejection::new(
-                Reason::Sequence,
+            Some((_, last)) if chunk.sequence <= last => Err(Rejection::new(
+                Reason::Replayed,
                 format!(
-                    "sequence of run_id {:#x}: expected more than {last}, got {}",
-                    chunk.run_id, chunk.sequence
+                    "sequence of run_id {run:#x}: expected {}, got {} (a chunk already \
+                     accepted)",
+                    last.saturating_add(1),
+                    chunk.sequence
+                ),
+            )),
+            Some((_, last)) if chunk.sequence - last > 1 => Err(Rejection::new(
+                Reason::SequenceGap,
+                format!(
+                    "sequence of run_id {run:#x}: expected {}, got {} ({} chunks missing)",
+                    last + 1,
+                    chunk.sequence,
+                    chunk.sequence - last - 1
                 ),
             )),
             Some(_) => Ok(()),
         }
     }
 
-    /// Records an accepted chunk.
+    /// Records an accepted chunk (one that passed [`Self::check`]).
     pub fn record(&mut self, chunk: &ChunkOrigin) {
-        self.last_sequence
-            .insert(chunk.run_id, (chunk.env_index, chunk.sequence));
+        if let Some(slot) = self.runs.get_mut(chunk.env_index as usize) {
+            *slot = Some((chunk.run_id, chunk.sequence));
+        }
     }
 }
 
@@ -253,8 +300,32 @@ pub fn unknown_actor(actor_id: u64) -> Rejection {
     Rejection::new(
         Reason::UnknownActor,
         format!(
-            "actor_id: expected an id handed out by Register of this learner, got {actor_id} \
-             (the learner may have restarted: register again)"
+            "actor_id: expected a live registration of this learner, got {actor_id} (it expired \
+             or the learner restarted: register again)"
+        ),
+    )
+}
+
+/// The rejection of a call whose `x-gait-actor-secret` is missing or not actor `actor_id`'s.
+pub fn wrong_secret(actor_id: u64, presented: bool) -> Rejection {
+    let what = if presented {
+        "is not the secret of"
+    } else {
+        "is missing: it must carry the secret Register handed"
+    };
+    Rejection::new(
+        Reason::ActorSecret,
+        format!("{ACTOR_SECRET_METADATA} metadata {what} actor {actor_id}"),
+    )
+}
+
+/// The rejection of a chunk of actor `got` in a stream of actor `stream`'s chunks.
+pub fn actor_mismatch(stream: u64, got: u64) -> Rejection {
+    Rejection::new(
+        Reason::ActorMismatch,
+        format!(
+            "actor_id: expected {stream}, the actor of this stream's secret and first chunk, got \
+             {got}"
         ),
     )
 }
@@ -369,28 +440,34 @@ mod tests {
     }
 
     #[test]
-    fn runs_start_at_zero_and_increase() {
-        let mut runs = StreamRuns::default();
+    fn runs_start_at_zero_and_follow_on_without_replays_or_gaps() {
+        let mut runs = RunLedger::new(2);
         let mut chunk = honest(4);
+        let reason = |runs: &RunLedger, chunk: &TrajectoryChunk| {
+            runs.check(&ChunkOrigin::of(chunk)).unwrap_err().reason
+        };
         chunk.sequence = 3;
-        assert_eq!(
-            runs.check(&ChunkOrigin::of(&chunk)).unwrap_err().reason,
-            Reason::UnknownRun
-        );
+        assert_eq!(reason(&runs, &chunk), Reason::UnknownRun);
         chunk.sequence = 0;
         runs.check(&ChunkOrigin::of(&chunk)).unwrap();
         runs.record(&ChunkOrigin::of(&chunk));
-        assert_eq!(
-            runs.check(&ChunkOrigin::of(&chunk)).unwrap_err().reason,
-            Reason::Sequence
-        );
+        assert_eq!(reason(&runs, &chunk), Reason::Replayed);
+        chunk.sequence = 2;
+        assert_eq!(reason(&runs, &chunk), Reason::SequenceGap);
         chunk.sequence = 1;
         runs.check(&ChunkOrigin::of(&chunk)).unwrap();
+        runs.record(&ChunkOrigin::of(&chunk));
+        // The run on another environment, or another run on this one: refused.
         chunk.env_index = 1;
-        assert_eq!(
-            runs.check(&ChunkOrigin::of(&chunk)).unwrap_err().reason,
-            Reason::UnknownRun
-        );
+        assert_eq!(reason(&runs, &chunk), Reason::UnknownRun);
+        chunk.sequence = 0;
+        assert_eq!(reason(&runs, &chunk), Reason::UnknownRun);
+        chunk.env_index = 0;
+        chunk.run_id = 8;
+        assert_eq!(reason(&runs, &chunk), Reason::UnknownRun);
+        // A new run on the free environment starts at 0.
+        chunk.env_index = 1;
+        runs.check(&ChunkOrigin::of(&chunk)).unwrap();
     }
 
     #[test]

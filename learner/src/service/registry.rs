@@ -1,0 +1,352 @@
+//! The live registrations: each actor's secret, granted environments, runs (across all its
+//! streams) and open streams, and when it was last heard from. An actor with no open stream
+//! and no upload for `limits.actor_expiry_s` is forgotten: its secret stops working, and it
+//! registers again.
+//!
+//! The secret is 256 bits from the operating system's generator, kept here and compared in
+//! constant time. (A signed actor id would spare the table of secrets, but the table is
+//! needed anyway for runs, streams and expiry; a random secret needs no key to keep out of
+//! the run directory, and forgetting the actor revokes it.)
+
+use std::collections::HashMap;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use gait_proto::chunk::ChunkOrigin;
+use rand::TryRng;
+use rand::rngs::SysRng;
+use subtle::ConstantTimeEq;
+
+use crate::metrics::Metrics;
+use crate::wire::validate::{self, Rejection, RunLedger};
+use crate::wire::ServiceError;
+
+/// The streams an actor holds, each bounded per actor.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StreamKind {
+    /// `StreamTrajectories`.
+    Upload,
+    /// `WatchPolicy`.
+    Watch,
+}
+
+impl StreamKind {
+    fn what(self) -> &'static str {
+        match self {
+            Self::Upload => "trajectory streams of one actor",
+            Self::Watch => "policy streams of one actor",
+        }
+    }
+}
+
+/// One live registration.
+#[derive(Debug)]
+struct Actor {
+    envs: u32,
+    /// 64 lowercase hex digits.
+    secret: String,
+    runs: RunLedger,
+    uploads: usize,
+    watches: usize,
+    last_seen: Instant,
+}
+
+impl Actor {
+    fn expired(&self, now: Instant, expiry: Duration) -> bool {
+        self.uploads == 0 && self.watches == 0 && now.duration_since(self.last_seen) >= expiry
+    }
+
+    fn streams(&mut self, kind: StreamKind) -> &mut usize {
+        match kind {
+            StreamKind::Upload => &mut self.uploads,
+            StreamKind::Watch => &mut self.watches,
+        }
+    }
+}
+
+/// The bounds of the registry (from `[limits]`).
+#[derive(Debug, Clone, Copy)]
+pub struct RegistryLimits {
+    /// Live registrations.
+    pub max_actors: usize,
+    /// Open streams of each kind per actor.
+    pub max_streams_per_actor: usize,
+    /// Time without a stream or upload after which an actor is forgotten.
+    pub expiry: Duration,
+}
+
+/// The live registrations (shared by the service's calls).
+pub struct ActorRegistry {
+    actors: Mutex<HashMap<u64, Actor>>,
+    limits: RegistryLimits,
+    /// High 32 bits of the ids of this learner start.
+    epoch: u64,
+    next_serial: AtomicU64,
+    metrics: Arc<Metrics>,
+}
+
+/// A stream an actor holds open: it keeps the actor from expiring, and counts against its
+/// streams until dropped.
+pub struct StreamLease {
+    registry: Arc<ActorRegistry>,
+    actor_id: u64,
+    envs: u32,
+    kind: StreamKind,
+}
+
+impl StreamLease {
+    /// The actor whose secret the stream carries.
+    pub fn actor_id(&self) -> u64 {
+        self.actor_id
+    }
+
+    /// Environments granted to the actor.
+    pub fn envs(&self) -> u32 {
+        self.envs
+    }
+}
+
+impl Drop for StreamLease {
+    fn drop(&mut self) {
+        let mut actors = lock(&self.registry.actors);
+        if let Some(actor) = actors.get_mut(&self.actor_id) {
+            let open = actor.streams(self.kind);
+            *open = open.saturating_sub(1);
+            actor.last_seen = Instant::now();
+        }
+    }
+}
+
+/// A new registration's id and secret.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Registration {
+    /// The actor id.
+    pub actor_id: u64,
+    /// Its secret, 64 hex digits.
+    pub secret: String,
+}
+
+impl ActorRegistry {
+    /// An empty registry handing out ids with `epoch` in their high 32 bits.
+    pub fn new(limits: RegistryLimits, epoch: u64, metrics: Arc<Metrics>) -> Self {
+        Self {
+            actors: Mutex::new(HashMap::new()),
+            limits,
+            epoch,
+            next_serial: AtomicU64::new(1),
+            metrics,
+        }
+    }
+
+    /// Registers an actor granted `envs` environments (after forgetting the expired ones);
+    /// RESOURCE_EXHAUSTED at `limits.max_actors` live registrations.
+    pub fn register(&self, envs: u32) -> Result<Registration, ServiceError> {
+        let mut actors = lock(&self.actors);
+        self.forget_expired(&mut actors, Instant::now());
+        if actors.len() >= self.limits.max_actors {
+            return Err(ServiceError::Limit {
+                what: "live registered actors",
+                limit: self.limits.max_actors as u64,
+                key: "limits.max_actors",
+            });
+        }
+        let secret = new_secret().map_err(|_| {
+            ServiceError::Unavailable("the operating system's random number generator failed")
+        })?;
+        let serial = self.next_serial.fetch_add(1, Ordering::Relaxed);
+        let actor_id = (self.epoch << 32) | (serial & 0xFFFF_FFFF);
+        actors.insert(
+            actor_id,
+            Actor {
+                envs,
+                secret: secret.clone(),
+                runs: RunLedger::new(envs),
+                uploads: 0,
+                watches: 0,
+                last_seen: Instant::now(),
+            },
+        );
+        self.set_live(&actors);
+        Ok(Registration { actor_id, secret })
+    }
+
+    /// Opens a stream of `kind` for `actor_id` with the secret the call `presented`: refused
+    /// when the actor is not live (expired ones are forgotten here), the secret is missing or
+    /// wrong, or the actor holds `limits.max_streams_per_actor` such streams already.
+    pub fn open(
+        self: &Arc<Self>,
+        actor_id: u64,
+        presented: Option<&str>,
+        kind: StreamKind,
+    ) -> Result<StreamLease, ServiceError> {
+        let mut actors = lock(&self.actors);
+        let now = Instant::now();
+        if actors
+            .get(&actor_id)
+            .is_some_and(|a| a.expired(now, self.limits.expiry))
+        {
+            self.forget_expired(&mut actors, now);
+        }
+        let Some(actor) = actors.get_mut(&actor_id) else {
+            return Err(validate::unknown_actor(actor_id).into());
+        };
+        let matches = presented.is_some_and(|p| bool::from(p.as_bytes().ct_eq(actor.secret.as_bytes())));
+        if !matches {
+            return Err(validate::wrong_secret(actor_id, presented.is_some()).into());
+        }
+        let open = actor.streams(kind);
+        if *open >= self.limits.max_streams_per_actor {
+            return Err(ServiceError::Limit {
+                what: kind.what(),
+                limit: self.limits.max_streams_per_actor as u64,
+                key: "limits.max_streams_per_actor",
+            });
+        }
+        *open += 1;
+        Ok(StreamLease {
+            registry: Arc::clone(self),
+            actor_id,
+            envs: actor.envs,
+            kind,
+        })
+    }
+
+    /// Checks the run and sequence of a chunk of the lease's actor and records it when it
+    /// fits: a replayed or skipped sequence is refused whichever stream it comes on.
+    pub fn record_chunk(&self, lease: &StreamLease, chunk: &ChunkOrigin) -> Result<(), Rejection> {
+        let mut actors = lock(&self.actors);
+        let Some(actor) = actors.get_mut(&lease.actor_id) else {
+            return Err(validate::unknown_actor(lease.actor_id));
+        };
+        actor.runs.check(chunk)?;
+        actor.runs.record(chunk);
+        actor.last_seen = Instant::now();
+        Ok(())
+    }
+
+    /// Whether `actor_id` is a live registration.
+    pub fn is_live(&self, actor_id: u64) -> bool {
+        lock(&self.actors).contains_key(&actor_id)
+    }
+
+    /// Forgets the actors expired by now; how many.
+    pub fn sweep(&self) -> usize {
+        self.forget_expired(&mut lock(&self.actors), Instant::now())
+    }
+
+    fn forget_expired(&self, actors: &mut HashMap<u64, Actor>, now: Instant) -> usize {
+        let before = actors.len();
+        actors.retain(|id, actor| {
+            let expired = actor.expired(now, self.limits.expiry);
+            if expired {
+                tracing::info!(
+                    "actor {id} expired: no stream and no upload for {:?}",
+                    self.limits.expiry
+                );
+            }
+            !expired
+        });
+        let forgotten = before - actors.len();
+        self.metrics
+            .expired_actors
+            .fetch_add(forgotten as u64, Ordering::Relaxed);
+        self.set_live(actors);
+        forgotten
+    }
+
+    fn set_live(&self, actors: &HashMap<u64, Actor>) {
+        self.metrics
+            .live_actors
+            .store(actors.len() as u64, Ordering::Relaxed);
+    }
+}
+
+/// 256 bits from the operating system's generator, as 64 lowercase hex digits.
+fn new_secret() -> Result<String, rand::rngs::SysError> {
+    let mut bytes = [0u8; 32];
+    SysRng.try_fill_bytes(&mut bytes)?;
+    Ok(bytes.iter().map(|b| format!("{b:02x}")).collect())
+}
+
+fn lock<T>(mutex: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    mutex
+        .lock()
+        .unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn registry(max_actors: usize, expiry: Duration) -> Arc<ActorRegistry> {
+        let limits = RegistryLimits {
+            max_actors,
+            max_streams_per_actor: 1,
+            expiry,
+        };
+        Arc::new(ActorRegistry::new(
+            limits,
+            3,
+            Arc::new(Metrics::new(Vec::new(), 0)),
+        ))
+    }
+
+    #[test]
+    fn secrets_are_random_hex_and_open_only_their_actor() {
+        let registry = registry(4, Duration::from_secs(60));
+        let a = registry.register(2).unwrap();
+        let b = registry.register(2).unwrap();
+        assert_eq!(a.actor_id >> 32, 3);
+        assert_ne!(a.secret, b.secret);
+        assert!(a.secret.len() == 64 && a.secret.bytes().all(|c| c.is_ascii_hexdigit()));
+        let lease = registry
+            .open(a.actor_id, Some(&a.secret), StreamKind::Upload)
+            .unwrap();
+        assert_eq!((lease.actor_id(), lease.envs()), (a.actor_id, 2));
+        for presented in [None, Some(b.secret.as_str()), Some("")] {
+            let error = registry
+                .open(a.actor_id, presented, StreamKind::Watch)
+                .err()
+                .unwrap();
+            assert!(
+                matches!(&error, ServiceError::Rejected(r) if r.reason == validate::Reason::ActorSecret),
+                "{error}"
+            );
+        }
+        // One upload stream per actor here; a watch is another kind.
+        let error = registry
+            .open(a.actor_id, Some(&a.secret), StreamKind::Upload)
+            .err()
+            .unwrap();
+        assert!(error.to_string().contains("limits.max_streams_per_actor"), "{error}");
+        registry
+            .open(a.actor_id, Some(&a.secret), StreamKind::Watch)
+            .unwrap();
+        drop(lease);
+        registry
+            .open(a.actor_id, Some(&a.secret), StreamKind::Upload)
+            .unwrap();
+    }
+
+    #[test]
+    fn actors_without_streams_expire_and_free_their_place() {
+        let registry = registry(1, Duration::ZERO);
+        let a = registry.register(1).unwrap();
+        let lease = registry
+            .open(a.actor_id, Some(&a.secret), StreamKind::Upload)
+            .unwrap();
+        // An open stream keeps it live, and its place taken.
+        assert_eq!(registry.sweep(), 0);
+        assert!(registry.register(1).unwrap_err().to_string().contains("limits.max_actors"));
+        drop(lease);
+        assert_eq!(registry.sweep(), 1);
+        assert!(!registry.is_live(a.actor_id));
+        let error = registry
+            .open(a.actor_id, Some(&a.secret), StreamKind::Upload)
+            .err()
+            .unwrap();
+        assert!(error.to_string().contains("register again"), "{error}");
+        registry.register(1).unwrap();
+    }
+}
