@@ -27,12 +27,12 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, anyhow, bail};
+use gait_proto::credential::{ACTOR_SECRET_METADATA, asks_to_register_again, secret_value};
 use gait_proto::v1::learner_client::LearnerClient;
 use gait_proto::v1::{
     ExperimentSpec, PolicyArchitecture, PolicyUpdate, RegisterRequest, TrajectoryChunk,
     WatchPolicyRequest,
 };
-use gait_proto::credential::{ACTOR_SECRET_METADATA, asks_to_register_again, secret_value};
 use gait_proto::{MAX_MESSAGE_BYTES, PROTOCOL_VERSION};
 use tokio::sync::{mpsc, watch};
 use tokio_stream::wrappers::ReceiverStream;

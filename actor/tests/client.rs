@@ -406,12 +406,25 @@ fn an_actor_the_learner_forgot_registers_again_and_goes_on() {
         server.port
     )));
     let seen = Arc::clone(&server.seen);
-    wait_until("20 chunks of a new registration", Duration::from_secs(60), || {
-        seen.chunks.lock().unwrap().iter().filter(|c| c.actor_id == 2).count() >= 20
-    });
+    wait_until(
+        "20 chunks of a new registration",
+        Duration::from_secs(60),
+        || {
+            seen.chunks
+                .lock()
+                .unwrap()
+                .iter()
+                .filter(|c| c.actor_id == 2)
+                .count()
+                >= 20
+        },
+    );
     assert_eq!(seen.registrations.lock().unwrap().len(), 2);
     let chunks = seen.chunks.lock().unwrap().clone();
-    assert!(chunks.iter().all(|c| c.actor_id == 2), "the forgotten id is not used again");
+    assert!(
+        chunks.iter().all(|c| c.actor_id == 2),
+        "the forgotten id is not used again"
+    );
     check_sequences(&chunks);
     assert_eq!(seen.wrong_secrets.load(Ordering::SeqCst), 0);
     actor.stop(Duration::from_secs(20)).unwrap();

@@ -160,13 +160,19 @@ mod tests {
             (|l| l.max_actors = 0, "limits.max_actors"),
             (|l| l.max_envs_per_actor = 4097, "limits.max_envs_per_actor"),
             (|l| l.max_upload_streams = 0, "limits.max_upload_streams"),
-            (|l| l.max_streams_per_actor = 0, "limits.max_streams_per_actor"),
+            (
+                |l| l.max_streams_per_actor = 0,
+                "limits.max_streams_per_actor",
+            ),
             (|l| l.actor_expiry_s = 0.0, "limits.actor_expiry_s"),
             (
                 |l| l.idle_stream_timeout_s = f64::INFINITY,
                 "limits.idle_stream_timeout_s",
             ),
-            (|l| l.evaluation_timeout_s = 1e30, "limits.evaluation_timeout_s"),
+            (
+                |l| l.evaluation_timeout_s = 1e30,
+                "limits.evaluation_timeout_s",
+            ),
         ];
         for (spoil, key) in cases {
             let mut limits = LimitsConfig::default();

@@ -104,6 +104,8 @@ pub struct Metrics {
     pub policy_watches: AtomicU64,
     /// Registrations forgotten after `limits.actor_expiry_s` without a stream or an upload.
     pub expired_actors: AtomicU64,
+    /// Evaluations running (0 or 1).
+    pub evaluations_running: AtomicU64,
     /// Evaluations stopped before their end (the caller went away or the deadline passed).
     pub evaluations_cancelled: AtomicU64,
     /// Environment steps per second over the last progress interval.
@@ -137,6 +139,7 @@ impl Metrics {
             live_actors: AtomicU64::new(0),
             policy_watches: AtomicU64::new(0),
             expired_actors: AtomicU64::new(0),
+            evaluations_running: AtomicU64::new(0),
             evaluations_cancelled: AtomicU64::new(0),
             steps_per_second: Gauge::default(),
             mean_policy_lag: Gauge::default(),
@@ -212,7 +215,7 @@ impl Metrics {
         clippy::too_many_lines,
         reason = "a table of the metrics, one row each"
     )]
-    fn samples(&self) -> [(&'static str, &'static str, &'static str, f64); 19] {
+    fn samples(&self) -> [(&'static str, &'static str, &'static str, f64); 20] {
         let load = |a: &AtomicU64| a.load(Ordering::Relaxed);
         let (mean_return, _) = self.mean_returns();
         [
@@ -325,6 +328,12 @@ impl Metrics {
                 load(&self.expired_actors) as f64,
             ),
             (
+                "evaluations_running",
+                "gauge",
+                "Evaluations running (one at a time).",
+                load(&self.evaluations_running) as f64,
+            ),
+            (
                 "evaluations_cancelled_total",
                 "counter",
                 "Evaluations stopped before their end (caller gone or deadline passed).",
@@ -388,7 +397,10 @@ impl Metrics {
         );
         let _ = writeln!(out, "# TYPE gait_limit_refusals_total counter");
         for (limit, count) in self.limit_refusals() {
-            let _ = writeln!(out, "gait_limit_refusals_total{{limit=\"{limit}\"}} {count}");
+            let _ = writeln!(
+                out,
+                "gait_limit_refusals_total{{limit=\"{limit}\"}} {count}"
+            );
         }
         out
     }

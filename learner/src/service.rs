@@ -21,13 +21,13 @@ use std::pin::Pin;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 
+use gait_proto::credential::presented_secret;
 use gait_proto::v1::learner_server::{Learner, LearnerServer};
 use gait_proto::v1::{
     EvaluateRequest, EvaluateResponse, ExperimentSpec, Exploration, FileContents,
     PolicyArchitecture, PolicyUpdate, RegisterRequest, StatusRequest, StreamSummary,
     TrajectoryChunk, WatchPolicyRequest,
 };
-use gait_proto::credential::presented_secret;
 use gait_proto::{MAX_MESSAGE_BYTES, PROTOCOL_VERSION};
 use prost::Message;
 use sim_core::task::ScenarioConfig;
@@ -191,7 +191,10 @@ impl LearnerService {
         metrics: Arc<Metrics>,
     ) -> (Self, ServiceChannels) {
         let (chunk_tx, chunk_rx) = mpsc::channel(queue_chunks.max(1));
-        let message_bytes = (max_request_bytes(&config.shape), max_response_bytes(&initial));
+        let message_bytes = (
+            max_request_bytes(&config.shape),
+            max_response_bytes(&initial),
+        );
         let (policy_tx, policy_rx) = watch::channel(Arc::new(initial));
         let (stop_tx, stop_rx) = watch::channel(false);
         let limits = &config.limits;
@@ -287,8 +290,12 @@ impl LearnerService {
         match requested {
             0 => config.envs_per_actor,
             n if n > max => {
-                self.inner.metrics.refuse_by_limit("limits.max_envs_per_actor");
-                tracing::warn!("an actor asked for {n} environments: granted {max} (limits.max_envs_per_actor)");
+                self.inner
+                    .metrics
+                    .refuse_by_limit("limits.max_envs_per_actor");
+                tracing::warn!(
+                    "an actor asked for {n} environments: granted {max} (limits.max_envs_per_actor)"
+                );
                 max
             }
             n => n,
@@ -554,7 +561,10 @@ impl LearnerService {
                     let error = ServiceError::IdleStream {
                         seconds: idle.as_secs_f64(),
                     };
-                    tracing::warn!("closed the trajectory stream of actor {:?}: {error}", watch.actor);
+                    tracing::warn!(
+                        "closed the trajectory stream of actor {:?}: {error}",
+                        watch.actor
+                    );
                     return watch.finish(Err(error.into()));
                 }
             };
@@ -565,7 +575,9 @@ impl LearnerService {
                 None => match self.open_upload(&chunk, upload.presented.as_deref()) {
                     Ok(lease) => upload.lease.insert(lease),
                     Err(error) => {
-                        tracing::warn!("refused the trajectory stream of actor {actor_id}: {error}");
+                        tracing::warn!(
+                            "refused the trajectory stream of actor {actor_id}: {error}"
+                        );
                         return watch.finish(Err(error.into()));
                     }
                 },
@@ -710,7 +722,10 @@ where
 
 /// Forgets expired registrations every [`EXPIRY_SWEEP_INTERVAL`] until `shutdown` resolves
 /// (an expired actor is refused at once anyway: this frees its place and its memory).
-async fn sweep_expired(registry: Arc<ActorRegistry>, shutdown: impl std::future::Future<Output = ()>) {
+async fn sweep_expired(
+    registry: Arc<ActorRegistry>,
+    shutdown: impl std::future::Future<Output = ()>,
+) {
     tokio::pin!(shutdown);
     let mut ticker = tokio::time::interval(EXPIRY_SWEEP_INTERVAL);
     loop {

@@ -11,12 +11,14 @@ use std::time::{Duration, Instant};
 use gait_actor::{PolicyNetwork, Rollout};
 use gait_learner::algo::{Activation, AlgorithmConfig, NetworkConfig, PpoConfig};
 use gait_learner::checkpoint_store::CheckpointStore;
+use gait_learner::limits::LimitsConfig;
 use gait_learner::metrics::Metrics;
 use gait_learner::service::{self, LearnerService, ServeOptions, ServiceConfig};
 use gait_learner::session::{Session, StartOptions};
 use gait_learner::training::StopReason;
 use gait_learner::wire::{self, ChunkShape};
 use gait_proto::chunk::ChunkLayout;
+use gait_proto::credential::{ACTOR_SECRET_METADATA, asks_to_register_again};
 use gait_proto::policy_file::read_policy;
 use gait_proto::v1::learner_client::LearnerClient;
 use gait_proto::v1::{
@@ -65,16 +67,25 @@ fn options(config: &Path, dir: &Path) -> StartOptions {
     }
 }
 
-/// Adds `authorization: Bearer <token>` when it has a token.
+/// Adds `authorization: Bearer <token>` when it has a token, and `x-gait-actor-secret` when
+/// it has an actor's secret.
 #[derive(Clone)]
-struct Bearer(Option<String>);
+struct Bearer {
+    token: Option<String>,
+    secret: Option<String>,
+}
 
 impl tonic::service::Interceptor for Bearer {
     fn call(&mut self, mut request: Request<()>) -> Result<Request<()>, Status> {
-        if let Some(token) = &self.0 {
+        if let Some(token) = &self.token {
             request
                 .metadata_mut()
                 .insert("authorization", format!("Bearer {token}").parse().unwrap());
+        }
+        if let Some(secret) = &self.secret {
+            request
+                .metadata_mut()
+                .insert(ACTOR_SECRET_METADATA, secret.parse().unwrap());
         }
         Ok(request)
     }
@@ -91,7 +102,28 @@ async fn channel(address: std::net::SocketAddr) -> Channel {
 }
 
 async fn client(address: std::net::SocketAddr, token: Option<&str>) -> Client {
-    LearnerClient::with_interceptor(channel(address).await, Bearer(token.map(String::from)))
+    client_with_secret(address, token, None).await
+}
+
+/// A client of the actor registered as `spec`: it presents the spec's secret.
+async fn actor_client(
+    address: std::net::SocketAddr,
+    token: Option<&str>,
+    spec: &ExperimentSpec,
+) -> Client {
+    client_with_secret(address, token, Some(&spec.actor_secret)).await
+}
+
+async fn client_with_secret(
+    address: std::net::SocketAddr,
+    token: Option<&str>,
+    secret: Option<&str>,
+) -> Client {
+    let bearer = Bearer {
+        token: token.map(String::from),
+        secret: secret.map(String::from),
+    };
+    LearnerClient::with_interceptor(channel(address).await, bearer)
         .max_decoding_message_size(MAX_MESSAGE_BYTES)
         .max_encoding_message_size(usize::MAX)
         .send_compressed(CompressionEncoding::Gzip)
@@ -146,8 +178,8 @@ struct HonestReport {
 /// Registers, follows the policy and streams honest chunks until `stop` or the learner ends
 /// the stream.
 async fn honest_actor(address: std::net::SocketAddr, stop: Arc<AtomicBool>) -> HonestReport {
-    let mut client = client(address, Some(TOKEN)).await;
-    let spec = register(&mut client, "honest").await;
+    let spec = register(&mut client(address, Some(TOKEN)).await, "honest").await;
+    let mut client = actor_client(address, Some(TOKEN), &spec).await;
     let latest = Arc::new(std::sync::Mutex::new(None::<PolicyUpdate>));
     let seen = Arc::new(AtomicU64::new(0));
     let mut watch = client
@@ -294,6 +326,13 @@ async fn register_returns_a_spec_that_builds_and_the_policy_starts_at_version_ze
         .into_inner();
     assert_eq!(asked.envs, 7);
 
+    assert!(
+        spec.actor_secret.len() == 64 && spec.actor_secret.bytes().all(|b| b.is_ascii_hexdigit()),
+        "{}",
+        spec.actor_secret
+    );
+    assert_ne!(spec.actor_secret, second.actor_secret);
+    let mut client = actor_client(session.address(), Some(TOKEN), &spec).await;
     let mut watch = client
         .watch_policy(WatchPolicyRequest {
             actor_id: spec.actor_id,
@@ -358,7 +397,8 @@ async fn malformed_chunks_are_rejected_while_an_honest_actor_keeps_training() {
 
     // A second actor whose chunks go wrong in one way each.
     let spec = register(&mut client, "raw").await;
-    let policy = first_policy(&mut client, spec.actor_id).await;
+    let mut raw = actor_client(address, Some(TOKEN), &spec).await;
+    let policy = first_policy(&mut raw, spec.actor_id).await;
     let mut rollout = actor_rollout(&spec, &policy);
     let mut template = chunks(&mut rollout).remove(0);
     // The corruptions below are of a chunk of policy version 0.
@@ -390,7 +430,7 @@ async fn malformed_chunks_are_rejected_while_an_honest_actor_keeps_training() {
             "unknown run",
             Box::new(|c| c.sequence = 5),
             Code::FailedPrecondition,
-            "unknown in this stream",
+            "unknown to this learner",
         ),
         (
             "future policy version",
@@ -409,7 +449,7 @@ async fn malformed_chunks_are_rejected_while_an_honest_actor_keeps_training() {
     for (name, corrupt, code, needle) in cases {
         let mut chunk = template.clone();
         corrupt(&mut chunk);
-        let status = send_one(&mut client, chunk).await;
+        let status = send_one(&mut raw, chunk).await;
         assert_eq!(status.code(), code, "{name}: {status:?}");
         assert!(
             status.message().contains(needle),
@@ -420,7 +460,7 @@ async fn malformed_chunks_are_rejected_while_an_honest_actor_keeps_training() {
     // Larger than MAX_MESSAGE_BYTES: refused by tonic's limit before it is decoded.
     let mut huge = template.clone();
     huge.observations = vec![0.5; oversized_len];
-    let status = send_one(&mut client, huge).await;
+    let status = send_one(&mut raw, huge).await;
     assert!(
         matches!(status.code(), Code::OutOfRange | Code::ResourceExhausted),
         "oversized: {status:?}"
@@ -438,8 +478,8 @@ async fn malformed_chunks_are_rejected_while_an_honest_actor_keeps_training() {
         let status = stranger.get_status(StatusRequest {}).await.unwrap_err();
         assert_eq!(status.code(), Code::Unauthenticated);
     }
-    // The template itself is fine (and its run is new on a new stream).
-    let accepted = client
+    // The template itself is fine (its run is new: none of the chunks above was accepted).
+    let accepted = raw
         .stream_trajectories(tokio_stream::iter(vec![template.clone()]))
         .await
         .unwrap()
@@ -534,7 +574,11 @@ async fn an_upload_cut_mid_stream_counts_as_broken_and_keeps_its_accepted_chunks
     let session = Session::start(options(&config, &dir)).await.unwrap();
     let mut client = client(session.address(), Some(TOKEN)).await;
     let spec = register(&mut client, "cut").await;
-    let policy = first_policy(&mut client, spec.actor_id).await;
+    let policy = first_policy(
+        &mut actor_client(session.address(), Some(TOKEN), &spec).await,
+        spec.actor_id,
+    )
+    .await;
     let chunks = chunks(&mut actor_rollout(&spec, &policy));
     let steps: u64 = chunks.iter().map(|c| u64::from(c.steps)).sum();
     let (tx, rx) = tokio::sync::mpsc::channel(chunks.len());
@@ -544,7 +588,7 @@ async fn an_upload_cut_mid_stream_counts_as_broken_and_keeps_its_accepted_chunks
     // The upload goes through the relay and stays open (its sender lives) until the relay is
     // cut.
     let (address, cut) = relay(session.address()).await;
-    let mut uploader = self::client(address, Some(TOKEN)).await;
+    let mut uploader = actor_client(address, Some(TOKEN), &spec).await;
     let call = tokio::spawn(async move {
         uploader
             .stream_trajectories(tokio_stream::wrappers::ReceiverStream::new(rx))
@@ -804,6 +848,7 @@ async fn a_full_queue_stops_the_service_reading_instead_of_growing_memory() {
         exploration: wire::exploration(&ppo),
         shape,
         actor_epoch: 1,
+        limits: LimitsConfig::default(),
     };
     // A queue of one chunk and no training loop reading it: a stalled learner.
     let (service, mut channels) =
@@ -820,8 +865,8 @@ async fn a_full_queue_stops_the_service_reading_instead_of_growing_memory() {
             let _ = stop_rx.await;
         },
     ));
-    let mut client = client(address, None).await;
-    let spec = register(&mut client, "flood").await;
+    let spec = register(&mut client(address, None).await, "flood").await;
+    let client = actor_client(address, None, &spec).await;
     let template = chunks(&mut actor_rollout(&spec, &initial)).remove(0);
     let bytes = prost::Message::encoded_len(&template);
     let pulled = Arc::new(AtomicUsize::new(0));
@@ -1006,7 +1051,8 @@ async fn a_killed_learner_resumes_from_its_newest_complete_checkpoint() {
     // The same weights as the checkpoint (and a new id space for actors).
     let spec = register(&mut client, "after").await;
     assert_eq!(spec.actor_id >> 32, 2, "second start of the run directory");
-    let first = client
+    let first = actor_client(address, Some(TOKEN), &spec)
+        .await
         .watch_policy(WatchPolicyRequest {
             actor_id: spec.actor_id,
         })
@@ -1136,7 +1182,13 @@ async fn with_a_certificate_the_service_speaks_tls() {
         .connect()
         .await
         .unwrap();
-    let mut secure = LearnerClient::with_interceptor(channel, Bearer(Some(TOKEN.into())));
+    let mut secure = LearnerClient::with_interceptor(
+        channel,
+        Bearer {
+            token: Some(TOKEN.into()),
+            secret: None,
+        },
+    );
     let spec = secure
         .register(RegisterRequest {
             actor_name: "tls".into(),
@@ -1153,8 +1205,532 @@ async fn with_a_certificate_the_service_speaks_tls() {
         .connect()
         .await;
     if let Ok(plain) = plain {
-        let mut plain = LearnerClient::with_interceptor(plain, Bearer(Some(TOKEN.into())));
+        let mut plain = LearnerClient::with_interceptor(
+            plain,
+            Bearer {
+                token: Some(TOKEN.into()),
+                secret: None,
+            },
+        );
         assert!(plain.get_status(StatusRequest {}).await.is_err());
+    }
+    session.stopper().store(true, Ordering::Relaxed);
+    session.wait().await.unwrap();
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+// ---- identity, replay and bounded resources ---------------------------------------------------
+
+/// `tiny_config` with a `[limits]` section.
+fn limited_config(dir: &Path, extra_experiment: &str, limits: &str) -> PathBuf {
+    let path = tiny_config(dir, extra_experiment);
+    let text = std::fs::read_to_string(&path).unwrap();
+    std::fs::write(&path, format!("{text}\n[limits]\n{limits}\n")).unwrap();
+    path
+}
+
+/// The value of the Prometheus sample `line` (name and labels) at `address`, 0 when absent.
+async fn sample(address: std::net::SocketAddr, line: &str) -> f64 {
+    let text = http_get(address, "/metrics").await;
+    text.lines()
+        .find_map(|l| l.strip_prefix(line)?.strip_prefix(' ')?.parse().ok())
+        .unwrap_or(0.0)
+}
+
+/// Polls the Prometheus sample `line` until `done` holds (panics after a minute).
+async fn wait_for_sample(address: std::net::SocketAddr, line: &str, done: impl Fn(f64) -> bool) {
+    let start = Instant::now();
+    loop {
+        let value = sample(address, line).await;
+        if done(value) {
+            return;
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(60),
+            "timed out waiting on {line}: {value}"
+        );
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+}
+
+/// Sends `chunks` on one new stream and returns how it ended.
+async fn upload(
+    client: &mut Client,
+    chunks: Vec<TrajectoryChunk>,
+) -> Result<StreamSummary, Status> {
+    client
+        .stream_trajectories(tokio_stream::iter(chunks))
+        .await
+        .map(|r| r.into_inner())
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[allow(
+    clippy::too_many_lines,
+    reason = "one live learner, the hostile cases one after another"
+)]
+async fn replayed_gapped_foreign_and_unsigned_chunks_are_refused_across_streams() {
+    let dir = scratch("identity");
+    let config = tiny_config(&dir, "metrics_listen = \"127.0.0.1:0\"\n");
+    let session = Session::start(options(&config, &dir)).await.unwrap();
+    let (address, metrics) = (session.address(), session.metrics_address().unwrap());
+    let mut plain = client(address, Some(TOKEN)).await;
+    let a = register(&mut plain, "a").await;
+    let b = register(&mut plain, "b").await;
+    let mut as_a = actor_client(address, Some(TOKEN), &a).await;
+    let mut as_b = actor_client(address, Some(TOKEN), &b).await;
+    let policy = first_policy(&mut as_a, a.actor_id).await;
+    let mut rollout = actor_rollout(&a, &policy);
+    // Three rounds of env 0's run: sequences 0, 1, 2.
+    let [first, second, third] = [(); 3].map(|()| chunks(&mut rollout).remove(0));
+    assert_eq!((first.sequence, third.sequence), (0, 2));
+    assert_eq!(
+        upload(&mut as_a, vec![first.clone()])
+            .await
+            .unwrap()
+            .accepted_chunks,
+        1
+    );
+
+    // The same chunk again, on a new stream: a replay.
+    let status = upload(&mut as_a, vec![first.clone()]).await.unwrap_err();
+    assert_eq!(status.code(), Code::FailedPrecondition, "{status:?}");
+    assert!(
+        status.message().contains("expected 1, got 0"),
+        "{}",
+        status.message()
+    );
+    // Sequence 2 before 1: a gap.
+    let status = upload(&mut as_a, vec![third.clone()]).await.unwrap_err();
+    assert_eq!(status.code(), Code::FailedPrecondition, "{status:?}");
+    assert!(
+        status.message().contains("1 chunks missing"),
+        "{}",
+        status.message()
+    );
+    // A's chunk under B's secret, under no secret, under a made-up one.
+    let status = upload(&mut as_b, vec![second.clone()]).await.unwrap_err();
+    assert_eq!(status.code(), Code::Unauthenticated, "{status:?}");
+    assert!(
+        status.message().contains("is not the secret of actor"),
+        "{}",
+        status.message()
+    );
+    let status = upload(&mut plain, vec![second.clone()]).await.unwrap_err();
+    assert_eq!(status.code(), Code::Unauthenticated, "{status:?}");
+    assert!(
+        status
+            .message()
+            .contains("x-gait-actor-secret metadata is missing")
+    );
+    let forged = "0".repeat(64);
+    let mut forger = client_with_secret(address, Some(TOKEN), Some(&forged)).await;
+    let status = upload(&mut forger, vec![second.clone()]).await.unwrap_err();
+    assert_eq!(status.code(), Code::Unauthenticated, "{status:?}");
+    // B's stream carrying A's chunk after one of B's own.
+    let b_policy = first_policy(&mut as_b, b.actor_id).await;
+    let b_chunk = chunks(&mut actor_rollout(&b, &b_policy)).remove(0);
+    let status = upload(&mut as_b, vec![b_chunk, second.clone()])
+        .await
+        .unwrap_err();
+    assert_eq!(status.code(), Code::PermissionDenied, "{status:?}");
+    assert!(
+        status
+            .message()
+            .contains(&format!("expected {}", b.actor_id))
+    );
+    // A's policy stream under B's secret.
+    let status = as_b
+        .watch_policy(WatchPolicyRequest {
+            actor_id: a.actor_id,
+        })
+        .await
+        .unwrap_err();
+    assert_eq!(status.code(), Code::Unauthenticated, "{status:?}");
+    // The run goes on where it was: 1, then 2, each on its own stream.
+    for chunk in [second, third] {
+        assert_eq!(
+            upload(&mut as_a, vec![chunk])
+                .await
+                .unwrap()
+                .accepted_chunks,
+            1
+        );
+    }
+    for (line, count) in [
+        ("gait_rejected_chunks_total{reason=\"replayed\"}", 1.0),
+        ("gait_rejected_chunks_total{reason=\"sequence_gap\"}", 1.0),
+        ("gait_rejected_chunks_total{reason=\"actor_secret\"}", 3.0),
+        ("gait_rejected_chunks_total{reason=\"actor_mismatch\"}", 1.0),
+        (
+            "gait_refused_policy_watches_total{reason=\"actor_secret\"}",
+            1.0,
+        ),
+        ("gait_live_actors", 2.0),
+    ] {
+        assert_eq!(sample(metrics, line).await, count, "{line}");
+    }
+    session.stopper().store(true, Ordering::Relaxed);
+    session.wait().await.unwrap();
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+/// A TCP relay to `target` for any number of connections; `cut` drops the open ones at once,
+/// as a network loss would, and later connections are relayed again.
+struct Relay {
+    address: std::net::SocketAddr,
+    connections: Arc<std::sync::Mutex<tokio::task::JoinSet<()>>>,
+    accept: tokio::task::JoinHandle<()>,
+}
+
+impl Relay {
+    async fn start(target: std::net::SocketAddr) -> Self {
+        let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+        let address = listener.local_addr().unwrap();
+        let connections = Arc::new(std::sync::Mutex::new(tokio::task::JoinSet::new()));
+        let open = Arc::clone(&connections);
+        let accept = tokio::spawn(async move {
+            while let Ok((mut inbound, _)) = listener.accept().await {
+                open.lock().unwrap().spawn(async move {
+                    if let Ok(mut outbound) = tokio::net::TcpStream::connect(target).await {
+                        let _ = tokio::io::copy_bidirectional(&mut inbound, &mut outbound).await;
+                    }
+                });
+            }
+        });
+        Self {
+            address,
+            connections,
+            accept,
+        }
+    }
+
+    fn cut(&self) {
+        self.connections.lock().unwrap().abort_all();
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_expired_actor_must_register_again_and_the_actor_client_does_so_and_goes_on() {
+    let dir = scratch("expiry");
+    let config = limited_config(
+        &dir,
+        "metrics_listen = \"127.0.0.1:0\"\n",
+        "actor_expiry_s = 1.0\n",
+    );
+    let session = Session::start(options(&config, &dir)).await.unwrap();
+    let (address, metrics) = (session.address(), session.metrics_address().unwrap());
+    let mut plain = client(address, Some(TOKEN)).await;
+    // A registration with no stream and no upload is forgotten.
+    let idle = register(&mut plain, "idle").await;
+    wait_for_sample(metrics, "gait_expired_actors_total", |v| v == 1.0).await;
+    let mut as_idle = actor_client(address, Some(TOKEN), &idle).await;
+    let status = as_idle
+        .watch_policy(WatchPolicyRequest {
+            actor_id: idle.actor_id,
+        })
+        .await
+        .unwrap_err();
+    assert_eq!(status.code(), Code::FailedPrecondition, "{status:?}");
+    assert!(asks_to_register_again(&status), "{status:?}");
+    assert!(
+        status.message().contains("register again"),
+        "{}",
+        status.message()
+    );
+
+    // The actor client: streaming keeps it live; when its connection is lost, its
+    // registration expires, and it registers again by itself and goes on.
+    let relay = Relay::start(address).await;
+    let mut options = gait_actor::ActorOptions::new(format!("http://{}", relay.address));
+    options.token = Some(TOKEN.into());
+    let (stop, stopped) = tokio::sync::watch::channel(false);
+    let actor = tokio::spawn(gait_actor::run(options, stopped));
+    let streaming = wait_for(&mut plain, Duration::from_secs(60), "two updates", |s| {
+        s.updates >= 2 && s.actors == 1
+    })
+    .await;
+    assert_eq!(sample(metrics, "gait_expired_actors_total").await, 1.0);
+    relay.cut();
+    let again = wait_for(&mut plain, Duration::from_secs(60), "a new session", |s| {
+        s.registrations == 3 && s.actors == 1 && s.env_steps > streaming.env_steps + 512
+    })
+    .await;
+    wait_for_sample(metrics, "gait_expired_actors_total", |v| v == 2.0).await;
+    assert_eq!(again.rejected_chunks, 0);
+    assert_eq!(sample(metrics, "gait_live_actors").await, 1.0);
+    stop.send(true).unwrap();
+    actor.await.unwrap().unwrap();
+    relay.accept.abort();
+    session.stopper().store(true, Ordering::Relaxed);
+    session.wait().await.unwrap();
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn streams_registrations_and_message_sizes_are_bounded() {
+    let dir = scratch("bounded");
+    let config = limited_config(
+        &dir,
+        "metrics_listen = \"127.0.0.1:0\"\n",
+        "max_actors = 3\nmax_upload_streams = 2\nmax_streams_per_actor = 1\n",
+    );
+    let session = Session::start(options(&config, &dir)).await.unwrap();
+    let (address, metrics) = (session.address(), session.metrics_address().unwrap());
+    let mut plain = client(address, Some(TOKEN)).await;
+    let specs = [
+        register(&mut plain, "a").await,
+        register(&mut plain, "b").await,
+        register(&mut plain, "c").await,
+    ];
+    let refused = plain
+        .register(RegisterRequest {
+            actor_name: "d".into(),
+            requested_envs: 0,
+            protocol_version: PROTOCOL_VERSION,
+        })
+        .await
+        .unwrap_err();
+    assert_eq!(refused.code(), Code::ResourceExhausted, "{refused:?}");
+    assert!(
+        refused.message().contains("limit of 3") && refused.message().contains("limits.max_actors")
+    );
+    let mut clients = Vec::new();
+    let mut rounds = Vec::new();
+    for spec in &specs {
+        let mut client = actor_client(address, Some(TOKEN), spec).await;
+        let policy = first_policy(&mut client, spec.actor_id).await;
+        rounds.push(chunks(&mut actor_rollout(spec, &policy)));
+        clients.push(client);
+    }
+    // A's and B's streams stay open, each after one accepted chunk.
+    let mut open = Vec::new();
+    for k in 0..2 {
+        let (tx, rx) = tokio::sync::mpsc::channel(1);
+        tx.send(rounds[k][0].clone()).await.unwrap();
+        let mut uploader = clients[k].clone();
+        let call = tokio::spawn(async move {
+            uploader
+                .stream_trajectories(tokio_stream::wrappers::ReceiverStream::new(rx))
+                .await
+        });
+        open.push((tx, call));
+        if k == 0 {
+            wait_for(&mut plain, Duration::from_secs(20), "A's chunk", |s| {
+                s.env_steps == 32
+            })
+            .await;
+            // A second stream of A.
+            let status = upload(&mut clients[0], vec![rounds[0][1].clone()])
+                .await
+                .unwrap_err();
+            assert_eq!(status.code(), Code::ResourceExhausted, "{status:?}");
+            assert!(
+                status.message().contains("limits.max_streams_per_actor"),
+                "{}",
+                status.message()
+            );
+        }
+    }
+    wait_for(&mut plain, Duration::from_secs(20), "B's chunk", |s| {
+        s.env_steps == 64
+    })
+    .await;
+    // A third stream in all.
+    let status = upload(&mut clients[2], vec![rounds[2][0].clone()])
+        .await
+        .unwrap_err();
+    assert_eq!(status.code(), Code::ResourceExhausted, "{status:?}");
+    assert!(
+        status.message().contains("limit of 2")
+            && status.message().contains("limits.max_upload_streams")
+    );
+    for (tx, call) in open {
+        drop(tx);
+        assert_eq!(call.await.unwrap().unwrap().into_inner().accepted_chunks, 1);
+    }
+    // Larger than the largest legal chunk of this experiment (far below 64 MiB).
+    let spec = &specs[2];
+    let architecture = spec.policy.as_ref().unwrap();
+    let limit = service::max_request_bytes(&ChunkShape {
+        layout: ChunkLayout {
+            observation_size: architecture.observation_size as usize,
+            action_size: architecture.action_size as usize,
+            reward_terms: 3,
+            log_probs: true,
+        },
+        chunk_steps: spec.chunk_steps,
+    });
+    assert!(
+        limit < 64 * 1024,
+        "{limit} bytes for 32-step pendulum chunks"
+    );
+    let mut oversized = rounds[2][0].clone();
+    oversized.observations = vec![0.5; limit / 4 + 16];
+    let status = upload(&mut clients[2], vec![oversized]).await.unwrap_err();
+    assert!(
+        matches!(status.code(), Code::OutOfRange | Code::ResourceExhausted),
+        "{status:?}"
+    );
+    assert!(
+        status.message().contains(&limit.to_string()),
+        "{}",
+        status.message()
+    );
+    // C's honest chunk passes now that the streams are closed.
+    assert_eq!(
+        upload(&mut clients[2], vec![rounds[2][0].clone()])
+            .await
+            .unwrap()
+            .accepted_chunks,
+        1
+    );
+    for (line, count) in [
+        (
+            "gait_limit_refusals_total{limit=\"limits.max_actors\"}",
+            1.0,
+        ),
+        (
+            "gait_limit_refusals_total{limit=\"limits.max_streams_per_actor\"}",
+            1.0,
+        ),
+        (
+            "gait_limit_refusals_total{limit=\"limits.max_upload_streams\"}",
+            1.0,
+        ),
+        ("gait_rejected_chunks_total{reason=\"decode\"}", 1.0),
+    ] {
+        assert_eq!(sample(metrics, line).await, count, "{line}");
+    }
+    session.stopper().store(true, Ordering::Relaxed);
+    session.wait().await.unwrap();
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn idle_streams_are_ended_and_connections_beyond_the_limit_closed() {
+    let dir = scratch("idle");
+    let config = limited_config(
+        &dir,
+        "metrics_listen = \"127.0.0.1:0\"\n",
+        "idle_stream_timeout_s = 0.5\nmax_connections = 2\n",
+    );
+    let session = Session::start(options(&config, &dir)).await.unwrap();
+    let (address, metrics) = (session.address(), session.metrics_address().unwrap());
+    let mut plain = client(address, Some(TOKEN)).await;
+    let spec = register(&mut plain, "silent").await;
+    // A stream that never sends: ended by the learner, not left open.
+    let (tx, rx) = tokio::sync::mpsc::channel::<TrajectoryChunk>(1);
+    let mut silent = actor_client(address, Some(TOKEN), &spec).await;
+    let ended = silent
+        .stream_trajectories(tokio_stream::wrappers::ReceiverStream::new(rx))
+        .await
+        .unwrap_err();
+    assert_eq!(ended.code(), Code::DeadlineExceeded, "{ended:?}");
+    assert!(
+        ended.message().contains("limits.idle_stream_timeout_s"),
+        "{}",
+        ended.message()
+    );
+    drop((tx, silent));
+    // Connections: `plain`'s and one more; a third is closed as soon as it is accepted.
+    wait_for_sample(metrics, "gait_connections", |v| v == 1.0).await;
+    let second = tokio::net::TcpStream::connect(address).await.unwrap();
+    wait_for_sample(metrics, "gait_connections", |v| v == 2.0).await;
+    let mut third = tokio::net::TcpStream::connect(address).await.unwrap();
+    let mut buffer = [0u8; 16];
+    let read = tokio::io::AsyncReadExt::read(&mut third, &mut buffer).await;
+    assert!(matches!(read, Ok(0) | Err(_)), "{read:?}");
+    drop(second);
+    wait_for_sample(metrics, "gait_connections", |v| v == 1.0).await;
+    status(&mut client(address, Some(TOKEN)).await).await;
+    for (line, count) in [
+        (
+            "gait_limit_refusals_total{limit=\"limits.idle_stream_timeout_s\"}",
+            1.0,
+        ),
+        (
+            "gait_limit_refusals_total{limit=\"limits.max_connections\"}",
+            1.0,
+        ),
+    ] {
+        assert_eq!(sample(metrics, line).await, count, "{line}");
+    }
+    session.stopper().store(true, Ordering::Relaxed);
+    session.wait().await.unwrap();
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_evaluation_runs_one_at_a_time_and_stops_when_its_caller_goes_away() {
+    let dir = scratch("evaluation");
+    let config = limited_config(
+        &dir,
+        "metrics_listen = \"127.0.0.1:0\"\n",
+        "evaluation_timeout_s = 3.0\n",
+    );
+    // A large network: 1000 evaluation episodes take minutes.
+    let text = std::fs::read_to_string(&config).unwrap();
+    std::fs::write(
+        &config,
+        text.replace("hidden = [16, 16]", "hidden = [1024, 1024]"),
+    )
+    .unwrap();
+    let session = Session::start(options(&config, &dir)).await.unwrap();
+    let (address, metrics) = (session.address(), session.metrics_address().unwrap());
+    let long = EvaluateRequest {
+        episodes: 1000,
+        duration_s: 0.0,
+        seed: 1,
+        trajectory: false,
+    };
+    let mut caller = client(address, Some(TOKEN)).await;
+    let first = tokio::spawn(async move { caller.evaluate(long).await });
+    wait_for_sample(metrics, "gait_evaluations_running", |v| v == 1.0).await;
+    let mut other = client(address, Some(TOKEN)).await;
+    let busy = other.evaluate(long).await.unwrap_err();
+    assert_eq!(busy.code(), Code::ResourceExhausted, "{busy:?}");
+    assert!(
+        busy.message().contains("one at a time"),
+        "{}",
+        busy.message()
+    );
+    // The caller goes away: the evaluation stops, and the slot is free again.
+    first.abort();
+    wait_for_sample(metrics, "gait_evaluations_cancelled_total", |v| v == 1.0).await;
+    wait_for_sample(metrics, "gait_evaluations_running", |v| v == 0.0).await;
+    let short = EvaluateRequest {
+        episodes: 1,
+        duration_s: 0.5,
+        ..long
+    };
+    assert_eq!(
+        other
+            .evaluate(short)
+            .await
+            .unwrap()
+            .into_inner()
+            .episodes
+            .len(),
+        1
+    );
+    // Past limits.evaluation_timeout_s: ended and stopped.
+    let late = other.evaluate(long).await.unwrap_err();
+    assert_eq!(late.code(), Code::DeadlineExceeded, "{late:?}");
+    assert!(
+        late.message().contains("limits.evaluation_timeout_s"),
+        "{}",
+        late.message()
+    );
+    wait_for_sample(metrics, "gait_evaluations_cancelled_total", |v| v == 2.0).await;
+    for (line, count) in [
+        ("gait_limit_refusals_total{limit=\"evaluations\"}", 1.0),
+        (
+            "gait_limit_refusals_total{limit=\"limits.evaluation_timeout_s\"}",
+            1.0,
+        ),
+    ] {
+        assert_eq!(sample(metrics, line).await, count, "{line}");
     }
     session.stopper().store(true, Ordering::Relaxed);
     session.wait().await.unwrap();

@@ -43,9 +43,10 @@ pub fn presented_secret(metadata: &MetadataMap) -> Option<&str> {
 
 /// `status` marked as asking the actor to register again.
 pub fn register_again(mut status: tonic::Status) -> tonic::Status {
-    status
-        .metadata_mut()
-        .insert(REGISTER_AGAIN_METADATA, AsciiMetadataValue::from_static("1"));
+    status.metadata_mut().insert(
+        REGISTER_AGAIN_METADATA,
+        AsciiMetadataValue::from_static("1"),
+    );
     status
 }
 

@@ -37,6 +37,20 @@ pub struct Evaluator {
     metrics: Arc<Metrics>,
 }
 
+/// The slot of a running evaluation, counted in `gait_evaluations_running` until dropped.
+struct Running {
+    _permit: tokio::sync::OwnedSemaphorePermit,
+    metrics: Arc<Metrics>,
+}
+
+impl Drop for Running {
+    fn drop(&mut self) {
+        self.metrics
+            .evaluations_running
+            .fetch_sub(1, Ordering::Relaxed);
+    }
+}
+
 /// Sets the flag when dropped: the call's future is gone, finished or not.
 struct CancelOnDrop(Arc<AtomicBool>);
 
@@ -62,17 +76,26 @@ impl Evaluator {
             self.metrics.refuse_by_limit(ONE_AT_A_TIME);
             return Err(ServiceError::EvaluationBusy);
         };
+        self.metrics
+            .evaluations_running
+            .fetch_add(1, Ordering::Relaxed);
+        let running = Running {
+            _permit: permit,
+            metrics: Arc::clone(&self.metrics),
+        };
         let cancel = Arc::new(AtomicBool::new(false));
         let _stop_when_dropped = CancelOnDrop(Arc::clone(&cancel));
         let metrics = Arc::clone(&self.metrics);
         tokio::task::spawn_blocking(move || {
-            let _slot = permit;
+            let _slot = running;
             let mut policy = PolicyNetwork::from_update(&job.architecture, &job.update)
                 .map_err(|e| ServiceError::Evaluation(format!("the current policy: {e}")))?;
             match evaluate_policy_until(&job.scenario, &mut policy, &job.options, &cancel) {
                 Ok(response) => Ok(response),
                 Err(EvaluateError::Cancelled { steps }) => {
-                    metrics.evaluations_cancelled.fetch_add(1, Ordering::Relaxed);
+                    metrics
+                        .evaluations_cancelled
+                        .fetch_add(1, Ordering::Relaxed);
                     tracing::info!("an evaluation stopped after {steps} steps: its call ended");
                     Err(ServiceError::Evaluation(format!(
                         "evaluation cancelled after {steps} steps"

@@ -19,8 +19,8 @@ use rand::rngs::SysRng;
 use subtle::ConstantTimeEq;
 
 use crate::metrics::Metrics;
-use crate::wire::validate::{self, Rejection, RunLedger};
 use crate::wire::ServiceError;
+use crate::wire::validate::{self, Rejection, RunLedger};
 
 /// The streams an actor holds, each bounded per actor.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -191,7 +191,8 @@ impl ActorRegistry {
         let Some(actor) = actors.get_mut(&actor_id) else {
             return Err(validate::unknown_actor(actor_id).into());
         };
-        let matches = presented.is_some_and(|p| bool::from(p.as_bytes().ct_eq(actor.secret.as_bytes())));
+        let matches =
+            presented.is_some_and(|p| bool::from(p.as_bytes().ct_eq(actor.secret.as_bytes())));
         if !matches {
             return Err(validate::wrong_secret(actor_id, presented.is_some()).into());
         }
@@ -319,7 +320,10 @@ mod tests {
             .open(a.actor_id, Some(&a.secret), StreamKind::Upload)
             .err()
             .unwrap();
-        assert!(error.to_string().contains("limits.max_streams_per_actor"), "{error}");
+        assert!(
+            error.to_string().contains("limits.max_streams_per_actor"),
+            "{error}"
+        );
         registry
             .open(a.actor_id, Some(&a.secret), StreamKind::Watch)
             .unwrap();
@@ -338,7 +342,13 @@ mod tests {
             .unwrap();
         // An open stream keeps it live, and its place taken.
         assert_eq!(registry.sweep(), 0);
-        assert!(registry.register(1).unwrap_err().to_string().contains("limits.max_actors"));
+        assert!(
+            registry
+                .register(1)
+                .unwrap_err()
+                .to_string()
+                .contains("limits.max_actors")
+        );
         drop(lease);
         assert_eq!(registry.sweep(), 1);
         assert!(!registry.is_live(a.actor_id));

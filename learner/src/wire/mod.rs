@@ -156,8 +156,8 @@ pub enum ServiceError {
     },
     /// A trajectory stream sent nothing for the idle-stream timeout.
     #[error(
-        "no chunk for {seconds} s (experiment.idle_stream_timeout_s): the stream is closed; open \
-         a new one to go on"
+        "no chunk for {seconds} s (limits.idle_stream_timeout_s): the stream is closed; open a new \
+         one to go on"
     )]
     IdleStream {
         /// The timeout, s.
