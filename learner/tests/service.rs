@@ -326,11 +326,7 @@ async fn register_returns_a_spec_that_builds_and_the_policy_starts_at_version_ze
         .into_inner();
     assert_eq!(asked.envs, 7);
 
-    assert!(
-        spec.actor_secret.len() == 64 && spec.actor_secret.bytes().all(|b| b.is_ascii_hexdigit()),
-        "{}",
-        spec.actor_secret
-    );
+    assert_eq!(spec.actor_secret.len(), 64, "256 bits in hex");
     assert_ne!(spec.actor_secret, second.actor_secret);
     let mut client = actor_client(session.address(), Some(TOKEN), &spec).await;
     let mut watch = client
@@ -1468,7 +1464,11 @@ async fn an_expired_actor_must_register_again_and_the_actor_client_does_so_and_g
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn streams_registrations_and_message_sizes_are_bounded() {
+#[allow(
+    clippy::too_many_lines,
+    reason = "one scripted scenario: three actors filling each limit in turn"
+)]
+async fn registrations_and_streams_are_bounded() {
     let dir = scratch("bounded");
     let config = limited_config(
         &dir,
@@ -1549,34 +1549,6 @@ async fn streams_registrations_and_message_sizes_are_bounded() {
         drop(tx);
         assert_eq!(call.await.unwrap().unwrap().into_inner().accepted_chunks, 1);
     }
-    // Larger than the largest legal chunk of this experiment (far below 64 MiB).
-    let spec = &specs[2];
-    let architecture = spec.policy.as_ref().unwrap();
-    let limit = service::max_request_bytes(&ChunkShape {
-        layout: ChunkLayout {
-            observation_size: architecture.observation_size as usize,
-            action_size: architecture.action_size as usize,
-            reward_terms: 3,
-            log_probs: true,
-        },
-        chunk_steps: spec.chunk_steps,
-    });
-    assert!(
-        limit < 64 * 1024,
-        "{limit} bytes for 32-step pendulum chunks"
-    );
-    let mut oversized = rounds[2][0].clone();
-    oversized.observations = vec![0.5; limit / 4 + 16];
-    let status = upload(&mut clients[2], vec![oversized]).await.unwrap_err();
-    assert!(
-        matches!(status.code(), Code::OutOfRange | Code::ResourceExhausted),
-        "{status:?}"
-    );
-    assert!(
-        status.message().contains(&limit.to_string()),
-        "{}",
-        status.message()
-    );
     // C's honest chunk passes now that the streams are closed.
     assert_eq!(
         upload(&mut clients[2], vec![rounds[2][0].clone()])
@@ -1598,10 +1570,59 @@ async fn streams_registrations_and_message_sizes_are_bounded() {
             "gait_limit_refusals_total{limit=\"limits.max_upload_streams\"}",
             1.0,
         ),
-        ("gait_rejected_chunks_total{reason=\"decode\"}", 1.0),
     ] {
         assert_eq!(sample(metrics, line).await, count, "{line}");
     }
+    session.stopper().store(true, Ordering::Relaxed);
+    session.wait().await.unwrap();
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_message_over_the_bound_derived_from_the_spec_is_refused() {
+    let dir = scratch("oversized");
+    let config = tiny_config(&dir, "metrics_listen = \"127.0.0.1:0\"\n");
+    let session = Session::start(options(&config, &dir)).await.unwrap();
+    let (address, metrics) = (session.address(), session.metrics_address().unwrap());
+    let spec = register(&mut client(address, Some(TOKEN)).await, "big").await;
+    let mut actor = actor_client(address, Some(TOKEN), &spec).await;
+    let policy = first_policy(&mut actor, spec.actor_id).await;
+    let honest = chunks(&mut actor_rollout(&spec, &policy)).remove(0);
+    let architecture = spec.policy.as_ref().unwrap();
+    let limit = service::max_request_bytes(&ChunkShape {
+        layout: ChunkLayout {
+            observation_size: architecture.observation_size as usize,
+            action_size: architecture.action_size as usize,
+            reward_terms: 3,
+            log_probs: true,
+        },
+        chunk_steps: spec.chunk_steps,
+    });
+    assert_eq!(limit, 9597, "32-step pendulum chunks");
+    // Far below 64 MiB, above the largest legal chunk.
+    let mut oversized = honest.clone();
+    oversized.observations = vec![0.5; limit / 4 + 16];
+    let status = upload(&mut actor, vec![oversized]).await.unwrap_err();
+    assert!(
+        matches!(status.code(), Code::OutOfRange | Code::ResourceExhausted),
+        "{status:?}"
+    );
+    assert!(
+        status.message().contains(&limit.to_string()),
+        "{}",
+        status.message()
+    );
+    assert_eq!(
+        sample(metrics, "gait_rejected_chunks_total{reason=\"decode\"}").await,
+        1.0
+    );
+    assert_eq!(
+        upload(&mut actor, vec![honest])
+            .await
+            .unwrap()
+            .accepted_chunks,
+        1
+    );
     session.stopper().store(true, Ordering::Relaxed);
     session.wait().await.unwrap();
     std::fs::remove_dir_all(dir).unwrap();

@@ -335,7 +335,8 @@ mod tests {
 
     #[test]
     fn actors_without_streams_expire_and_free_their_place() {
-        let registry = registry(1, Duration::ZERO);
+        let expiry = Duration::from_millis(200);
+        let registry = registry(1, expiry);
         let a = registry.register(1).unwrap();
         let lease = registry
             .open(a.actor_id, Some(&a.secret), StreamKind::Upload)
@@ -350,6 +351,7 @@ mod tests {
                 .contains("limits.max_actors")
         );
         drop(lease);
+        std::thread::sleep(expiry + Duration::from_millis(50));
         assert_eq!(registry.sweep(), 1);
         assert!(!registry.is_live(a.actor_id));
         let error = registry
