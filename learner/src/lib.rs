@@ -14,6 +14,7 @@
 //!   libtorch, so `gait eval` shares it);
 //! - [`auth`]: the token check and the refusal to listen beyond loopback without one;
 //! - [`bounds`]: the range checks of config keys;
+//! - [`limits`]: the service's bounds (`[limits]`);
 //! - [`session`]: all of it started and stopped together, what the `gait-learner` binary runs;
 //! - [`in_process`]: the actor's rollout and an algorithm in one process, without gRPC (the
 //!   learning checks and algorithm tests).
@@ -24,6 +25,7 @@ pub mod bounds;
 pub mod checkpoint_store;
 pub mod config;
 pub mod in_process;
+pub mod limits;
 pub mod metrics;
 pub mod progress;
 pub mod retry;

@@ -72,6 +72,7 @@ pub(super) fn prepare(run: &RunDir, options: &StartOptions) -> anyhow::Result<Pr
         exploration: wire::exploration(&algorithm_config),
         chunks: ChunkSpec::new(&env, &algorithm_config, e.chunk_steps),
         actor_epoch: run.count_start()?,
+        limits: config.limits.clone(),
     };
     Ok(Prepared {
         config,
