@@ -129,7 +129,7 @@ impl TokenCheck {
         let Some(value) = request.metadata().get("authorization") else {
             return refuse(
                 "missing `authorization` metadata: this learner requires `authorization: Bearer \
-                 <token>` (the token of its config or GAIT_TOKEN)",
+                 <token>` (its token: GAIT_TOKEN, or --token-file / GAIT_TOKEN_FILE)",
             );
         };
         let Ok(value) = value.to_str() else {
