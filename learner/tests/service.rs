@@ -627,12 +627,20 @@ async fn finite_but_absurd_chunks_are_refused_by_reason_and_the_policy_stays_fin
             "episodes[0].total_return: expected length 200 × the reward's range",
         ),
         (
-            "a megabyte end",
-            Box::new(|c| c.episodes[0].end = "x".repeat(1 << 20)),
+            "an end of 60 bytes",
+            Box::new(|c| c.episodes[0].end = "x".repeat(60)),
             "episodes[0].end: expected \"truncated\"",
         ),
     ];
-    let count = cases.len();
+    let count = cases.len() + 1;
+    // A megabyte `end` is over the message bound the spec implies: refused before decoding.
+    let mut giant = template.clone();
+    giant.episodes[0].end = "x".repeat(1 << 20);
+    let status = send_one(&mut client, giant).await;
+    assert!(
+        matches!(status.code(), Code::OutOfRange | Code::ResourceExhausted),
+        "a megabyte end: {status:?}"
+    );
     for (name, corrupt, needle) in cases {
         let mut chunk = template.clone();
         corrupt(&mut chunk);
@@ -688,6 +696,7 @@ async fn finite_but_absurd_chunks_are_refused_by_reason_and_the_policy_stays_fin
         "gait_rejected_chunks_total{reason=\"log_prob_bound\"} 2",
         "gait_rejected_chunks_total{reason=\"episode_return\"} 1",
         "gait_rejected_chunks_total{reason=\"episode_end\"} 1",
+        "gait_rejected_chunks_total{reason=\"decode\"} 1",
         "gait_skipped_gradient_steps_total 0",
         "gait_withheld_policies_total 0",
     ] {

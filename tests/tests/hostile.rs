@@ -101,7 +101,7 @@ fn a_hostile_client_with_the_token_cannot_poison_flood_or_impersonate() {
         std::fs::read_to_string(dir.join("learner.log")).unwrap_or_default()
     );
     assert!(
-        report.lines().filter(|l| l.contains("| held")).count() == 20,
+        report.lines().filter(|l| l.contains("| held")).count() == 21,
         "every case ran:\n{report}"
     );
     assert!(

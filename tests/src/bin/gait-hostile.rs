@@ -18,8 +18,8 @@ use gait_proto::PROTOCOL_VERSION;
 use gait_proto::credential::ACTOR_SECRET_METADATA;
 use gait_proto::v1::learner_client::LearnerClient;
 use gait_proto::v1::{
-    EvaluateRequest, ExperimentSpec, PolicyUpdate, RegisterRequest, StatusRequest,
-    TrajectoryChunk, WatchPolicyRequest,
+    EvaluateRequest, ExperimentSpec, PolicyUpdate, RegisterRequest, StatusRequest, TrajectoryChunk,
+    WatchPolicyRequest,
 };
 use tonic::service::Interceptor;
 use tonic::service::interceptor::InterceptedService;
@@ -90,8 +90,8 @@ impl Connection {
         let mut endpoint = Channel::from_shared(args.learner.clone())?;
         if let Some(ca) = &args.ca_cert {
             let pem = std::fs::read(ca).with_context(|| format!("reading {}", ca.display()))?;
-            endpoint =
-                endpoint.tls_config(ClientTlsConfig::new().ca_certificate(Certificate::from_pem(pem)))?;
+            endpoint = endpoint
+                .tls_config(ClientTlsConfig::new().ca_certificate(Certificate::from_pem(pem)))?;
         }
         let channel = endpoint
             .connect()
@@ -136,7 +136,9 @@ impl Actor {
         let mut client = connection.client(Some(&spec.actor_secret));
         let policy = first_policy(&mut client, spec.actor_id).await?;
         let network = PolicyNetwork::from_update(
-            spec.policy.as_ref().context("the spec has no architecture")?,
+            spec.policy
+                .as_ref()
+                .context("the spec has no architecture")?,
             &policy,
         )?;
         let mut rollout = Rollout::new(&spec, spec.envs as usize, network)?;
@@ -196,7 +198,8 @@ impl Outcome {
             },
             Err(status) => Self {
                 case,
-                refused: status.code() != Code::Ok && status.message().contains(field),
+                // Over the message bound the spec implies is refused before any field is read.
+                refused: status.code() == Code::OutOfRange || status.message().contains(field),
                 answer: format!("{:?}: {}", status.code(), shorten(status.message())),
             },
         }
@@ -215,10 +218,14 @@ fn shorten(text: &str) -> String {
 type Damage = (&'static str, &'static str, fn(&mut TrajectoryChunk));
 
 /// Finite but absurd contents, and the non-finite ones of issue 5, one per case.
-const DAMAGES: [Damage; 10] = [
+const DAMAGES: [Damage; 11] = [
     ("reward 3e38", "reward", |c| c.rewards[0] = 3e38),
-    ("observation 3e38", "observations", |c| c.observations[1] = 3e38),
-    ("observation NaN", "observations", |c| c.observations[1] = f32::NAN),
+    ("observation 3e38", "observations", |c| {
+        c.observations[1] = 3e38
+    }),
+    ("observation NaN", "observations", |c| {
+        c.observations[1] = f32::NAN
+    }),
     ("action out of bounds", "actions", |c| c.actions[0] = 1e6),
     ("log-prob 1e30", "log_probs", |c| c.log_probs[0] = 1e30),
     ("log-prob -1e30", "log_probs", |c| c.log_probs[0] = -1e30),
@@ -226,8 +233,15 @@ const DAMAGES: [Damage; 10] = [
     ("episode return 5e299", "episodes", |c| {
         episode(c).total_return = 5e299;
     }),
-    ("episode end of 1 MB", "end", |c| episode(c).end = "x".repeat(1 << 20)),
-    ("reward term 1e30", "reward_terms", |c| c.reward_terms[0] = 1e30),
+    ("episode end of 1 MB", "end", |c| {
+        episode(c).end = "x".repeat(1 << 20)
+    }),
+    ("episode end not the step's", "episodes", |c| {
+        episode(c).end = "x".repeat(60);
+    }),
+    ("reward term 1e30", "reward_terms", |c| {
+        c.reward_terms[0] = 1e30
+    }),
 ];
 
 /// The chunk's first episode statistics (one is added when the chunk ended none).
@@ -350,7 +364,11 @@ async fn registration_flood(connection: &Connection, count: u32) -> Outcome {
                 most_envs = most_envs.max(spec.envs);
             }
             Err(status) => {
-                refusal = Some(format!("{:?}: {}", status.code(), shorten(status.message())));
+                refusal = Some(format!(
+                    "{:?}: {}",
+                    status.code(),
+                    shorten(status.message())
+                ));
                 break;
             }
         }
@@ -397,19 +415,24 @@ async fn cancelled_evaluations(connection: &Connection) -> Outcome {
         case: "10 cancelled evaluations, then one",
         refused: answer.is_ok(),
         answer: match answer {
-            Ok(_) => format!("the next evaluation ran after {:.1} s", start.elapsed().as_secs_f64()),
+            Ok(_) => format!(
+                "the next evaluation ran after {:.1} s",
+                start.elapsed().as_secs_f64()
+            ),
             Err(status) => format!("{:?}: {}", status.code(), shorten(status.message())),
         },
     }
 }
 
-/// The learner's published policy after the round: every weight and normaliser value finite.
-async fn policy_is_finite(connection: &Connection) -> anyhow::Result<Outcome> {
-    let mut client = connection.client(None);
-    let status = client.get_status(StatusRequest {}).await?.into_inner();
-    let actor = Actor::join(connection, "hostile-check").await?;
-    let mut watch = connection.client(Some(&actor.spec.actor_secret));
-    let policy = first_policy(&mut watch, actor.spec.actor_id).await?;
+/// The learner's published policy after the round, as the hostile actor's own policy stream
+/// delivers it: every weight and normaliser value finite.
+async fn policy_is_finite(connection: &Connection, actor: &mut Actor) -> anyhow::Result<Outcome> {
+    let status = connection
+        .client(None)
+        .get_status(StatusRequest {})
+        .await?
+        .into_inner();
+    let policy = first_policy(&mut actor.client, actor.spec.actor_id).await?;
     let weights = policy.weights.iter().flat_map(|t| &t.data);
     let normalizer = policy
         .normalizer
@@ -433,11 +456,12 @@ async fn round(connection: &Connection, args: &Args) -> anyhow::Result<Vec<Outco
     outcomes.extend(replay_and_gap(&mut actor).await);
     outcomes.push(oversized(&mut actor).await);
     outcomes.push(cancelled_evaluations(connection).await);
+    outcomes.push(stalled(connection, &actor, args.stalled_streams).await);
+    outcomes.push(policy_is_finite(connection, &mut actor).await?);
+    // Last: the flood fills the registry until its registrations expire.
     if args.flood_registrations > 0 {
         outcomes.push(registration_flood(connection, args.flood_registrations).await);
     }
-    outcomes.push(stalled(connection, &actor, args.stalled_streams).await);
-    outcomes.push(policy_is_finite(connection).await?);
     Ok(outcomes)
 }
 
@@ -445,7 +469,10 @@ async fn round(connection: &Connection, args: &Args) -> anyhow::Result<Vec<Outco
 async fn main() -> anyhow::Result<()> {
     let args = Args::parse();
     if !(args.pause_s.is_finite() && args.pause_s >= 0.0) {
-        bail!("--pause-s: expected a finite number of seconds ≥ 0, got {}", args.pause_s);
+        bail!(
+            "--pause-s: expected a finite number of seconds ≥ 0, got {}",
+            args.pause_s
+        );
     }
     let connection = Connection::open(&args).await?;
     let mut accepted = 0usize;
@@ -455,7 +482,10 @@ async fn main() -> anyhow::Result<()> {
         let outcomes = round(&connection, &args).await?;
         for outcome in &outcomes {
             let verdict = if outcome.refused { "held" } else { "BROKEN" };
-            println!("round {k} | {:<38} | {verdict:<6} | {}", outcome.case, outcome.answer);
+            println!(
+                "round {k} | {:<38} | {verdict:<6} | {}",
+                outcome.case, outcome.answer
+            );
         }
         accepted += outcomes.iter().filter(|o| !o.refused).count();
         tokio::time::sleep(Duration::from_secs_f64(args.pause_s)).await;
