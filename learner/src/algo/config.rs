@@ -296,8 +296,12 @@ const MAX_REPLAY: usize = 100_000_000;
 /// Most hidden layers, and widest one.
 const MAX_LAYERS: usize = 64;
 const MAX_WIDTH: usize = 65_536;
+/// Most weights between hidden layers (Σ widthᵢ × widthᵢ₊₁): 10⁸ f32 are 400 MB, with Adam's
+/// two moments 1.2 GB per network. The study's largest, 1024 × 512, has 0.5 M.
+const MAX_HIDDEN_WEIGHTS: usize = 100_000_000;
 
-/// Hidden layers: at most [`MAX_LAYERS`], each of 1 to [`MAX_WIDTH`] units.
+/// Hidden layers: at most [`MAX_LAYERS`], each of 1 to [`MAX_WIDTH`] units, with at most
+/// [`MAX_HIDDEN_WEIGHTS`] weights between them (a network the learner's memory holds).
 fn layer_widths(key: &'static str, hidden: &[usize]) -> Result<(), OutOfRange> {
     within(key, hidden.len(), 0..=MAX_LAYERS).map_err(|e| OutOfRange {
         expected: format!("at most {MAX_LAYERS} layers"),
@@ -306,5 +310,11 @@ fn layer_widths(key: &'static str, hidden: &[usize]) -> Result<(), OutOfRange> {
     })?;
     hidden
         .iter()
-        .try_for_each(|&width| within(key, width, 1..=MAX_WIDTH))
+        .try_for_each(|&width| within(key, width, 1..=MAX_WIDTH))?;
+    let weights: usize = hidden.windows(2).map(|pair| pair[0] * pair[1]).sum();
+    within(key, weights, 0..=MAX_HIDDEN_WEIGHTS).map_err(|e| OutOfRange {
+        expected: format!("at most {MAX_HIDDEN_WEIGHTS} weights between hidden layers"),
+        value: format!("{} weights", e.value),
+        ..e
+    })
 }

@@ -36,7 +36,7 @@ fn hostile_value(original: &toml::Value, hostility: Hostility) -> toml::Value {
         }),
         Value::Integer(n) => Value::Integer(match kind {
             0 => 0,
-            1 => -n,
+            1 => n.saturating_neg(),
             2 => i64::MAX,
             3 => i64::MIN,
             4 => 1_000_000_000,
