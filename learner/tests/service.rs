@@ -571,6 +571,7 @@ async fn finite_but_absurd_chunks_are_refused_by_reason_and_the_policy_stays_fin
 
     // A hostile actor with the token: the actor's own chunks, then altered.
     let spec = register(&mut client, "hostile").await;
+    let mut client = actor_client(address, Some(TOKEN), &spec).await;
     let policy = first_policy(&mut client, spec.actor_id).await;
     let mut rollout = actor_rollout(&spec, &policy);
     // A chunk that ends an episode (pendulum episodes are 200 steps, chunks 32), as the first
