@@ -88,9 +88,14 @@ pub fn check_exposure(
         return Ok(());
     }
     if address.ip().is_loopback() {
+        // Checked before binding: port 0 is still "a free port".
+        let shown = match address.port() {
+            0 => format!("{} (a free port)", address.ip()),
+            _ => address.to_string(),
+        };
         tracing::warn!(
-            "no token: calls to {address} are not authenticated (loopback only: every local \
-             user can reach it)"
+            "no token: calls to {shown} are not authenticated (loopback only: every local user \
+             can reach it)"
         );
         return Ok(());
     }
