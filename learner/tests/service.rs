@@ -370,13 +370,20 @@ async fn register_returns_a_spec_that_builds_and_the_policy_starts_at_version_ze
     std::fs::remove_dir_all(dir).unwrap();
 }
 
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-#[allow(
-    clippy::too_many_lines,
-    reason = "a table of malformed chunks, one case per row, against one live learner"
-)]
-async fn malformed_chunks_are_rejected_while_an_honest_actor_keeps_training() {
-    let dir = scratch("malformed");
+/// A learner of the tiny config (with a metrics endpoint) that has made its first update,
+/// fed by an honest actor until `stop` is set.
+struct LiveLearner {
+    dir: PathBuf,
+    session: Session,
+    address: std::net::SocketAddr,
+    stop: Arc<AtomicBool>,
+    honest: tokio::task::JoinHandle<HonestReport>,
+    client: Client,
+    before: gait_proto::v1::Status,
+}
+
+async fn live_learner_with_an_honest_actor(name: &str) -> LiveLearner {
+    let dir = scratch(name);
     let config = tiny_config(&dir, "metrics_listen = \"127.0.0.1:0\"\n");
     let session = Session::start(options(&config, &dir)).await.unwrap();
     let address = session.address();
@@ -390,6 +397,32 @@ async fn malformed_chunks_are_rejected_while_an_honest_actor_keeps_training() {
         |s| s.updates >= 1,
     )
     .await;
+    LiveLearner {
+        dir,
+        session,
+        address,
+        stop,
+        honest,
+        client,
+        before,
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[allow(
+    clippy::too_many_lines,
+    reason = "a table of malformed chunks, one case per row, against one live learner"
+)]
+async fn malformed_chunks_are_rejected_while_an_honest_actor_keeps_training() {
+    let LiveLearner {
+        dir,
+        session,
+        address,
+        stop,
+        honest,
+        mut client,
+        before,
+    } = live_learner_with_an_honest_actor("malformed").await;
 
     // A second actor whose chunks go wrong in one way each.
     let spec = register(&mut client, "raw").await;
@@ -554,20 +587,15 @@ async fn malformed_chunks_are_rejected_while_an_honest_actor_keeps_training() {
     reason = "a table of absurd chunks, one case per row, against one live learner"
 )]
 async fn finite_but_absurd_chunks_are_refused_by_reason_and_the_policy_stays_finite() {
-    let dir = scratch("absurd");
-    let config = tiny_config(&dir, "metrics_listen = \"127.0.0.1:0\"\n");
-    let session = Session::start(options(&config, &dir)).await.unwrap();
-    let address = session.address();
-    let stop = Arc::new(AtomicBool::new(false));
-    let honest = tokio::spawn(honest_actor(address, Arc::clone(&stop)));
-    let mut client = client(address, Some(TOKEN)).await;
-    let before = wait_for(
-        &mut client,
-        Duration::from_secs(60),
-        "a first update",
-        |s| s.updates >= 1,
-    )
-    .await;
+    let LiveLearner {
+        dir,
+        session,
+        address,
+        stop,
+        honest,
+        mut client,
+        before,
+    } = live_learner_with_an_honest_actor("absurd").await;
 
     // A hostile actor with the token: the actor's own chunks, then altered.
     let spec = register(&mut client, "hostile").await;
