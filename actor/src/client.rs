@@ -529,7 +529,29 @@ impl RolloutThread {
                 }
                 self.progress.chunks.fetch_add(1, Ordering::Relaxed);
             }
+            if !self.wait_until_taken() {
+                return Ok(());
+            }
         }
+    }
+
+    /// Back-pressure: waits until the stream has taken every queued chunk, so a learner that
+    /// is behind holds the actor before it acts the next round (with the newest policy) rather
+    /// than after, and a surplus actor idles instead of acting chunks that would queue and go
+    /// stale. False when the stream is gone or the rollout is stopped meanwhile.
+    fn wait_until_taken(&mut self) -> bool {
+        let (chunks, stop) = (&self.chunks, &mut self.stop);
+        let queue = chunks.max_capacity();
+        if chunks.capacity() == queue {
+            return true;
+        }
+        self.handle.block_on(async {
+            tokio::select! {
+                // Every slot free means the queue is empty; the permits are released at once.
+                permits = chunks.reserve_many(queue) => permits.is_ok(),
+                () = stopped(stop) => false,
+            }
+        })
     }
 
     /// Queues a chunk, blocking while the queue is full; false when the stream is gone or the

@@ -121,6 +121,10 @@ pub struct ExperimentSection {
     pub budget_seconds: f64,
     /// `"auto"` (CUDA when libtorch sees a GPU), `"cpu"` or `"cuda"`. Default `"auto"`.
     pub device: DeviceChoice,
+    /// libtorch's intra-op threads in the training loop (0: libtorch's default, one per
+    /// core). Default 0; on a machine whose cores also run the actors, 1 (README, "Learner
+    /// throughput").
+    pub learner_threads: usize,
     /// Address of the gRPC service; port 0 picks a free port (printed and written to the run
     /// directory's `learner.addr`). Default `127.0.0.1:50051`.
     pub listen: SocketAddr,
@@ -182,6 +186,7 @@ impl Default for ExperimentSection {
             budget_env_steps: 0,
             budget_seconds: 0.0,
             device: DeviceChoice::Auto,
+            learner_threads: 0,
             listen: SocketAddr::from(([127, 0, 0, 1], 50051)),
             checkpoint_every_updates: 50,
             checkpoint_every_seconds: 600.0,
@@ -401,6 +406,7 @@ impl ExperimentSection {
             self.keep_checkpoints,
             1..=1000,
         )?;
+        within("experiment.learner_threads", self.learner_threads, 0..=1024)?;
         within(
             "experiment.max_queue_chunks",
             self.max_queue_chunks,

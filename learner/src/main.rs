@@ -43,6 +43,11 @@ struct Cli {
     /// auto, cpu or cuda (overrides experiment.device; kept by a new run).
     #[arg(long, value_parser = parse_device)]
     device: Option<DeviceChoice>,
+    /// libtorch intra-op threads of the training loop, 0 for libtorch's default (overrides
+    /// experiment.learner_threads; not kept by the run). `gait train` passes the cores its
+    /// actors leave free.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16))]
+    threads: Option<u16>,
     /// No progress lines on stdout.
     #[arg(long)]
     quiet: bool,
@@ -109,6 +114,7 @@ async fn run(cli: Cli) -> anyhow::Result<()> {
         budget_env_steps: cli.budget_steps,
         budget_seconds: cli.budget_seconds,
         device: cli.device,
+        learner_threads: cli.threads.map(usize::from),
         print_progress: !cli.quiet,
         allow_unauthenticated: cli.allow_unauthenticated,
         tls: TlsPaths {

@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 use gait_actor::evaluate::{EvaluateOptions, evaluate_policy};
 use gait_actor::exploration;
 use gait_learner::algo::normalizer::{ObservationNormalizer, RunningStats};
-use gait_learner::algo::ppo::{clipped_surrogate, gae, gaussian_log_prob};
+use gait_learner::algo::ppo::{ChunkValues, clipped_surrogate, gae, gaussian_log_prob, vtrace_gae};
 use gait_learner::algo::{
     Activation, Algorithm, AlgorithmConfig, DdpgConfig, Ingest, NetworkConfig, PpoConfig, build,
 };
@@ -93,15 +93,14 @@ fn gae_matches_a_hand_computed_example() {
     let values = [0.5, 1.0, 1.5, 2.0, 2.5];
     let terminated = [false, true, false, false];
     let truncated = [false, false, true, false];
-    let (advantages, returns) = gae(
-        &rewards,
-        &values,
-        &terminated,
-        &truncated,
-        &[10.0],
-        0.9,
-        0.8,
-    );
+    let chunk = ChunkValues {
+        rewards: &rewards,
+        values: &values,
+        terminated: &terminated,
+        truncated: &truncated,
+        truncated_values: &[10.0],
+    };
+    let (advantages, returns) = gae(chunk, 0.9, 0.8);
     // δ = [1 + 0.9·1 − 0.5, 2 − 1, 3 + 0.9·10 − 1.5, 4 + 0.9·2.5 − 2] = [1.4, 1, 10.5, 4.25];
     // the recursion is cut after steps 1 and 2: A = [1.4 + 0.72·1, 1, 10.5, 4.25].
     let expected = [2.12, 1.0, 10.5, 4.25];
@@ -119,9 +118,56 @@ fn gae_matches_a_hand_computed_example() {
     }
     // Without the truncation, step 2 bootstraps from values[3] and continues the recursion:
     // A₂ = 3 + 0.9·2 − 1.5 + 0.72·4.25 = 6.36.
-    let (advantages, _) = gae(&rewards, &values, &terminated, &[false; 4], &[], 0.9, 0.8);
+    let uncut = ChunkValues {
+        truncated: &[false; 4],
+        truncated_values: &[],
+        ..chunk
+    };
+    let (advantages, _) = gae(uncut, 0.9, 0.8);
     assert!(close(advantages[2].into(), 6.36, 1e-6), "{advantages:?}");
     assert!(close(advantages[1].into(), 1.0, 1e-6));
+}
+
+#[test]
+fn vtrace_truncates_the_traces_and_is_gae_on_policy() {
+    // γ 0.9, λ 0.8, ρ̄ = c̄ = 1, three steps, no episode end; V = [1, 2, 3, 4] (last bootstraps),
+    // r = [1, 1, 1]: δ = [1 + 1.8 − 1, 1 + 2.7 − 2, 1 + 3.6 − 3] = [1.8, 1.7, 1.6].
+    let rewards = [1.0, 1.0, 1.0];
+    let values = [1.0, 2.0, 3.0, 4.0];
+    let chunk = ChunkValues {
+        rewards: &rewards,
+        values: &values,
+        terminated: &[false; 3],
+        truncated: &[false; 3],
+        truncated_values: &[],
+    };
+    // Importance weights w = [2, 0.5, 1]: ρ = [1, 0.5, 1], c = λ·[1, 0.5, 1] = [0.8, 0.4, 0.8].
+    let log_ratios = [2f32.ln(), 0.5f32.ln(), 0.0];
+    let (advantages, targets) = vtrace_gae(chunk, &log_ratios, 0.9, 0.8, (1.0, 1.0));
+    // Â₂ = 1.6; Â₁ = 0.5·1.7 + 0.9·0.4·1.6 = 1.426; Â₀ = 1.8 + 0.9·0.8·1.426 = 2.82672.
+    // A₂ = 1.6; A₁ = 1.7 + 0.576 = 2.276; A₀ = 1.8 + 0.9·0.8·1.426 = 2.82672.
+    let expected_targets = [1.0 + 2.82672, 2.0 + 1.426, 3.0 + 1.6];
+    let expected_advantages = [2.82672, 2.276, 1.6];
+    for t in 0..3 {
+        assert!(
+            close(targets[t].into(), expected_targets[t], 1e-6),
+            "{targets:?}"
+        );
+        assert!(
+            close(advantages[t].into(), expected_advantages[t], 1e-6),
+            "{advantages:?}"
+        );
+    }
+    // On-policy it is GAE: Â = A = δ + γλ·A_next.
+    let (advantages, targets) = vtrace_gae(chunk, &[0.0; 3], 0.9, 0.8, (1.0, 1.0));
+    let (gae_advantages, gae_returns) = gae(chunk, 0.9, 0.8);
+    assert_eq!(advantages, gae_advantages);
+    assert_eq!(targets, gae_returns);
+    assert!(close(
+        advantages[0].into(),
+        1.8 + 0.72 * (1.7 + 0.72 * 1.6),
+        1e-6
+    ));
 }
 
 #[test]

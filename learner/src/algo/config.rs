@@ -106,8 +106,21 @@ pub struct PpoConfig {
     /// Default 0.5 (CleanRL `max_grad_norm`).
     pub max_grad_norm: f64,
     /// Chunks whose policy version is more than this many versions behind the learner are
-    /// dropped and counted, versions. Default 2 (gait-rl decision).
+    /// dropped and counted, versions: the hard bound on staleness. Default 8 (gait-rl
+    /// decision: with [`Self::vtrace`] the chunks a few versions old that queue behind a busy
+    /// learner are corrected, not dropped; README, "Learner throughput").
     pub max_policy_lag: u64,
+    /// Correct chunks acted by an older policy with V-trace (Espeholt et al. 2018, IMPALA;
+    /// Sample Factory's APPO): truncated importance weights of the current policy against the
+    /// behaviour log-probabilities in the value targets and the advantages
+    /// ([`super::ppo::vtrace_gae`]); on fresh data it is GAE. Default true.
+    pub vtrace: bool,
+    /// V-trace's ρ̄, the truncation of the importance weight on each step's TD error.
+    /// Default 1.0 (Espeholt et al. 2018).
+    pub vtrace_rho_clip: f64,
+    /// V-trace's c̄, the truncation of the importance weights in the traces (times λ).
+    /// Default 1.0 (Espeholt et al. 2018).
+    pub vtrace_c_clip: f64,
     /// Initial log standard deviation of the Gaussian policy in normalised action space.
     /// Default −0.5, σ ≈ 0.61 (gait-rl decision; CleanRL starts at 0).
     pub initial_log_std: f64,
@@ -132,7 +145,10 @@ impl Default for PpoConfig {
             entropy_coef: 0.0,
             value_coef: 0.5,
             max_grad_norm: 0.5,
-            max_policy_lag: 2,
+            max_policy_lag: 8,
+            vtrace: true,
+            vtrace_rho_clip: 1.0,
+            vtrace_c_clip: 1.0,
             initial_log_std: -0.5,
             normalize_advantages: true,
             normalize_observations: true,
@@ -256,6 +272,8 @@ impl AlgorithmConfig {
                 within("ppo.value_coef", c.value_coef, 0.0..=1e3)?;
                 positive("ppo.max_grad_norm", c.max_grad_norm, 1e6)?;
                 within("ppo.max_policy_lag", c.max_policy_lag, 0..=1_000_000)?;
+                positive("ppo.vtrace_rho_clip", c.vtrace_rho_clip, 1e3)?;
+                positive("ppo.vtrace_c_clip", c.vtrace_c_clip, 1e3)?;
                 within(
                     "ppo.initial_log_std",
                     c.initial_log_std,

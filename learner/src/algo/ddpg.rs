@@ -24,8 +24,8 @@ use super::optimizer::{Adam, is_steppable};
 use super::random::{self, RngState};
 use super::replay::ReplayBuffer;
 use super::{
-    AlgoError, Algorithm, CommonState, Ingest, Losses, PolicyShape, PolicySnapshot, UpdateStats,
-    named_tensors,
+    AlgoError, Algorithm, CommonState, Ingest, Losses, PolicyShape, PolicySnapshot, UpdatePhases,
+    UpdateStats, named_tensors,
 };
 use crate::trajectory::Trajectory;
 
@@ -152,13 +152,20 @@ impl Ddpg {
     /// One critic step, one actor step, one target update; returns (critic loss, actor loss,
     /// mean Q), or `None` when a loss or gradient was not finite ([`is_steppable`]): a bad
     /// critic step skips the whole gradient step, a bad actor step keeps the critic's and
-    /// skips the actor's and the target update.
-    fn gradient_step(&mut self) -> Option<(f64, f64, f64)> {
+    /// skips the actor's and the target update. Adds its phases' time to `phases`.
+    fn gradient_step(&mut self, phases: &mut UpdatePhases) -> Option<(f64, f64, f64)> {
+        let mut clock = Instant::now();
+        let mut lap = |phase: &mut f64| {
+            let now = Instant::now();
+            *phase += (now - clock).as_secs_f64();
+            clock = now;
+        };
         let sample = self
             .replay
             .sample(self.config.batch_size, &mut self.rng, self.device);
         let observations = self.normalizer.normalize(&sample.observations);
         let next_observations = self.normalizer.normalize(&sample.next_observations);
+        lap(&mut phases.batch_s);
         let target = tch::no_grad(|| {
             let next_actions = self.target_actor.forward(&next_observations);
             let next_q = self
@@ -173,22 +180,31 @@ impl Ddpg {
             .forward(&Tensor::cat(&[&observations, &sample.actions], 1))
             .squeeze_dim(-1);
         let critic_loss: Tensor = (&q - &target).square().mean(Kind::Float);
-        if !minimise(&mut self.critic_optimizer, &critic_loss) {
+        let critic_stepped = minimise(&mut self.critic_optimizer, &critic_loss, phases);
+        lap(&mut phases.forward_backward_s);
+        if !critic_stepped {
             return None;
         }
 
+        // The actor's loss needs dQ/da, not the critic's own gradients: those backward
+        // GEMMs (a third of the critic's backward) are skipped.
         let actions = self.actor.forward(&observations);
+        self.critic.set_trainable(false);
         let actor_loss = -self
             .critic
             .forward(&Tensor::cat(&[&observations, &actions], 1))
             .mean(Kind::Float);
-        if !minimise(&mut self.actor_optimizer, &actor_loss) {
+        let actor_stepped = minimise(&mut self.actor_optimizer, &actor_loss, phases);
+        self.critic.set_trainable(true);
+        lap(&mut phases.forward_backward_s);
+        if !actor_stepped {
             return None;
         }
 
         self.target_actor.soft_update(&self.actor, self.config.tau);
         self.target_critic
             .soft_update(&self.critic, self.config.tau);
+        lap(&mut phases.optimizer_s);
         Some((
             critic_loss.double_value(&[]),
             actor_loss.double_value(&[]),
@@ -199,17 +215,23 @@ impl Ddpg {
 
 /// One step of `optimizer` down `loss`, unless the loss or its gradient is not finite
 /// ([`is_steppable`]); returns whether the step was taken.
-fn minimise(optimizer: &mut Adam, loss: &Tensor) -> bool {
+/// The optimiser's own time is taken out of the caller's forward-backward lap into
+/// `phases.optimizer_s`.
+fn minimise(optimizer: &mut Adam, loss: &Tensor, phases: &mut UpdatePhases) -> bool {
     if !loss.double_value(&[]).is_finite() {
         return false;
     }
     optimizer.zero_grad();
     loss.backward();
-    if !is_steppable(optimizer.gradient_norm()) {
-        return false;
+    let started = Instant::now();
+    let steppable = is_steppable(optimizer.gradient_norm());
+    if steppable {
+        optimizer.step();
     }
-    optimizer.step();
-    true
+    let seconds = started.elapsed().as_secs_f64();
+    phases.optimizer_s += seconds;
+    phases.forward_backward_s -= seconds;
+    steppable
 }
 
 impl Algorithm for Ddpg {
@@ -248,8 +270,9 @@ impl Algorithm for Ddpg {
         };
         let mut sums = [0.0f64; 3];
         let mut skipped = 0;
+        let mut phases = UpdatePhases::default();
         for _ in 0..steps {
-            let Some((critic, actor, q)) = self.gradient_step() else {
+            let Some((critic, actor, q)) = self.gradient_step(&mut phases) else {
                 skipped += 1;
                 continue;
             };
@@ -267,6 +290,7 @@ impl Algorithm for Ddpg {
             gradient_steps: taken,
             skipped_gradient_steps: skipped,
             seconds: start.elapsed().as_secs_f64(),
+            phases,
             losses: Losses::Ddpg {
                 critic_loss: mean(sums[0]),
                 actor_loss: mean(sums[1]),

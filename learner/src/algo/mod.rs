@@ -101,8 +101,24 @@ pub struct UpdateStats {
     pub skipped_gradient_steps: usize,
     /// Wall time of the update, s.
     pub seconds: f64,
+    /// Where that time went.
+    pub phases: UpdatePhases,
     /// Algorithm-specific diagnostics.
     pub losses: Losses,
+}
+
+/// Wall time of an update by phase, s (libtorch's CPU kernels are synchronous, so the clock
+/// around them is their cost; on a GPU launches are asynchronous and the time shows where the
+/// host waited). The rest of [`UpdateStats::seconds`] is statistics and bookkeeping.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct UpdatePhases {
+    /// Assembling inputs: PPO's value (and policy) pass, GAE or V-trace, normalisation and
+    /// the per-epoch shuffle; DDPG's replay sampling and normalisation.
+    pub batch_s: f64,
+    /// Losses and their backward passes.
+    pub forward_backward_s: f64,
+    /// Gradient clipping, the Adam steps and (DDPG) the target networks' Polyak update.
+    pub optimizer_s: f64,
 }
 
 /// Diagnostics of an update, averaged over its gradient steps.
@@ -145,6 +161,9 @@ impl UpdateStats {
             ("gradient_steps", self.gradient_steps as f64),
             ("skipped_gradient_steps", self.skipped_gradient_steps as f64),
             ("update_seconds", self.seconds),
+            ("batch_seconds", self.phases.batch_s),
+            ("forward_backward_seconds", self.phases.forward_backward_s),
+            ("optimizer_seconds", self.phases.optimizer_s),
         ];
         match self.losses {
             Losses::Ppo {

@@ -129,6 +129,15 @@ impl Mlp {
         Ok(())
     }
 
+    /// Whether backward passes through this network compute its parameters' gradients (off
+    /// while only the gradient with respect to its input is needed, e.g. DDPG's actor step
+    /// through the critic).
+    pub fn set_trainable(&self, trainable: bool) {
+        for parameter in self.weights.iter().chain(&self.biases) {
+            let _ = parameter.set_requires_grad(trainable);
+        }
+    }
+
     /// Makes this network a copy of `other` (same architecture).
     pub fn copy_from(&mut self, other: &Mlp) {
         tch::no_grad(|| {
@@ -150,8 +159,7 @@ impl Mlp {
                 .into_iter()
                 .zip(other.named_parameters())
             {
-                let mixed = &mine * (1.0 - tau) + &theirs * tau;
-                mine.copy_(&mixed);
+                let _ = mine.lerp_(&theirs, tau);
             }
         });
     }

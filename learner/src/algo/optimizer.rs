@@ -7,7 +7,7 @@
 
 use std::collections::HashMap;
 
-use tch::{Kind, Tensor};
+use tch::Tensor;
 
 use super::networks::copy_checked;
 
@@ -92,7 +92,11 @@ impl Adam {
     }
 
     /// One Adam step from the current gradients (parameters without a gradient are skipped;
-    /// check the gradient with [`is_steppable`] first).
+    /// check the gradient with [`is_steppable`] first). In place, seven tensor operations per
+    /// parameter (two temporaries) instead of thirteen allocating ones:
+    /// m ← lerp(m, g, 1 − β₁), v ← lerp(v, g², 1 − β₂), θ ← θ + m / d with
+    /// d = −(√v / √(1 − β₂ᵗ) + ε) / (lr / (1 − β₁ᵗ)), which is PyTorch's
+    /// θ − lr/(1 − β₁ᵗ) · m / (√v / √(1 − β₂ᵗ) + ε).
     pub fn step(&mut self) {
         self.steps += 1;
         let bias1 = 1.0 - BETA1.powi(self.steps as i32);
@@ -104,13 +108,12 @@ impl Adam {
                 if !g.defined() {
                     continue;
                 }
-                let m = &self.exp_avg[i] * BETA1 + &g * (1.0 - BETA1);
-                let v = &self.exp_avg_sq[i] * BETA2 + g.square() * (1.0 - BETA2);
-                let denominator = v.sqrt() / bias2_sqrt + EPSILON;
-                let update = &m / denominator * step_size;
-                let _ = p.g_sub_(&update);
-                self.exp_avg[i] = m;
-                self.exp_avg_sq[i] = v;
+                let _ = self.exp_avg[i].lerp_(&g, 1.0 - BETA1);
+                let _ = self.exp_avg_sq[i].lerp_(&g.square(), 1.0 - BETA2);
+                let mut denominator = self.exp_avg_sq[i].sqrt();
+                let _ = denominator.g_mul_scalar_(-1.0 / (bias2_sqrt * step_size));
+                let _ = denominator.g_add_scalar_(-EPSILON / step_size);
+                let _ = p.addcdiv_(&self.exp_avg[i], &denominator);
             }
         });
     }
@@ -173,9 +176,71 @@ fn norm(grads: &[Tensor]) -> f64 {
     if grads.is_empty() {
         return 0.0;
     }
-    let squares: Vec<Tensor> = grads.iter().map(|g| g.square().sum(Kind::Float)).collect();
-    Tensor::stack(&squares, 0)
-        .sum(Kind::Float)
-        .sqrt()
-        .double_value(&[])
+    let norms: Vec<Tensor> = grads.iter().map(Tensor::norm).collect();
+    Tensor::stack(&norms, 0).norm().double_value(&[])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `torch.optim.Adam`'s update written out in f64 for one parameter vector.
+    fn reference_steps(theta: &mut [f64], gradients: &[Vec<f64>], lr: f64) {
+        let mut m = vec![0.0; theta.len()];
+        let mut v = vec![0.0; theta.len()];
+        for (t, g) in gradients.iter().enumerate() {
+            let step = (t + 1) as i32;
+            for i in 0..theta.len() {
+                m[i] = BETA1 * m[i] + (1.0 - BETA1) * g[i];
+                v[i] = BETA2 * v[i] + (1.0 - BETA2) * g[i] * g[i];
+                let m_hat = m[i] / (1.0 - BETA1.powi(step));
+                let denominator = v[i].sqrt() / (1.0 - BETA2.powi(step)).sqrt() + EPSILON;
+                theta[i] -= lr * m_hat / denominator;
+            }
+        }
+    }
+
+    #[test]
+    fn steps_agree_with_pytorchs_adam_written_out() {
+        let initial = [0.5, -1.25, 3.0, 1e-3];
+        let gradients: Vec<Vec<f64>> = (0..5)
+            .map(|t| {
+                let t = f64::from(t);
+                vec![0.3 - t, 2.0 * t + 0.1, -1e-4, (t * 0.7).sin()]
+            })
+            .collect();
+        let lr = 1e-2;
+        let parameter = Tensor::from_slice(&initial).set_requires_grad(true);
+        let mut adam = Adam::new(vec![("p".into(), parameter.shallow_clone())], lr);
+        for g in &gradients {
+            adam.zero_grad();
+            // d(Σ p·g)/dp = g.
+            (&parameter * Tensor::from_slice(g))
+                .sum(tch::Kind::Double)
+                .backward();
+            adam.step();
+        }
+        let mut expected = initial;
+        reference_steps(&mut expected, &gradients, lr);
+        let got = Vec::<f64>::try_from(&parameter.detach()).unwrap();
+        for (g, e) in got.iter().zip(expected) {
+            assert!((g - e).abs() < 1e-12, "{got:?} vs {expected:?}");
+        }
+    }
+
+    #[test]
+    fn clipping_scales_the_joint_norm_to_the_bound() {
+        let a = Tensor::from_slice(&[3.0f32, 0.0]).set_requires_grad(true);
+        let b = Tensor::from_slice(&[4.0f32]).set_requires_grad(true);
+        let mut adam = Adam::new(
+            vec![
+                ("a".into(), a.shallow_clone()),
+                ("b".into(), b.shallow_clone()),
+            ],
+            1e-3,
+        );
+        ((&a * &a).sum(tch::Kind::Float) * 0.5 + (&b * &b).sum(tch::Kind::Float) * 0.5).backward();
+        assert!((adam.clip_grad_norm(1.0) - 5.0).abs() < 1e-6);
+        assert!((adam.gradient_norm() - 1.0).abs() < 1e-5);
+    }
 }

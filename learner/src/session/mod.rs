@@ -44,6 +44,9 @@ pub struct StartOptions {
     pub budget_seconds: Option<f64>,
     /// Overrides `experiment.device` (written into a new run's config).
     pub device: Option<DeviceChoice>,
+    /// Overrides `experiment.learner_threads` (not written into the run's config: it is about
+    /// the machine, e.g. how many of its cores local actors use).
+    pub learner_threads: Option<usize>,
     /// Print progress lines to stdout.
     pub print_progress: bool,
     /// Sets `experiment.allow_unauthenticated` (not written into the run's config).
@@ -76,6 +79,7 @@ impl StartOptions {
             budget_env_steps: None,
             budget_seconds: None,
             device: None,
+            learner_threads: None,
             print_progress: true,
             allow_unauthenticated: false,
             tls: TlsPaths::default(),
@@ -121,6 +125,9 @@ impl StartOptions {
         }
         if let Some(device) = self.device {
             e.device = device;
+        }
+        if let Some(threads) = self.learner_threads {
+            e.learner_threads = threads;
         }
         e.allow_unauthenticated |= self.allow_unauthenticated;
         let tls = [
@@ -199,7 +206,7 @@ impl Session {
             stop: Arc::clone(&stop),
             on_end: Some(on_end),
         };
-        let done = spawn_trainer(trainer)?;
+        let done = spawn_trainer(trainer, e.learner_threads)?;
         let (address, metrics_address) = (endpoints.address, endpoints.metrics_address);
         let host = Host {
             service,
@@ -258,12 +265,20 @@ impl Session {
     }
 }
 
-/// Runs the trainer on its thread; the receiver gets its result (an error when it panicked).
-fn spawn_trainer(trainer: Trainer) -> anyhow::Result<oneshot::Receiver<anyhow::Result<Outcome>>> {
+/// Runs the trainer on its thread with `threads` libtorch intra-op threads (0: libtorch's
+/// default; set in that thread, since OpenMP's thread count is per calling thread); the
+/// receiver gets its result (an error when it panicked).
+fn spawn_trainer(
+    trainer: Trainer,
+    threads: usize,
+) -> anyhow::Result<oneshot::Receiver<anyhow::Result<Outcome>>> {
     let (tx, rx) = oneshot::channel();
     std::thread::Builder::new()
         .name("training".into())
         .spawn(move || {
+            if threads > 0 {
+                tch::set_num_threads(threads as i32);
+            }
             let _ = tx.send(trainer.run());
         })
         .context("starting the training thread")?;

@@ -2,8 +2,14 @@
 //! CleanRL's `ppo_continuous_action.py`: separate policy-mean and value MLPs (orthogonal init,
 //! gain √2 hidden, 0.01 policy head, 1 value head), a state-independent `log_std`, GAE, the
 //! clipped surrogate with per-minibatch advantage standardisation, an unclipped value loss and
-//! gradient-norm clipping. The "old" policy is the actors' behaviour log-probability, so chunks a
-//! few versions old (up to `max_policy_lag`) are corrected by the ratio like fresh ones.
+//! gradient-norm clipping. The "old" policy is the actors' behaviour log-probability, so the
+//! ratio of chunks a few versions old (up to `max_policy_lag`) is taken against the policy
+//! that acted; their advantages and value targets are V-trace-corrected ([`vtrace_gae`],
+//! as in IMPALA and Sample Factory's APPO), which on fresh chunks is GAE.
+//!
+//! An update gathers the batch once per epoch in the epoch's random order and steps on
+//! contiguous views of it (no per-minibatch index or copy); the optimiser works in place
+//! ([`super::optimizer`]); [`crate::algo::UpdatePhases`] says where the time went.
 //!
 //! Gait-rl differences from CleanRL: the policy and value networks have their own Adam (the
 //! study's separate learning rates) and their gradients are clipped separately; observations
@@ -24,8 +30,8 @@ use super::normalizer::ObservationNormalizer;
 use super::optimizer::{Adam, is_steppable};
 use super::random::{self, RngState};
 use super::{
-    AlgoError, Algorithm, CommonState, Ingest, Losses, PolicyShape, PolicySnapshot, UpdateStats,
-    matrix, named_tensors, to_vec_f32,
+    AlgoError, Algorithm, CommonState, Ingest, Losses, PolicyShape, PolicySnapshot, UpdatePhases,
+    UpdateStats, matrix, named_tensors, to_vec_f32,
 };
 use crate::trajectory::{Trajectory, TrajectoryParts};
 
@@ -36,55 +42,90 @@ use batch::Batch;
 /// Name of the policy's log standard deviation tensor (wire and checkpoint).
 pub const LOG_STD: &str = "log_std";
 
-/// Generalised advantage estimates and value targets of one chunk (Schulman et al. 2016).
+/// What one chunk's advantages and value targets are computed from, each of length T
+/// (`values` T + 1).
+#[derive(Debug, Clone, Copy)]
+pub struct ChunkValues<'a> {
+    /// Reward of each step.
+    pub rewards: &'a [f32],
+    /// V(observations\[t\]) for t = 0..=T (the last bootstraps the chunk end).
+    pub values: &'a [f32],
+    /// Whether each step ended its episode by termination (no bootstrap).
+    pub terminated: &'a [bool],
+    /// Whether each step ended its episode by truncation (bootstrapped from its cut state).
+    pub truncated: &'a [bool],
+    /// V of each truncated step's cut state, in order.
+    pub truncated_values: &'a [f32],
+}
+
+/// Generalised advantage estimates and value targets of one chunk (Schulman et al. 2016):
+/// [`vtrace_gae`] of an on-policy chunk (every importance weight 1). Returns
+/// (advantages, returns = A + V), each of length T.
+pub fn gae(chunk: ChunkValues<'_>, gamma: f64, lambda: f64) -> (Vec<f32>, Vec<f32>) {
+    let on_policy = vec![0.0; chunk.rewards.len()];
+    vtrace_gae(chunk, &on_policy, gamma, lambda, (1.0, 1.0))
+}
+
+/// Advantages and value targets of one chunk acted by an older policy: V-trace (Espeholt et
+/// al. 2018) with GAE's λ in the traces.
 ///
-/// `values` holds V(observations\[t\]) for t = 0..=T (the last bootstraps the chunk end);
-/// `truncated_values` holds V of each truncated step's cut state, in order. With
-/// V'_t = 0 after a terminated step, `truncated_values[k]` after the k-th truncated step and
-/// `values[t + 1]` otherwise: δ_t = r_t + γ·V'_t − V(o_t), A_t = δ_t + γλ·A_{t+1}, the
-/// recursion cut after any done step. Returns (advantages, returns = A + V), each of length T.
-pub fn gae(
-    rewards: &[f32],
-    values: &[f32],
-    terminated: &[bool],
-    truncated: &[bool],
-    truncated_values: &[f32],
+/// With V'_t the value of the state after step t (0 after a terminated step,
+/// `truncated_values[k]` after the k-th truncated one, `values[t + 1]` otherwise),
+/// δ_t = r_t + γ·V'_t − V(o_t), the importance weight w_t = exp(`log_ratios[t]`) of the
+/// current policy against the behaviour policy, ρ_t = min(ρ̄, w_t) and c_t = λ·min(c̄, w_t)
+/// (`clips` = (ρ̄, c̄)), and Â the V-trace correction cut after every done step:
+///
+/// - value target v_t = V(o_t) + Â_t with Â_t = ρ_t·δ_t + γ·c_t·Â_{t+1} (V-trace's v_s);
+/// - advantage A_t = δ_t + γ·c_t·Â_{t+1}: the step's own weight is left to PPO's clipped
+///   ratio (which carries π/μ of step t), later steps are corrected by the truncated traces.
+///
+/// On-policy (every w = 1, ρ̄, c̄ ≥ 1) both are GAE(λ)'s: Â = A = Σ (γλ)ᵏ δ_{t+k}.
+/// Returns (advantages, value targets), each of length T.
+pub fn vtrace_gae(
+    chunk: ChunkValues<'_>,
+    log_ratios: &[f32],
     gamma: f64,
     lambda: f64,
+    clips: (f64, f64),
 ) -> (Vec<f32>, Vec<f32>) {
-    let steps = rewards.len();
-    assert_eq!(values.len(), steps + 1, "values need T + 1 entries");
+    let steps = chunk.rewards.len();
+    assert_eq!(chunk.values.len(), steps + 1, "values need T + 1 entries");
+    assert_eq!(log_ratios.len(), steps, "one log ratio per step");
     // Value of the state after each step, as the target sees it.
     let mut next_values = Vec::with_capacity(steps);
     let mut k = 0;
     for t in 0..steps {
-        let next = if truncated[t] {
+        let next = if chunk.truncated[t] {
             k += 1;
-            f64::from(truncated_values[k - 1])
+            f64::from(chunk.truncated_values[k - 1])
         } else {
-            f64::from(values[t + 1])
+            f64::from(chunk.values[t + 1])
         };
-        next_values.push(if terminated[t] { 0.0 } else { next });
+        next_values.push(if chunk.terminated[t] { 0.0 } else { next });
     }
     assert_eq!(
         k,
-        truncated_values.len(),
+        chunk.truncated_values.len(),
         "one truncated value per truncated step"
     );
     let mut advantages = vec![0.0f32; steps];
-    let mut returns = vec![0.0f32; steps];
-    let mut next_advantage = 0.0f64;
+    let mut targets = vec![0.0f32; steps];
+    let mut next_correction = 0.0f64;
     for t in (0..steps).rev() {
-        if terminated[t] || truncated[t] {
-            next_advantage = 0.0;
+        if chunk.terminated[t] || chunk.truncated[t] {
+            next_correction = 0.0;
         }
-        let delta = f64::from(rewards[t]) + gamma * next_values[t] - f64::from(values[t]);
-        let advantage = delta + gamma * lambda * next_advantage;
-        advantages[t] = advantage as f32;
-        returns[t] = (advantage + f64::from(values[t])) as f32;
-        next_advantage = advantage;
+        let weight = f64::from(log_ratios[t]).exp();
+        let (rho, c) = (weight.min(clips.0), lambda * weight.min(clips.1));
+        let value = f64::from(chunk.values[t]);
+        let delta = f64::from(chunk.rewards[t]) + gamma * next_values[t] - value;
+        let trace = gamma * c * next_correction;
+        advantages[t] = (delta + trace) as f32;
+        let correction = rho * delta + trace;
+        targets[t] = (value + correction) as f32;
+        next_correction = correction;
     }
-    (advantages, returns)
+    (advantages, targets)
 }
 
 /// Log-density of `actions` [batch, actions] under N(`mean`, exp(`log_std`)²) with
@@ -225,10 +266,11 @@ impl Ppo {
         }
     }
 
-    /// Flattened batch with advantages and value targets from the current value network.
+    /// Flattened batch with advantages and value targets from the current value network
+    /// (V-trace-corrected against the current policy when `ppo.vtrace` is on).
     fn prepare_batch(&self, batch: &[TrajectoryParts]) -> PreparedBatch {
         let (o, a) = (self.observation_size, self.action_size);
-        // One value pass over every observation row and every truncated observation.
+        // One value (and policy) pass over every observation row and every truncated one.
         let mut inputs: Vec<f32> = Vec::new();
         for segment in batch {
             inputs.extend_from_slice(&segment.observations);
@@ -236,10 +278,15 @@ impl Ppo {
         for segment in batch {
             inputs.extend_from_slice(&segment.truncated_observations);
         }
-        let values = tch::no_grad(|| {
+        let (values, means) = tch::no_grad(|| {
             let x = self.normalizer.normalize(&matrix(&inputs, o, self.device));
-            to_vec_f32(&self.value.forward(&x))
+            let means = self
+                .config
+                .vtrace
+                .then(|| to_vec_f32(&self.policy.forward(&x)));
+            (to_vec_f32(&self.value.forward(&x)), means)
         });
+        let log_std = to_vec_f32(&self.log_std);
         let steps: usize = batch.iter().map(|c| c.rewards.len()).sum();
         let mut prepared = PreparedBatch {
             observations: Vec::with_capacity(steps * o),
@@ -251,18 +298,35 @@ impl Ppo {
         };
         let mut row = 0;
         let mut truncated_row: usize = batch.iter().map(|c| c.rewards.len() + 1).sum();
+        let mut log_ratios = Vec::new();
         for chunk in batch {
             let t = chunk.rewards.len();
             let truncated = chunk.truncated_observations.len() / o;
             let chunk_values = &values[row..row + t + 1];
-            let (advantages, returns) = gae(
-                &chunk.rewards,
-                chunk_values,
-                &chunk.terminated,
-                &chunk.truncated,
-                &values[truncated_row..truncated_row + truncated],
+            log_ratios.clear();
+            log_ratios.extend((0..t).map(|step| match &means {
+                Some(means) => {
+                    let mean = &means[(row + step) * a..(row + step + 1) * a];
+                    let action = &chunk.actions[step * a..(step + 1) * a];
+                    let current =
+                        gait_actor::exploration::gaussian_log_prob(action, mean, &log_std);
+                    (current - f64::from(chunk.log_probs[step]))
+                        .clamp(-MAX_LOG_RATIO, MAX_LOG_RATIO) as f32
+                }
+                None => 0.0,
+            }));
+            let (advantages, returns) = vtrace_gae(
+                ChunkValues {
+                    rewards: &chunk.rewards,
+                    values: chunk_values,
+                    terminated: &chunk.terminated,
+                    truncated: &chunk.truncated,
+                    truncated_values: &values[truncated_row..truncated_row + truncated],
+                },
+                &log_ratios,
                 self.config.gamma,
                 self.config.gae_lambda,
+                (self.config.vtrace_rho_clip, self.config.vtrace_c_clip),
             );
             row += t + 1;
             truncated_row += truncated;
@@ -297,40 +361,40 @@ impl Ppo {
         }
     }
 
-    /// One gradient step on the minibatch `index` (`size` samples) of the batch; returns its
-    /// policy loss, value loss, entropy, approximate KL and clip fraction, or `None` when its
-    /// loss or a gradient is not finite ([`is_steppable`]): then no parameter moved.
+    /// One gradient step on a minibatch (`size` samples); returns its policy loss, value
+    /// loss, entropy, approximate KL and clip fraction, or `None` when its loss or a gradient
+    /// is not finite ([`is_steppable`]): then no parameter moved. Adds its forward-backward
+    /// and optimiser time to `phases`.
     fn minibatch_step(
         &mut self,
-        batch: &BatchTensors,
-        index: &Tensor,
+        minibatch: &BatchTensors,
         size: usize,
+        phases: &mut UpdatePhases,
     ) -> Option<[f64; 5]> {
+        let started = Instant::now();
         let clip = self.config.clip;
-        let o = batch.observations.index_select(0, index);
-        let mean = self.policy.forward(&o);
-        let log_prob =
-            gaussian_log_prob(&batch.actions.index_select(0, index), &mean, &self.log_std);
-        let old = batch.old_log_probs.index_select(0, index);
-        let mut advantage = batch.advantages.index_select(0, index);
+        let mean = self.policy.forward(&minibatch.observations);
+        let log_prob = gaussian_log_prob(&minibatch.actions, &mean, &self.log_std);
+        let old = &minibatch.old_log_probs;
+        let mut advantage = minibatch.advantages.shallow_clone();
         if self.config.normalize_advantages && size > 1 {
             advantage = (&advantage - advantage.mean(Kind::Float)) / (advantage.std(true) + 1e-8);
         }
-        let policy_loss = clipped_surrogate(&log_prob, &old, &advantage, clip);
+        let policy_loss = clipped_surrogate(&log_prob, old, &advantage, clip);
         let entropy = gaussian_entropy(&self.log_std);
-        let value = self.value.forward(&o).squeeze_dim(-1);
-        let value_loss = (value - batch.returns.index_select(0, index))
-            .square()
-            .mean(Kind::Float)
-            * 0.5;
+        let value = self.value.forward(&minibatch.observations).squeeze_dim(-1);
+        let value_loss = (value - &minibatch.returns).square().mean(Kind::Float) * 0.5;
         let loss = &policy_loss - &entropy * self.config.entropy_coef
             + &value_loss * self.config.value_coef;
         if !loss.double_value(&[]).is_finite() {
+            phases.forward_backward_s += started.elapsed().as_secs_f64();
             return None;
         }
         self.policy_optimizer.zero_grad();
         self.value_optimizer.zero_grad();
         loss.backward();
+        let backward_done = Instant::now();
+        phases.forward_backward_s += (backward_done - started).as_secs_f64();
         let policy_norm = self
             .policy_optimizer
             .clip_grad_norm(self.config.max_grad_norm);
@@ -338,6 +402,7 @@ impl Ppo {
             .value_optimizer
             .clip_grad_norm(self.config.max_grad_norm);
         if !(is_steppable(policy_norm) && is_steppable(value_norm)) {
+            phases.optimizer_s += backward_done.elapsed().as_secs_f64();
             return None;
         }
         self.policy_optimizer.step();
@@ -345,8 +410,9 @@ impl Ppo {
         tch::no_grad(|| {
             let _ = self.log_std.clamp_(LOG_STD_RANGE.0, LOG_STD_RANGE.1);
         });
+        phases.optimizer_s += backward_done.elapsed().as_secs_f64();
         let (approx_kl, clip_fraction) = tch::no_grad(|| {
-            let log_ratio = log_ratio(&log_prob.detach(), &old);
+            let log_ratio = log_ratio(&log_prob.detach(), old);
             let ratio = log_ratio.exp();
             let kl = ((&ratio - 1.0) - &log_ratio).mean(Kind::Float);
             let clipped = (ratio - 1.0).abs().gt(clip).to_kind(Kind::Float);
@@ -365,7 +431,7 @@ impl Ppo {
     }
 }
 
-/// A prepared batch as tensors on the learner's device.
+/// A prepared batch (or a minibatch of it) as tensors on the learner's device.
 struct BatchTensors {
     observations: Tensor,
     actions: Tensor,
@@ -374,7 +440,32 @@ struct BatchTensors {
     returns: Tensor,
 }
 
-/// A batch flattened over its chunks, with GAE applied.
+impl BatchTensors {
+    /// The rows of `order`, gathered once (one copy per tensor per epoch).
+    fn shuffled(&self, order: &Tensor) -> Self {
+        Self {
+            observations: self.observations.index_select(0, order),
+            actions: self.actions.index_select(0, order),
+            old_log_probs: self.old_log_probs.index_select(0, order),
+            advantages: self.advantages.index_select(0, order),
+            returns: self.returns.index_select(0, order),
+        }
+    }
+
+    /// Rows `start..start + len`, as views (no copy).
+    fn rows(&self, start: usize, len: usize) -> Self {
+        let (start, len) = (start as i64, len as i64);
+        Self {
+            observations: self.observations.narrow(0, start, len),
+            actions: self.actions.narrow(0, start, len),
+            old_log_probs: self.old_log_probs.narrow(0, start, len),
+            advantages: self.advantages.narrow(0, start, len),
+            returns: self.returns.narrow(0, start, len),
+        }
+    }
+}
+
+/// A batch flattened over its chunks, with its advantages and value targets.
 struct PreparedBatch {
     observations: Vec<f32>,
     actions: Vec<f32>,
@@ -424,20 +515,29 @@ impl Algorithm for Ppo {
 
     fn update(&mut self) -> UpdateStats {
         let start = Instant::now();
+        let mut phases = UpdatePhases::default();
         self.normalizer.commit();
         let batch = self.batch.take();
         let prepared = self.prepare_batch(&batch);
         let n = prepared.log_probs.len();
         let explained_variance = explained_variance(&prepared.values, &prepared.returns);
         let tensors = self.batch_tensors(&prepared);
+        phases.batch_s += start.elapsed().as_secs_f64();
         let mut sums = [0.0f64; 5]; // policy loss, value loss, entropy, approx KL, clip fraction
         let (mut gradient_steps, mut skipped_gradient_steps) = (0, 0);
+        let size = self.config.minibatch_size;
         for _ in 0..self.config.epochs {
-            let order = random::permutation(&mut self.rng, n);
-            for minibatch in order.chunks(self.config.minibatch_size) {
-                let index: Vec<i64> = minibatch.iter().map(|&i| i as i64).collect();
-                let index = Tensor::from_slice(&index).to_device(self.device);
-                let Some(step) = self.minibatch_step(&tensors, &index, minibatch.len()) else {
+            let shuffling = Instant::now();
+            let order: Vec<i64> = random::permutation(&mut self.rng, n)
+                .into_iter()
+                .map(|i| i as i64)
+                .collect();
+            let shuffled = tensors.shuffled(&Tensor::from_slice(&order).to_device(self.device));
+            phases.batch_s += shuffling.elapsed().as_secs_f64();
+            for first in (0..n).step_by(size) {
+                let len = size.min(n - first);
+                let minibatch = shuffled.rows(first, len);
+                let Some(step) = self.minibatch_step(&minibatch, len, &mut phases) else {
                     skipped_gradient_steps += 1;
                     continue;
                 };
@@ -455,6 +555,7 @@ impl Algorithm for Ppo {
             gradient_steps,
             skipped_gradient_steps,
             seconds: start.elapsed().as_secs_f64(),
+            phases,
             losses: Losses::Ppo {
                 policy_loss: mean(sums[0]),
                 value_loss: mean(sums[1]),
