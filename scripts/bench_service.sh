@@ -4,11 +4,68 @@
 #   2. learner samples/s per PPO update (the default config: 2×256, batch 4096, 10 epochs);
 #   3. end-to-end env steps/s of `gait train configs/walk_torque_ppo.toml` with 1, 2 and 4
 #      actors (SECONDS each, default 40), each as a ratio to 1 actor, and which side the
-#      learner reports as the bottleneck.
+#      learner reports as the bottleneck;
+#   4. the peer: stable-baselines3 PPO and DDPG on Gymnasium's MuJoCo Walker2d-v5 (2×512 tanh,
+#      scripts/peer_sb3.py in its own environment, scripts/peer_env.sh; PEER_SECONDS each,
+#      default 60), and gait-rl's 2-actor env steps/s of part 3 as a ratio to SB3 PPO's.
+#      PEER_SECONDS=0 leaves it out; PEER_ONLY=1 runs only this part (no build, no ratio);
+#      PEER_THREADS (default 2) is the peer's torch.set_num_threads.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 source scripts/env.sh
 seconds="${SECONDS_PER_RUN:-40}"
+peer_seconds="${PEER_SECONDS:-60}"
+peer_threads="${PEER_THREADS:-2}"
+peer_python=""
+if [ "$peer_seconds" != 0 ]; then
+  peer_python="$(scripts/peer_env.sh)"  # first time: installs the peer's environment (~5 GB)
+fi
+
+# Part 4, given gait-rl's 2-actor env steps/s of part 3 (empty when part 3 did not run).
+peer() {
+  local gait_rate="$1" algo
+  echo "== 4. peer: stable-baselines3 on MuJoCo Walker2d-v5 (2×512 tanh, torch threads ${peer_threads}), ${peer_seconds} s per run"
+  printf "%-9s %14s %21s %18s %25s\n" sb3 env_steps/s steady_env_steps/s gradient_steps/s steady_gradient_steps/s
+  for algo in ppo ddpg; do
+    "$peer_python" scripts/peer_sb3.py --algorithm "$algo" --seconds "$peer_seconds" --hidden 512 \
+      --threads "$peer_threads" --seed 0 > "$work/peer-$algo.json"
+    python3 - "$work/peer-$algo.json" <<'PY'
+import json, sys
+r = json.loads(open(sys.argv[1]).read().strip().splitlines()[-1])
+f = lambda v: "-" if v is None else f"{v:.0f}"
+grad = r.get("gradient_steps_per_s") if r["algorithm"] == "ddpg" else None
+steady_grad = r.get("steady_gradient_steps_per_s")
+print(f"{r['algorithm']:<9} {f(r['env_steps_per_s']):>14} {f(r['steady_env_steps_per_s']):>21} "
+      f"{f(grad):>18} {f(steady_grad):>25}")
+PY
+  done
+  echo "steady = PPO from the end of the first rollout and update, whole cycles; DDPG from its first gradient step (after learning_starts 10,000)"
+  if [ -n "$gait_rate" ]; then
+    python3 - "$gait_rate" "$work/peer-ppo.json" <<'PY'
+import json, sys
+gait = float(sys.argv[1])
+r = json.loads(open(sys.argv[2]).read().strip().splitlines()[-1])
+steady = r["steady_env_steps_per_s"]
+print(f"gait-rl 2 actors (part 3: configs/walk_torque_ppo.toml, PPO 2×256) / SB3 PPO (2×512): "
+      f"{gait / r['env_steps_per_s']:.2f} whole run, "
+      + (f"{gait / steady:.2f} of SB3's steady rate" if steady else "no steady SB3 rate (run too short)")
+      + " (issue 14's goal: ≥ 10 at 2×512)")
+PY
+  fi
+  # What is compared: the PPO ratio above (gait-rl's part-3 row, whose config is 2×256, against
+  # SB3 PPO at the issue's 2×512). No gait-rl DDPG run is made here (parts 1–3 are PPO only, and
+  # metrics.csv / metrics.jsonl give a DDPG run's env steps but only the last update's gradient
+  # steps per report, not their total); the SB3 DDPG row is the peer for
+  # configs/walk_torque_ddpg.toml (2×512, one gradient step per env step, batch 128), which
+  # issue 14 asks to reach ≥ 4× its gradient steps/s.
+}
+
+if [ "${PEER_ONLY:-0}" = 1 ]; then
+  work="$(mktemp -d)"
+  trap 'rm -rf "$work"' EXIT
+  peer ""
+  exit 0
+fi
 cargo build --release -q -p gait-cli -p gait-learner -p gait-actor
 echo "== 1. one actor core, inference included"
 cargo test -q -p gait-actor --release --test throughput -- --ignored --nocapture 2>&1 | grep -E "steps/s|µs" || true
@@ -44,8 +101,15 @@ ratio = rate / base if base else 1.0
 print(f"{actors:<7} {rate:14.0f} {ratio:10.2f} {stale_share:14.2f} {bottleneck:>22} {per_update:16.0f}")
 PY
   cat "$work/row"
+  rate="$(python3 -c "import csv; r=list(csv.DictReader(open('$run/metrics.csv')))[-1]; print(float(r['env_steps'])/float(r['time_s']))")"
   if [ -z "$base" ]; then
-    base="$(python3 -c "import csv; r=list(csv.DictReader(open('$run/metrics.csv')))[-1]; print(float(r['env_steps'])/float(r['time_s']))")"
+    base="$rate"
+  fi
+  if [ "$actors" = 2 ]; then
+    rate_2="$rate"
   fi
 done
 echo "learner_samples/s = samples × epochs / update time (gradient passes over the batch per second)"
+if [ "$peer_seconds" != 0 ]; then
+  peer "$rate_2"
+fi
