@@ -366,6 +366,41 @@ pub(crate) enum BenchCommand {
     /// Step a batch of task environments (observation and reward included) on one core with
     /// random actions; ends with `env_steps_per_s=X ratio_to_simulator=Y`.
     Env(BenchEnvArgs),
+    /// Load a running learner with recorded chunks: record a pool of real chunks once with
+    /// the actor's rollout, replay them at full speed from several registrations, and measure
+    /// with the learner's own counters the env steps/s (chunks/s, MB/s) it takes in, against
+    /// one actor core's rate; ends with `... ingest_env_steps_per_s=X ... actors_per_learner=Y`.
+    Ingest(BenchIngestArgs),
+}
+
+/// `gait bench ingest`.
+#[derive(Args)]
+pub(crate) struct BenchIngestArgs {
+    /// The learner, e.g. http://127.0.0.1:50051.
+    #[arg(long, env = "GAIT_LEARNER")]
+    pub(crate) learner: String,
+    /// Replaying registrations at once (1 to 1024), each with a connection, a policy stream
+    /// and a trajectory stream of its own; the learner's [limits] bound them
+    /// (max_upload_streams and max_connections, 64 each by default).
+    #[arg(long, default_value_t = 4, value_parser = ranges::count(1, 1024))]
+    pub(crate) streams: usize,
+    /// Length of the measured window, s (0.5 to 86400).
+    #[arg(long, default_value_t = 30.0, value_parser = ranges::number_in(0.5, 86_400.0))]
+    pub(crate) seconds: f64,
+    /// Replay before the window opens, s (0 to 600): streams open, the learner's queue fills.
+    #[arg(long, default_value_t = 3.0, value_parser = ranges::number_in(0.0, 600.0))]
+    pub(crate) warmup: f64,
+    /// Chunks to record before the replay (1 to 100000; whole rounds of the environments).
+    #[arg(long, default_value_t = 64, value_parser = ranges::count(1, 100_000))]
+    pub(crate) record_chunks: usize,
+    /// Environments to ask for, 0 to 4096 (0: the learner's default, as gait-actor asks).
+    #[arg(long, default_value_t = 0, value_parser = clap::value_parser!(u32).range(0..=4096))]
+    pub(crate) envs: u32,
+    /// Seconds between progress lines (0.1 to 3600).
+    #[arg(long, default_value_t = 5.0, value_parser = ranges::number_in(0.1, 3600.0))]
+    pub(crate) progress: f64,
+    #[command(flatten)]
+    pub(crate) credentials: CredentialArgs,
 }
 
 /// `gait bench env`.

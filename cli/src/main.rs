@@ -2,13 +2,15 @@
 //!
 //! It inspects models, runs forward simulations (torque- or muscle-driven) for people and for
 //! outside checks, analyses motions (inverse dynamics, static optimisation), exports and inspects
-//! reference motions, shows scenarios, draws motions (`gait view`), benchmarks the simulator and
-//! the task environments, and drives the distributed service: a local training run (`gait
-//! train`), evaluation of a policy (`gait eval`) and a learner's status (`gait status`).
+//! reference motions, shows scenarios, draws motions (`gait view`), benchmarks the simulator,
+//! the task environments and a learner's ingest (`gait bench ingest`), and drives the
+//! distributed service: a local training run (`gait train`), evaluation of a policy (`gait
+//! eval`) and a learner's status (`gait status`).
 
 mod analyze;
 mod args;
 mod bench_env;
+mod bench_ingest;
 mod columns;
 mod energy;
 mod eval;
@@ -69,6 +71,7 @@ fn main() -> ExitCode {
         Command::Sim(args) => simulate::run(&args),
         Command::Bench(BenchCommand::Sim(args)) => simulate::bench(&args),
         Command::Bench(BenchCommand::Env(args)) => bench_env::run(&args),
+        Command::Bench(BenchCommand::Ingest(args)) => bench_ingest::run(&args),
         Command::Analyze(AnalyzeCommand::InverseDynamics(args)) => {
             analyze::inverse_dynamics_command(&args)
         }

@@ -1,10 +1,11 @@
 //! Calls to a running learner: the connection (http, or https trusting `--ca-cert` and
 //! presenting `--client-cert` where the learner asks for one; with the message-size limit of
-//! the weight broadcast) and the `authorization: Bearer <token>` metadata its `Learner`
-//! service checks.
+//! the weight broadcast), the `authorization: Bearer <token>` metadata its `Learner`
+//! service checks, and the `x-gait-actor-secret` of a registered actor's streams.
 
 use anyhow::Context;
 use gait_actor::credentials::{ClientTls, read_token};
+use gait_proto::credential::{ACTOR_SECRET_METADATA, secret_value};
 use gait_proto::v1::learner_client::LearnerClient;
 use tonic::transport::Channel;
 
@@ -47,5 +48,19 @@ pub fn authorized<T>(message: T, token: Option<&str>) -> anyhow::Result<tonic::R
                 .context("the token is not valid header text")?,
         );
     }
+    Ok(request)
+}
+
+/// `message` as a call of the registered actor whose secret (from its `ExperimentSpec`) is
+/// `secret`, carrying `token` when there is one.
+pub fn as_actor<T>(
+    message: T,
+    token: Option<&str>,
+    secret: &str,
+) -> anyhow::Result<tonic::Request<T>> {
+    let mut request = authorized(message, token)?;
+    request
+        .metadata_mut()
+        .insert(ACTOR_SECRET_METADATA, secret_value(secret)?);
     Ok(request)
 }

@@ -527,6 +527,7 @@ fn numeric_flags_out_of_range_are_refused_naming_the_flag() {
     ];
     let view = ["view", "x.mot", "--out", "y.svg"];
     let eval = ["eval", "--checkpoint", "runs/x"];
+    let ingest = ["bench", "ingest", "--learner", "http://127.0.0.1:9"];
     let cases: Vec<(Vec<&str>, &str)> = vec![
         ([&learner[..], &["--watch", "inf"]].concat(), "--watch"),
         ([&learner[..], &["--watch", "0"]].concat(), "--watch"),
@@ -550,6 +551,13 @@ fn numeric_flags_out_of_range_are_refused_naming_the_flag() {
         (vec!["bench", "sim", "--duration=-1"], "--duration"),
         (vec!["bench", "env", "--envs", "0"], "--envs"),
         (vec!["bench", "env", "--steps", "0"], "--steps"),
+        ([&ingest[..], &["--streams", "0"]].concat(), "--streams"),
+        ([&ingest[..], &["--seconds", "inf"]].concat(), "--seconds"),
+        ([&ingest[..], &["--warmup", "nan"]].concat(), "--warmup"),
+        (
+            [&ingest[..], &["--record-chunks", "0"]].concat(),
+            "--record-chunks",
+        ),
         ([&export[..], &["--cycles", "0"]].concat(), "--cycles"),
         ([&export[..], &["--rate-hz", "1e9"]].concat(), "--rate-hz"),
         (
