@@ -11,10 +11,12 @@
 # Experiments: configs/walk_torque_ppo.toml and configs/walk_muscle_ppo.toml as they are
 # (PPO, 2×256), the torque walk with the study's 2×512 ([network] hidden overridden in a copy),
 # and the torque walk with updates off (ppo.batch_steps beyond what a run collects): the
-# ceiling of the service's decode and validation plus the training loop's ingest alone.
+# ceiling of the service's decode and validation plus the training loop's ingest alone. That
+# one runs at most 10 s: its batch keeps every step it takes in (about 0.4 kB per step, some
+# 2 GB in 10 s at this machine's rate).
 #
-#   scripts/bench_ingest.sh                           # 30 s per experiment, 8 streams
-#   SECONDS_PER_RUN=10 STREAMS=4 scripts/bench_ingest.sh
+#   scripts/bench_ingest.sh                           # 30 s per experiment, 4 streams
+#   SECONDS_PER_RUN=10 STREAMS=8 scripts/bench_ingest.sh    # whole seconds
 #
 # (SECONDS_PER_RUN, not SECONDS: bash's SECONDS is its own clock.) The generator and the learner
 # share this machine's cores: the table's `generator cores` says how much the generator took.
@@ -22,7 +24,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 source scripts/env.sh
 seconds="${SECONDS_PER_RUN:-30}"
-streams="${STREAMS:-8}"
+streams="${STREAMS:-4}"
+no_update_seconds=$(( seconds < 10 ? seconds : 10 ))
 record_chunks="${RECORD_CHUNKS:-256}"
 cargo build --release -q -p gait-cli -p gait-learner
 bin="$CARGO_TARGET_DIR/release"
@@ -40,15 +43,16 @@ export GAIT_TOKEN
 sed 's/^hidden = .*/hidden = [512, 512]/' configs/walk_torque_ppo.toml > "$work/walk_torque_ppo_2x512.toml"
 sed 's/^batch_steps = .*/batch_steps = 10000000/' configs/walk_torque_ppo.toml > "$work/walk_torque_ppo_no_updates.toml"
 cases=(
-  "walk_torque_ppo|configs/walk_torque_ppo.toml"
-  "walk_muscle_ppo|configs/walk_muscle_ppo.toml"
-  "walk_torque_ppo (2×512)|$work/walk_torque_ppo_2x512.toml"
-  "walk_torque_ppo, updates off|$work/walk_torque_ppo_no_updates.toml"
+  "walk_torque_ppo|configs/walk_torque_ppo.toml|$seconds"
+  "walk_muscle_ppo|configs/walk_muscle_ppo.toml|$seconds"
+  "walk_torque_ppo (2×512)|$work/walk_torque_ppo_2x512.toml|$seconds"
+  "walk_torque_ppo, updates off|$work/walk_torque_ppo_no_updates.toml|$no_update_seconds"
 )
 
-# run_case LABEL CONFIG: one learner, one `gait bench ingest`; appends a row to $work/rows.
+# run_case LABEL CONFIG SECONDS: one learner, one `gait bench ingest`; appends a row to
+# $work/rows.
 run_case() {
-  local label="$1" config="$2" dir
+  local label="$1" config="$2" seconds="$3" dir
   dir="$work/case-$(printf '%s' "$label" | tr -c 'a-zA-Z0-9' '_')"
   mkdir -p "$dir"
   "$bin/gait-learner" "$config" --run-dir "$dir/run" --listen 127.0.0.1:0 --quiet \
@@ -97,10 +101,11 @@ PY
 
 load_before="$(cut -d' ' -f1-3 /proc/loadavg)"
 for case in "${cases[@]}"; do
-  run_case "${case%%|*}" "${case#*|}"
+  IFS='|' read -r label config case_seconds <<< "$case"
+  run_case "$label" "$config" "$case_seconds"
 done
 echo
-echo "$streams streams, $seconds s per experiment, $(nproc) cores; load average before: $load_before, after: $(cut -d' ' -f1-3 /proc/loadavg)"
+echo "$streams streams, $seconds s per experiment ($no_update_seconds s with updates off), $(nproc) cores; load average before: $load_before, after: $(cut -d' ' -f1-3 /proc/loadavg)"
 echo
 echo "| config | net | learner ingest, env steps/s | MB/s | updates/s | learner busy, bottleneck | generator cores | one actor core, env steps/s | actor cores per learner |"
 echo "|---|---|---|---|---|---|---|---|---|"

@@ -74,21 +74,28 @@ async fn bench(args: &BenchIngestArgs) -> anyhow::Result<()> {
     }
     let measured = measure(&mut client, &replay, &mut streams, args).await;
     let finished = finish(&replay, &mut streams).await;
-    let after = sample(&mut client, token, &replay.sent).await?;
-    let rejected = after
-        .status
-        .rejected_chunks
-        .saturating_sub(before.status.rejected_chunks);
-    let not_honest = || {
-        format!(
-            "the learner rejected {rejected} chunks while the benchmark ran (its log names the \
-             reasons): the replay is not honest"
-        )
+    let outcome = measured.and_then(|window| finished.map(|streamed| (window, streamed)));
+    // The learner's counters after the replay; when they cannot be read, the replay's own
+    // error (if any) says more.
+    let after = match sample(&mut client, token, &replay.sent).await {
+        Ok(after) => after,
+        Err(e) => {
+            return Err(match outcome {
+                Err(replay_error) => replay_error,
+                Ok(_) => e.context("the learner's counters after the replay"),
+            });
+        }
     };
-    let ((start, end), streamed) = match measured.and_then(|w| finished.map(|s| (w, s))) {
-        Err(e) if rejected > 0 => return Err(e.context(not_honest())),
+    let counted = |of: fn(&Status) -> u64| of(&after.status).saturating_sub(of(&before.status));
+    let rejected = counted(|s| s.rejected_chunks);
+    let not_honest = format!(
+        "the learner rejected {rejected} chunks while the benchmark ran (the stream's error and \
+         the learner's log name the reason): the replay is not honest"
+    );
+    let ((start, end), streamed) = match outcome {
+        Err(e) if rejected > 0 => return Err(e.context(not_honest)),
         Err(e) => return Err(e),
-        Ok(_) if rejected > 0 => bail!(not_honest()),
+        Ok(_) if rejected > 0 => bail!(not_honest),
         Ok(outcome) => outcome,
     };
     let window = Rates::between(&start, &end, &replay.recording);
@@ -96,7 +103,7 @@ async fn bench(args: &BenchIngestArgs) -> anyhow::Result<()> {
         "{}",
         report(args, &replay.recording, &window, &end.status, &streamed)
     );
-    let broken = after.status.broken_streams - before.status.broken_streams;
+    let broken = counted(|s| s.broken_streams);
     if broken > 0 {
         eprintln!("gait bench ingest: warning: {broken} trajectory streams broke (transport)");
     }
