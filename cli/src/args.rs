@@ -380,7 +380,7 @@ pub(crate) struct BenchIngestArgs {
     #[arg(long, env = "GAIT_LEARNER")]
     pub(crate) learner: String,
     /// Replaying registrations at once (1 to 1024), each with a connection, a policy stream
-    /// and a trajectory stream of its own; the learner's [limits] bound them
+    /// and a trajectory stream of its own; the learner's `[limits]` bound them
     /// (max_upload_streams and max_connections, 64 each by default).
     #[arg(long, default_value_t = 4, value_parser = ranges::count(1, 1024))]
     pub(crate) streams: usize,

@@ -50,6 +50,8 @@ pub fn run(args: &BenchIngestArgs) -> anyhow::Result<()> {
     runtime.block_on(bench(args))
 }
 
+/// The phases: record, replay from `--streams` registrations through the warm-up and the
+/// window, stop, check the learner's counters, report.
 async fn bench(args: &BenchIngestArgs) -> anyhow::Result<()> {
     let token = remote::token(&args.credentials)?;
     let channel = remote::connect(&args.learner, &args.credentials).await?;
