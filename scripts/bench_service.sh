@@ -6,7 +6,7 @@
 #      nets (NETS, default "512 256") and 1, 2 and 4 actors (SECONDS_PER_RUN each, default 40),
 #      each as a ratio to 1 actor, the share of received env steps discarded as stale, the mean
 #      policy lag, and which side the learner reports as the bottleneck; LEARNER_THREADS
-#      (default auto, gait train's default) may list thread counts to compare, e.g. "1 2";
+#      (default auto, the config's) may list thread counts to compare, e.g. "1 2";
 #   4. the peer: stable-baselines3 PPO and DDPG on Gymnasium's MuJoCo Walker2d-v5 (2×512 tanh,
 #      scripts/peer_sb3.py in its own environment, scripts/peer_env.sh; PEER_SECONDS each,
 #      default 60), and gait-rl's 2-actor env steps/s of part 3 as a ratio to SB3 PPO's.
@@ -78,7 +78,7 @@ trap 'rm -rf "$work"' EXIT
 nets="${NETS:-512 256}"
 learner_threads="${LEARNER_THREADS:-auto}"
 echo "== 2, 3. end to end, configs/walk_torque_ppo.toml with 2×N tanh nets (NETS: ${nets}), ${seconds} s per run"
-echo "   learner threads: ${learner_threads} (auto: gait train's default, the cores the actors leave free, at least 1)"
+echo "   learner threads: ${learner_threads} (auto: the config's experiment.learner_threads, 0 = libtorch's default)"
 printf "%-4s %-7s %-7s %12s %7s %10s %8s %15s %14s\n" net threads actors env_steps/s ratio discarded mean_lag bottleneck samples/s
 for net in $nets; do
   config="$work/walk_torque_ppo_$net.toml"

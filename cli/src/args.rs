@@ -158,9 +158,9 @@ pub(crate) struct TrainArgs {
     /// Shared secret for actors and clients (a GAIT_TOKEN in the environment is passed on too).
     #[arg(long)]
     pub(crate) token: Option<String>,
-    /// libtorch threads of the learner's updates, 0 for libtorch's default (one per core);
-    /// default: the cores the actors leave free, at least 1 (overrides the config's
-    /// `experiment.learner_threads`).
+    /// libtorch threads of the learner's updates, 0 for libtorch's default (one per core;
+    /// default: the config's `experiment.learner_threads`). 1 when the cores are busy with
+    /// other work: libtorch's threads then wait on each other.
     #[arg(long, value_parser = clap::value_parser!(u16))]
     pub(crate) learner_threads: Option<u16>,
 }

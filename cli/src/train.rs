@@ -283,16 +283,6 @@ fn relay(output: ChildStdout, console: Arc<Console>) {
     });
 }
 
-/// The learner's libtorch threads: `--learner-threads`, else the cores the actors leave free
-/// (at least 1): libtorch's threads spin while they wait for each other, so one that shares its
-/// core with a busy actor stalls every update (README, "Learner throughput").
-fn learner_threads(args: &TrainArgs) -> u16 {
-    args.learner_threads.unwrap_or_else(|| {
-        let cores = std::thread::available_parallelism().map_or(1, usize::from);
-        u16::try_from(cores.saturating_sub(args.actors).max(1)).unwrap_or(u16::MAX)
-    })
-}
-
 /// The learner's command line: the config (or run directory to resume), loopback ports chosen
 /// by the system, the budget and the token.
 fn learner_command(bin: &Path, args: &TrainArgs, run_dir: &Path, resume: bool) -> Command {
@@ -306,9 +296,9 @@ fn learner_command(bin: &Path, args: &TrainArgs, run_dir: &Path, resume: bool) -
         .arg("127.0.0.1:0")
         .arg("--metrics-listen")
         .arg("127.0.0.1:0");
-    command
-        .arg("--threads")
-        .arg(learner_threads(args).to_string());
+    if let Some(threads) = args.learner_threads {
+        command.arg("--threads").arg(threads.to_string());
+    }
     match args.budget {
         Some(Budget::Steps(steps)) => {
             command.arg("--budget-steps").arg(steps.to_string());

@@ -122,8 +122,9 @@ pub struct ExperimentSection {
     /// `"auto"` (CUDA when libtorch sees a GPU), `"cpu"` or `"cuda"`. Default `"auto"`.
     pub device: DeviceChoice,
     /// libtorch's intra-op threads in the training loop (0: libtorch's default, one per
-    /// core). Default 0; on a machine whose cores also run the actors, 1 (README, "Learner
-    /// throughput").
+    /// core). Default 0: beside paced actors (which wait while the learner updates) all cores
+    /// are fastest; 1 where the cores are busy with other work, since libtorch's threads then
+    /// wait on each other (README, "Learner throughput").
     pub learner_threads: usize,
     /// Address of the gRPC service; port 0 picks a free port (printed and written to the run
     /// directory's `learner.addr`). Default `127.0.0.1:50051`.

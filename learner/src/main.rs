@@ -44,8 +44,7 @@ struct Cli {
     #[arg(long, value_parser = parse_device)]
     device: Option<DeviceChoice>,
     /// libtorch intra-op threads of the training loop, 0 for libtorch's default (overrides
-    /// experiment.learner_threads; not kept by the run). `gait train` passes the cores its
-    /// actors leave free.
+    /// experiment.learner_threads; not kept by the run).
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16))]
     threads: Option<u16>,
     /// No progress lines on stdout.
