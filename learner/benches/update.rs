@@ -92,8 +92,9 @@ fn fill(
     }
 }
 
-/// Times updates for `seconds` (after one warm-up update) and prints one row.
-fn run(case: &Case, seconds: f64) {
+/// Times updates for `seconds` (after one warm-up update; at least `min_updates`) and prints
+/// one row.
+fn run(case: &Case, seconds: f64, min_updates: usize) {
     let config = case.config.algorithm();
     let mut algorithm = build(
         config.clone(),
@@ -114,7 +115,7 @@ fn run(case: &Case, seconds: f64) {
     let (mut updates, mut samples, mut gradient_steps, mut busy) = (0usize, 0usize, 0usize, 0.0);
     let mut phases: Vec<(&'static str, f64)> = Vec::new();
     let start = Instant::now();
-    while start.elapsed().as_secs_f64() < seconds || updates < 2 {
+    while start.elapsed().as_secs_f64() < seconds || updates < min_updates {
         fill(&actor, algorithm.as_mut(), &chunks, &mut next);
         let stats = algorithm.update();
         updates += 1;
@@ -173,8 +174,16 @@ fn main() {
             .and_then(|i| args.get(i + 1))
             .cloned()
     };
-    let seconds: f64 = value("--seconds").map_or(10.0, |s| s.parse().expect("--seconds S"));
-    let filter = value("--filter");
+    // `cargo bench` passes --bench; `cargo test --all-targets` runs this without it: then one
+    // update of each 2×256 case checks that the bench still works.
+    let timing = args.iter().any(|a| a == "--bench");
+    let seconds: f64 = match value("--seconds") {
+        Some(s) => s.parse().expect("--seconds S"),
+        None if timing => 10.0,
+        None => 0.0,
+    };
+    let min_updates = if timing { 2 } else { 1 };
+    let filter = value("--filter").or_else(|| (!timing).then(|| "256".to_string()));
     if let Some(threads) = value("--threads") {
         tch::set_num_threads(threads.parse().expect("--threads N"));
     }
@@ -187,6 +196,6 @@ fn main() {
         "case", "updates", "samples/s", "grad_steps/s", "update_s"
     );
     for case in cases(filter.as_deref()) {
-        run(&case, seconds);
+        run(&case, seconds, min_updates);
     }
 }
