@@ -10,7 +10,7 @@ mod common;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 const TOKEN: &str = "hostile-test-token";
 
@@ -53,26 +53,8 @@ fn env_steps(run: &Path) -> u64 {
 fn a_hostile_client_with_the_token_cannot_poison_flood_or_impersonate() {
     let dir = common::scratch("hostile");
     let run = dir.join("run");
-    let mut learner = Command::new(binary("gait-learner"))
-        .arg(config(&dir))
-        .args(["--run-dir"])
-        .arg(&run)
-        .args(["--listen", "127.0.0.1:0", "--quiet"])
-        .env("GAIT_TOKEN", TOKEN)
-        .stdout(Stdio::null())
-        .stderr(std::fs::File::create(dir.join("learner.log")).unwrap())
-        .spawn()
-        .expect("gait-learner starts");
-    let address_file = run.join("learner.addr");
-    let start = Instant::now();
-    while !std::fs::read_to_string(&address_file).is_ok_and(|t| !t.trim().is_empty()) {
-        assert!(start.elapsed() < Duration::from_secs(60), "no learner.addr");
-        std::thread::sleep(Duration::from_millis(200));
-    }
-    let url = format!(
-        "http://{}",
-        std::fs::read_to_string(&address_file).unwrap().trim()
-    );
+    let (mut learner, url) =
+        common::start_learner(&config(&dir), &run, &dir.join("learner.log"), TOKEN);
     let mut honest = Command::new(binary("gait-actor"))
         .args(["--learner", &url, "--name", "honest"])
         .env("GAIT_TOKEN", TOKEN)

@@ -9,8 +9,7 @@
 mod common;
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
-use std::time::{Duration, Instant};
+use std::process::Command;
 
 const TOKEN: &str = "ingest-test-token";
 
@@ -43,26 +42,8 @@ fn value(report: &str, key: &str) -> f64 {
 fn replayed_chunks_are_all_accepted_and_measured_by_the_learners_counters() {
     let dir = common::scratch("ingest");
     let run = dir.join("run");
-    let mut learner = Command::new(common::gait().with_file_name("gait-learner"))
-        .arg(config(&dir))
-        .arg("--run-dir")
-        .arg(&run)
-        .args(["--listen", "127.0.0.1:0", "--quiet"])
-        .env("GAIT_TOKEN", TOKEN)
-        .stdout(Stdio::null())
-        .stderr(std::fs::File::create(dir.join("learner.log")).unwrap())
-        .spawn()
-        .expect("gait-learner starts");
-    let address_file = run.join("learner.addr");
-    let start = Instant::now();
-    while !std::fs::read_to_string(&address_file).is_ok_and(|t| !t.trim().is_empty()) {
-        assert!(start.elapsed() < Duration::from_secs(60), "no learner.addr");
-        std::thread::sleep(Duration::from_millis(200));
-    }
-    let url = format!(
-        "http://{}",
-        std::fs::read_to_string(&address_file).unwrap().trim()
-    );
+    let (mut learner, url) =
+        common::start_learner(&config(&dir), &run, &dir.join("learner.log"), TOKEN);
     let bench = |streams: &str, seconds: &str| {
         Command::new(common::gait())
             .args(["bench", "ingest", "--learner", &url, "--streams", streams])

@@ -5,8 +5,9 @@
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
-use std::process::{Command, Output};
+use std::process::{Child, Command, Output, Stdio};
 use std::sync::OnceLock;
+use std::time::{Duration, Instant};
 
 use serde::Deserialize;
 
@@ -338,4 +339,33 @@ pub fn muscle_reference() -> &'static MuscleReference {
         }
         reference
     })
+}
+
+/// Starts the `gait-learner` binary on `config` with run directory `run`, a free loopback port
+/// and `GAIT_TOKEN` = `token` (stderr to `log`), and waits for its `learner.addr`; returns the
+/// process and its `http://` address.
+pub fn start_learner(
+    config: &std::path::Path,
+    run: &std::path::Path,
+    log: &std::path::Path,
+    token: &str,
+) -> (Child, String) {
+    let learner = Command::new(gait().with_file_name("gait-learner"))
+        .arg(config)
+        .arg("--run-dir")
+        .arg(run)
+        .args(["--listen", "127.0.0.1:0", "--quiet"])
+        .env("GAIT_TOKEN", token)
+        .stdout(Stdio::null())
+        .stderr(std::fs::File::create(log).unwrap())
+        .spawn()
+        .expect("gait-learner starts");
+    let address_file = run.join("learner.addr");
+    let start = Instant::now();
+    while !std::fs::read_to_string(&address_file).is_ok_and(|t| !t.trim().is_empty()) {
+        assert!(start.elapsed() < Duration::from_secs(60), "no learner.addr");
+        std::thread::sleep(Duration::from_millis(200));
+    }
+    let address = std::fs::read_to_string(&address_file).unwrap();
+    (learner, format!("http://{}", address.trim()))
 }
