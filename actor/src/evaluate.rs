@@ -2,7 +2,7 @@
 //! `Evaluate` call returns, and what `gait eval --checkpoint` computes locally. Needs no
 //! libtorch: the policy is the actors' plain-Rust [`PolicyNetwork`].
 //!
-//! Episodes start at phase 0 of the reference (no random phase) and run for the requested
+//! Episodes start at a fixed phase of the reference (no random phase) and run for the requested
 //! duration (the scenario's horizon when none is given); actions are the policy's mean
 //! (PPO) or its tanh output (DDPG), mapped to each component's bounds by the task's
 //! [`ActionSpace::from_normalized`](sim_core::task::ActionSpace::from_normalized). Measures,
@@ -18,7 +18,19 @@
 //! - cadence and step length from heel strikes: a foot's total contact force rising above 10 %
 //!   of body weight after it fell below 2 % for at least 0.1 s (shorter lifts are chatter);
 //!   cadence = steps per minute between the first and the last strike, step length =
-//!   centre-of-mass travel between them per step.
+//!   centre-of-mass travel between them per step; step symmetry = the mean step length led by
+//!   one foot over the other's, the shorter over the longer;
+//! - speed: centre-of-mass travel per second, and the reference's over the same steps;
+//! - flight: steps (strike to strike) holding at least 20 ms with no foot above 2 % of body
+//!   weight, the longest such flight, and each flight of at least 0.1 s as a jump with its
+//!   peak centre-of-mass rise above the episode's start; the peak rise of the whole episode and
+//!   of the reference over the same steps;
+//! - muscle models: gross metabolic rate (muscles plus the basal 1.51 W/kg of Wang et al. 2012)
+//!   per kg; cost of transport per kg and metre, J/(kg·m);
+//! - kick: the shot's result (on target, saved within the keeper's reach, wide), the ball's
+//!   release speed and the closest distance of its path to the target.
+//!
+//! Episodes start at phase `initial_phase` of the reference (0 unless asked).
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -26,6 +38,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use crate::policy::PolicyNetwork;
 use gait_proto::v1::{CoordinateError, EpisodeEvaluation, EvaluateResponse, Trajectory};
 use sim_core::model::Motion;
+use sim_core::muscle::metabolics::BASAL_W_PER_KG;
+use sim_core::task::kick::KickEnv;
 use sim_core::task::{
     ActionSpace, Environment, EpisodeStatus, ScenarioConfig, ScenarioKind, TaskEnv, Termination,
     episode_seed,
@@ -38,7 +52,11 @@ const STRIKE_ON: f64 = 0.10;
 const STRIKE_OFF: f64 = 0.02;
 /// Shortest time in the air that makes the next touch-down a step, s: contact chatter and
 /// bounces of a two-sphere foot last milliseconds, a swing of walking or running about 0.4 s.
+/// Also the shortest flight of both feet that counts as a jump.
 const MIN_SWING_S: f64 = 0.1;
+/// Shortest time with both feet in the air that counts as a flight phase of a step, s: two
+/// control steps, longer than a contact bounce; running's flight lasts about 0.1 s.
+const MIN_FLIGHT_S: f64 = 0.02;
 
 /// Why an evaluation could not run.
 #[derive(Debug, thiserror::Error)]
@@ -79,6 +97,8 @@ pub struct EvaluateOptions {
     pub seed: u64,
     /// Record the first episode's coordinates.
     pub trajectory: bool,
+    /// Phase of the reference each episode starts at, in [0, 1) (imitation scenarios).
+    pub initial_phase: f64,
 }
 
 /// Runs deterministic episodes of `policy` on the scenario `config` and measures them.
@@ -139,7 +159,7 @@ fn evaluation_env(
 ) -> Result<TaskEnv, EvaluateError> {
     let mut config = config.clone();
     config.episode.random_phase = false;
-    config.episode.initial_phase = 0.0;
+    config.episode.initial_phase = options.initial_phase;
     let requested_steps = (options.duration_s > 0.0).then(|| {
         ((options.duration_s / config.episode.control_interval_s).round() as usize).max(1)
     });
@@ -264,9 +284,14 @@ impl<'a> Evaluation<'a> {
             } else {
                 self.metabolic_term
             };
-            let energy = energy_term.map(|i| term_returns[i]).unwrap_or(0.0);
-            let metabolic = self.metabolic_term.map(|i| term_returns[i]).unwrap_or(0.0);
-            gait.finish(model, energy, metabolic, result.duration_s, &mut result);
+            let energy = Energy {
+                transport_j: energy_term.map(|i| term_returns[i]).unwrap_or(0.0),
+                metabolic_j: self.metabolic_term.map(|i| term_returns[i]).unwrap_or(0.0),
+            };
+            gait.finish(energy, result.duration_s, &mut result);
+        }
+        if let TaskEnv::Kick(kick) = env {
+            write_kick(kick, &mut result);
         }
         Ok((result, trajectory.map(TrajectoryRecorder::finish)))
     }
@@ -304,16 +329,117 @@ struct GaitMeasures {
     squared_errors: Vec<f64>,
     com_squared_error: f64,
     compared: usize,
+    feet: Feet,
+    weight_n: f64,
+    /// Centre of mass at the start, m.
+    start: Option<(f64, f64)>,
+    last_x: f64,
+    peak_y: f64,
+    /// (time, centre-of-mass x, foot) of each strike.
+    strikes: Vec<(f64, f64, usize)>,
+    steps_with_flight: u32,
+    flight: Flight,
+    /// (time, centre of mass) of the reference at the first and the latest compared step.
+    reference_first: Option<(f64, (f64, f64))>,
+    reference_last: (f64, (f64, f64)),
+    reference_peak_y: f64,
+}
+
+/// Each foot's contact pairs and whether it is on the ground.
+struct Feet {
     /// Contact pairs of each foot (grouped by contact force).
-    feet: Vec<Vec<usize>>,
+    pairs: Vec<Vec<usize>>,
     on_ground: Vec<bool>,
     /// When each foot last left the ground, s.
     lifted_at: Vec<f64>,
-    weight_n: f64,
-    start_x: Option<f64>,
-    last_x: f64,
-    /// (time, centre-of-mass x) of each strike.
-    strikes: Vec<(f64, f64)>,
+}
+
+/// The current flight phase (no foot on the ground) and the jumps so far.
+#[derive(Default)]
+struct Flight {
+    /// (start time, s) of the flight under way.
+    since: Option<f64>,
+    /// Highest centre of mass of the flight under way, m.
+    peak_y: f64,
+    /// Whether the step under way held a flight of at least [`MIN_FLIGHT_S`].
+    in_step: bool,
+    longest_s: f64,
+    /// Peak rise above the start of each flight of at least [`MIN_SWING_S`], m.
+    jump_rises_m: Vec<f64>,
+}
+
+impl Feet {
+    fn new(model: &Model) -> Self {
+        let mut names: Vec<&str> = Vec::new();
+        let mut pairs: Vec<Vec<usize>> = Vec::new();
+        for (j, pair) in model.contact_pairs().iter().enumerate() {
+            match names.iter().position(|n| *n == pair.force_name) {
+                Some(f) => pairs[f].push(j),
+                None => {
+                    names.push(&pair.force_name);
+                    pairs.push(vec![j]);
+                }
+            }
+        }
+        Self {
+            on_ground: vec![true; pairs.len()],
+            lifted_at: vec![f64::NEG_INFINITY; pairs.len()],
+            pairs,
+        }
+    }
+
+    /// Updates the contacts from the pairs' normal forces; returns the feet that struck the
+    /// ground (after a swing of at least [`MIN_SWING_S`]) at `time_s`.
+    fn update(&mut self, forces_n: &[f64], weight_n: f64, time_s: f64, first: bool) -> Vec<usize> {
+        let mut struck = Vec::new();
+        for (f, pairs) in self.pairs.iter().enumerate() {
+            let force: f64 = pairs.iter().map(|&j| forces_n[j].max(0.0)).sum();
+            if first {
+                self.on_ground[f] = force > STRIKE_OFF * weight_n;
+            } else if !self.on_ground[f] && force > STRIKE_ON * weight_n {
+                self.on_ground[f] = true;
+                if time_s - self.lifted_at[f] >= MIN_SWING_S {
+                    struck.push(f);
+                }
+            } else if self.on_ground[f] && force < STRIKE_OFF * weight_n {
+                self.on_ground[f] = false;
+                self.lifted_at[f] = time_s;
+            }
+        }
+        struck
+    }
+
+    fn airborne(&self) -> bool {
+        !self.pairs.is_empty() && self.on_ground.iter().all(|on| !on)
+    }
+}
+
+impl Flight {
+    /// Follows the flight phase at `time_s` with the centre of mass at height `y`, m, above
+    /// the episode's start height `start_y`.
+    fn observe(&mut self, airborne: bool, time_s: f64, y: f64, start_y: f64) {
+        match (airborne, self.since) {
+            (true, None) => {
+                self.since = Some(time_s);
+                self.peak_y = y;
+            }
+            (true, Some(since)) => {
+                self.peak_y = self.peak_y.max(y);
+                if time_s - since >= MIN_FLIGHT_S {
+                    self.in_step = true;
+                }
+            }
+            (false, Some(since)) => {
+                let length = time_s - since;
+                self.longest_s = self.longest_s.max(length);
+                if length >= MIN_SWING_S {
+                    self.jump_rises_m.push(self.peak_y - start_y);
+                }
+                self.since = None;
+            }
+            (false, None) => {}
+        }
+    }
 }
 
 impl GaitMeasures {
@@ -322,17 +448,6 @@ impl GaitMeasures {
             .filter(|&i| model.free_coordinate(i).motion == Motion::Rotational)
             .map(|i| (model.free_coordinate(i).name.clone(), i))
             .collect();
-        let mut names: Vec<&str> = Vec::new();
-        let mut feet: Vec<Vec<usize>> = Vec::new();
-        for (j, pair) in model.contact_pairs().iter().enumerate() {
-            match names.iter().position(|n| *n == pair.force_name) {
-                Some(f) => feet[f].push(j),
-                None => {
-                    names.push(&pair.force_name);
-                    feet.push(vec![j]);
-                }
-            }
-        }
         Self {
             model: Arc::clone(model),
             simulator: Simulator::new(Arc::clone(model)),
@@ -341,13 +456,17 @@ impl GaitMeasures {
             tracked,
             com_squared_error: 0.0,
             compared: 0,
-            on_ground: vec![true; feet.len()],
-            lifted_at: vec![f64::NEG_INFINITY; feet.len()],
-            feet,
+            feet: Feet::new(model),
             weight_n: model.total_mass_kg() * model.gravity().norm(),
-            start_x: None,
+            start: None,
             last_x: 0.0,
+            peak_y: f64::NEG_INFINITY,
             strikes: Vec::new(),
+            steps_with_flight: 0,
+            flight: Flight::default(),
+            reference_first: None,
+            reference_last: (0.0, (0.0, 0.0)),
+            reference_peak_y: f64::NEG_INFINITY,
         }
     }
 
@@ -358,26 +477,20 @@ impl GaitMeasures {
             return;
         };
         let com = dynamics.kinematics.center_of_mass(&self.model).position;
-        let first = self.start_x.is_none();
-        self.start_x.get_or_insert(com.x);
+        let first = self.start.is_none();
+        let (_, start_y) = *self.start.get_or_insert((com.x, com.y));
         self.last_x = com.x;
-        for (f, pairs) in self.feet.iter().enumerate() {
-            let force: f64 = pairs
-                .iter()
-                .map(|&j| dynamics.contacts[j].normal_force_n.max(0.0))
-                .sum();
-            if first {
-                self.on_ground[f] = force > STRIKE_OFF * self.weight_n;
-            } else if !self.on_ground[f] && force > STRIKE_ON * self.weight_n {
-                self.on_ground[f] = true;
-                if time_s - self.lifted_at[f] >= MIN_SWING_S {
-                    self.strikes.push((time_s, com.x));
-                }
-            } else if self.on_ground[f] && force < STRIKE_OFF * self.weight_n {
-                self.on_ground[f] = false;
-                self.lifted_at[f] = time_s;
+        self.peak_y = self.peak_y.max(com.y);
+        let forces: Vec<f64> = dynamics.contacts.iter().map(|c| c.normal_force_n).collect();
+        for foot in self.feet.update(&forces, self.weight_n, time_s, first) {
+            if !self.strikes.is_empty() && self.flight.in_step {
+                self.steps_with_flight += 1;
             }
+            self.flight.in_step = false;
+            self.strikes.push((time_s, com.x, foot));
         }
+        self.flight
+            .observe(self.feet.airborne(), time_s, com.y, start_y);
         if let Some(reference) = reference {
             for ((_, i), sum) in self.tracked.iter().zip(&mut self.squared_errors) {
                 let e = state.q[*i] - reference.q[*i];
@@ -386,17 +499,13 @@ impl GaitMeasures {
             let (x, y) = reference.center_of_mass;
             self.com_squared_error += (com.x - x).powi(2) + (com.y - y).powi(2);
             self.compared += 1;
+            self.reference_first.get_or_insert((time_s, (x, y)));
+            self.reference_last = (time_s, (x, y));
+            self.reference_peak_y = self.reference_peak_y.max(y);
         }
     }
 
-    fn finish(
-        self,
-        model: &Model,
-        energy_j: f64,
-        metabolic_j: f64,
-        duration_s: f64,
-        out: &mut EpisodeEvaluation,
-    ) {
+    fn finish(self, energy: Energy, duration_s: f64, out: &mut EpisodeEvaluation) {
         if self.compared > 0 {
             let n = self.compared as f64;
             out.joint_rmse = self
@@ -410,19 +519,32 @@ impl GaitMeasures {
                 .collect();
             out.center_of_mass_rmse_m = (self.com_squared_error / n).sqrt();
         }
-        let distance = self.last_x - self.start_x.unwrap_or(self.last_x);
+        let (start_x, start_y) = self.start.unwrap_or((self.last_x, 0.0));
+        let distance = self.last_x - start_x;
         out.distance_m = distance;
-        let weight = model.total_mass_kg() * model.gravity().norm();
-        out.cost_of_transport = if distance > 1e-3 && weight > 0.0 {
-            energy_j / (weight * distance)
+        out.speed_m_per_s = if duration_s > 0.0 {
+            distance / duration_s
         } else {
             0.0
         };
-        out.mean_metabolic_rate_w = if duration_s > 0.0 {
-            metabolic_j / duration_s
-        } else {
-            0.0
-        };
+        if let Some((t0, (x0, y0))) = self.reference_first {
+            let (t1, (x1, _)) = self.reference_last;
+            if t1 > t0 {
+                out.reference_speed_m_per_s = (x1 - x0) / (t1 - t0);
+            }
+            out.reference_peak_com_rise_m = self.reference_peak_y - y0;
+        }
+        out.peak_com_rise_m = self.peak_y - start_y;
+        out.longest_flight_s = self.flight.longest_s;
+        out.steps = self.strikes.len().saturating_sub(1) as u32;
+        out.steps_with_flight = self.steps_with_flight;
+        energy.write(&self.model, distance, duration_s, out);
+        self.write_steps(distance, duration_s, out);
+        out.jump_rises_m = self.flight.jump_rises_m;
+    }
+
+    /// Cadence, step length and symmetry from the strikes.
+    fn write_steps(&self, distance: f64, duration_s: f64, out: &mut EpisodeEvaluation) {
         match self.strikes.as_slice() {
             [] => {}
             [_] => {
@@ -433,7 +555,7 @@ impl GaitMeasures {
                 };
                 out.step_length_m = distance.max(0.0);
             }
-            [(t0, x0), .., (t1, x1)] => {
+            [(t0, x0, _), .., (t1, x1, _)] => {
                 let steps = (self.strikes.len() - 1) as f64;
                 if t1 > t0 {
                     out.cadence_steps_per_min = 60.0 * steps / (t1 - t0);
@@ -441,7 +563,74 @@ impl GaitMeasures {
                 out.step_length_m = (x1 - x0) / steps;
             }
         }
+        let mut by_foot = vec![(0.0, 0usize); self.feet.pairs.len()];
+        for pair in self.strikes.windows(2) {
+            let (_, x0, _) = pair[0];
+            let (_, x1, foot) = pair[1];
+            by_foot[foot].0 += x1 - x0;
+            by_foot[foot].1 += 1;
+        }
+        let means: Vec<f64> = by_foot
+            .iter()
+            .filter(|(_, n)| *n > 0)
+            .map(|(sum, n)| sum / *n as f64)
+            .collect();
+        if means.len() == 2 && means.len() == by_foot.len() {
+            let (short, long) = (means[0].min(means[1]), means[0].max(means[1]));
+            if long > 0.0 {
+                out.step_symmetry = short / long;
+            }
+        }
     }
+}
+
+/// The energy an episode spent, J: motor work (torque models) or muscle metabolic energy
+/// (muscle models, basal excluded) for the cost of transport, and the muscles' metabolic
+/// energy alone.
+struct Energy {
+    transport_j: f64,
+    metabolic_j: f64,
+}
+
+impl Energy {
+    /// Cost of transport (per weight × distance, and per kg and metre), mean and gross
+    /// metabolic rate.
+    fn write(&self, model: &Model, distance: f64, duration_s: f64, out: &mut EpisodeEvaluation) {
+        let mass = model.total_mass_kg();
+        let weight = mass * model.gravity().norm();
+        if distance > 1e-3 && weight > 0.0 {
+            out.cost_of_transport = self.transport_j / (weight * distance);
+            out.cost_of_transport_j_per_kg_m = self.transport_j / (mass * distance);
+        }
+        if duration_s > 0.0 {
+            out.mean_metabolic_rate_w = self.metabolic_j / duration_s;
+            if !model.muscles().is_empty() && mass > 0.0 {
+                out.gross_metabolic_rate_w_per_kg =
+                    out.mean_metabolic_rate_w / mass + BASAL_W_PER_KG;
+            }
+        }
+    }
+}
+
+/// The shot's result, release speed and closest distance to the target of a kick episode.
+fn write_kick(env: &KickEnv, out: &mut EpisodeEvaluation) {
+    let Some(outcome) = env.outcome() else {
+        return;
+    };
+    let config = env.config();
+    out.ball_speed_m_per_s = outcome.path.start.velocity_m_per_s.norm();
+    out.ball_target_distance_m = outcome.closest_distance_m;
+    let in_goal = outcome.goal_plane_height_m.is_some_and(|h| {
+        h - config.ball_radius_m >= 0.0 && h + config.ball_radius_m <= config.goal_height_m
+    });
+    out.kick_result = if outcome.on_target {
+        "on_target"
+    } else if in_goal {
+        "saved"
+    } else {
+        "wide"
+    }
+    .to_string();
 }
 
 /// The first episode's time and coordinates.

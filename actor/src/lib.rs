@@ -11,10 +11,13 @@
 //! - [`client`]: registration, policy watch, trajectory stream, reconnection, shutdown.
 //! - [`evaluate`]: deterministic episodes of a policy and their gait measures (what the
 //!   learner's `Evaluate` returns and `gait eval --checkpoint` computes locally).
+//! - [`criteria`]: a scenario's criterion applied to those measures: PASS/FAIL per check and the
+//!   score the learner keeps its best checkpoint by.
 
 pub mod backoff;
 pub mod client;
 pub mod credentials;
+pub mod criteria;
 pub mod evaluate;
 pub mod exploration;
 pub mod policy;

@@ -56,6 +56,11 @@ pub(crate) enum Command {
         /// The token file.
         file: PathBuf,
     },
+    /// Reproduce the results table: train each row of a suite (`configs/results.toml`: every
+    /// scenario of the study) for its budget and seeds, evaluate each run's best checkpoint by
+    /// its scenario's criterion from phase 0 and 5 random phases, and write results.csv,
+    /// results.md and a filmstrip per row.
+    Results(ResultsArgs),
     /// Draw a motion (.mot/.sto/.csv) as a stick-figure filmstrip above its joint-angle curves,
     /// as SVG or PNG: the motion in red, `--reference` in green, muscles coloured from blue
     /// (activation 0) to red (1) when the file has activations.
@@ -68,15 +73,24 @@ pub(crate) struct EvalArgs {
     /// A running learner, e.g. http://127.0.0.1:50051.
     #[arg(long, conflicts_with = "checkpoint")]
     pub(crate) learner: Option<String>,
-    /// A run directory (its newest checkpoint) or one checkpoint directory.
+    /// A run directory (its best checkpoint, `checkpoints/best/`, or with `--newest` its newest)
+    /// or one checkpoint directory.
     #[arg(long)]
     pub(crate) checkpoint: Option<PathBuf>,
-    /// Episodes (1 to 10000).
-    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..=10_000))]
-    pub(crate) episodes: u32,
-    /// Episode length, s, at most 3600 (0: the scenario's horizon).
-    #[arg(long, default_value_t = 0.0, value_parser = ranges::number_in(0.0, 3600.0))]
-    pub(crate) duration: f64,
+    /// With a run directory: its newest valid checkpoint rather than the best.
+    #[arg(long, requires = "checkpoint")]
+    pub(crate) newest: bool,
+    /// Episodes, 1 to 10000 (default: the scenario's criterion, `[criterion] episodes`, or 5
+    /// from a learner).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=10_000))]
+    pub(crate) episodes: Option<u32>,
+    /// Episode length, s, at most 3600 (0: the scenario's horizon; default: the criterion's
+    /// duration, else the horizon).
+    #[arg(long, value_parser = ranges::number_in(0.0, 3600.0))]
+    pub(crate) duration: Option<f64>,
+    /// Phase of the reference the episodes start at, in [0, 1).
+    #[arg(long, default_value_t = 0.0, value_parser = ranges::number_in(0.0, 0.999_999))]
+    pub(crate) phase: f64,
     /// Seed of the episodes.
     #[arg(long, default_value_t = 0)]
     pub(crate) seed: u64,
@@ -85,6 +99,33 @@ pub(crate) struct EvalArgs {
     pub(crate) out: Option<PathBuf>,
     #[command(flatten)]
     pub(crate) credentials: CredentialArgs,
+}
+
+/// `gait results`.
+#[derive(Args)]
+pub(crate) struct ResultsArgs {
+    /// The suite: one `[[row]]` per scenario and algorithm (config, budget, seeds, scenario
+    /// changes).
+    #[arg(default_value = "configs/results.toml")]
+    pub(crate) suite: PathBuf,
+    /// Where the runs, results.csv and results.md go.
+    #[arg(long, default_value = "runs/results")]
+    pub(crate) out: PathBuf,
+    /// Where the filmstrips go (one SVG per row).
+    #[arg(long, default_value = "docs/results")]
+    pub(crate) figures: PathBuf,
+    /// Only these rows (by name; repeatable).
+    #[arg(long)]
+    pub(crate) only: Vec<String>,
+    /// These seeds instead of each row's (comma-separated).
+    #[arg(long, value_delimiter = ',')]
+    pub(crate) seeds: Vec<u64>,
+    /// This budget instead of each row's (as `gait train --budget` reads it).
+    #[arg(long)]
+    pub(crate) budget: Option<String>,
+    /// Evaluate the runs already in --out without training.
+    #[arg(long)]
+    pub(crate) evaluate_only: bool,
 }
 
 /// `gait status`.

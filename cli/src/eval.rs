@@ -1,12 +1,14 @@
 //! `gait eval`: deterministic episodes of a trained policy, from a running learner (`Evaluate`
 //! over gRPC) or from a checkpoint on disk (run here, without libtorch, once the checkpoint's
-//! files match their checksums and its weights are finite), with the gait measures printed and
-//! the first episode's motion written as OpenSim `.mot` and CSV.
+//! files match their checksums and its weights are finite; a run's best checkpoint unless told
+//! otherwise), with the gait measures printed, the scenario's criterion as PASS/FAIL per check,
+//! and the first episode's motion written as OpenSim `.mot` and CSV.
 
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, bail};
 use gait_actor::PolicyNetwork;
+use gait_actor::criteria::{self, BEST_DIR, BestEvaluation, Bound, EVALUATION_FILE, Verdict};
 use gait_actor::evaluate::{EvaluateOptions, evaluate_policy};
 use gait_proto::manifest::{self, Integrity, STATE_FILE};
 use gait_proto::policy_file::{holds_policy, read_policy};
@@ -16,14 +18,24 @@ use sim_core::task::ScenarioConfig;
 
 use crate::args::EvalArgs;
 
-/// Runs the evaluation and prints it.
+/// Runs the evaluation and prints it; from a checkpoint, with the scenario's criterion
+/// (PASS/FAIL per check).
 pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
     let response = match (&args.learner, &args.checkpoint) {
-        (Some(url), None) => remote(args, url)?,
-        (None, Some(dir)) => local(args, dir)?,
+        (Some(url), None) => {
+            let response = remote(args, url)?;
+            print(&response);
+            response
+        }
+        (None, Some(dir)) => {
+            let (loaded, scenario) = locate(dir, args.newest)?;
+            let response = local(args, loaded, &scenario)?;
+            print(&response);
+            print_verdict(&scenario, &criteria::judge(&scenario, &response));
+            response
+        }
         _ => bail!("give exactly one of --learner URL or --checkpoint DIR"),
     };
-    print(&response);
     if let Some(out) = &args.out {
         write_trajectory(&response, out)?;
     }
@@ -41,10 +53,11 @@ fn remote(args: &EvalArgs, url: &str) -> anyhow::Result<EvaluateResponse> {
         let token = crate::remote::token(&args.credentials)?;
         let request = crate::remote::authorized(
             EvaluateRequest {
-                episodes: args.episodes,
-                duration_s: args.duration,
+                episodes: args.episodes.unwrap_or(5),
+                duration_s: args.duration.unwrap_or(0.0),
                 seed: args.seed,
                 trajectory: args.out.is_some(),
+                initial_phase: args.phase,
             },
             token.as_deref(),
         )?;
@@ -56,9 +69,11 @@ fn remote(args: &EvalArgs, url: &str) -> anyhow::Result<EvaluateResponse> {
 }
 
 /// A checkpoint's policy, verified and ready to act.
-struct Loaded {
-    checkpoint: PathBuf,
-    policy: PolicyNetwork,
+pub(crate) struct Loaded {
+    /// The checkpoint directory.
+    pub(crate) checkpoint: PathBuf,
+    /// Its policy.
+    pub(crate) policy: PolicyNetwork,
 }
 
 /// The policy of the checkpoint `dir`, once its files match their manifest (sizes and SHA-256;
@@ -81,19 +96,72 @@ fn load(dir: &Path) -> anyhow::Result<Loaded> {
     })
 }
 
-/// The checkpoint to evaluate and its run's scenario file, for `dir`: a checkpoint itself
-/// (refused when it does not verify), or a run directory (its newest checkpoint that verifies;
-/// each newer one is named on stderr with why it was skipped, and the choice is said).
-fn locate(dir: &Path) -> anyhow::Result<(Loaded, PathBuf)> {
-    if holds_policy(dir) || dir.join(STATE_FILE).is_file() {
-        let run = dir
-            .parent()
+/// The checkpoint to evaluate and its run's scenario, for `dir`: a checkpoint itself (refused
+/// when it does not verify), or a run directory: its best checkpoint (`checkpoints/best/`,
+/// judged by the learner), or with `newest` (or when it has no valid best) its newest
+/// checkpoint that verifies. The choice is said on stdout, each skipped one on stderr.
+pub(crate) fn locate(dir: &Path, newest: bool) -> anyhow::Result<(Loaded, ScenarioConfig)> {
+    let is_checkpoint = holds_policy(dir) || dir.join(STATE_FILE).is_file();
+    let run = if is_checkpoint {
+        dir.parent()
             .and_then(Path::parent)
-            .context("a checkpoint directory lies in <run>/checkpoints/")?;
+            .context("a checkpoint directory lies in <run>/checkpoints/")?
+    } else {
+        dir
+    };
+    let scenario = ScenarioConfig::read(&run.join("scenario.toml"))?;
+    if is_checkpoint {
         let loaded =
             load(dir).with_context(|| format!("checkpoint {} cannot be used", dir.display()))?;
-        return Ok((loaded, run.join("scenario.toml")));
+        return Ok((loaded, scenario));
     }
+    if !newest {
+        let best = dir.join("checkpoints").join(BEST_DIR);
+        match best_checkpoint(&best) {
+            Ok((loaded, evaluation)) => {
+                println!(
+                    "using the best checkpoint {} (policy version {}, judged by the learner at \
+                     {} env steps: score {:.3}, {}); --newest for the newest",
+                    loaded.checkpoint.display(),
+                    evaluation.version,
+                    evaluation.env_steps,
+                    evaluation.verdict.score,
+                    if evaluation.verdict.pass {
+                        "PASS"
+                    } else {
+                        "FAIL"
+                    }
+                );
+                return Ok((loaded, scenario));
+            }
+            Err(e) if best.exists() => {
+                eprintln!(
+                    "gait eval: the best checkpoint cannot be used: {e:#}; taking the newest"
+                );
+            }
+            Err(_) => println!(
+                "the run has no best checkpoint (written by learners before issue 15): using \
+                 the newest"
+            ),
+        }
+    }
+    Ok((newest_checkpoint(dir)?, scenario))
+}
+
+/// The run's best checkpoint and the learner's judgement of it.
+fn best_checkpoint(best: &Path) -> anyhow::Result<(Loaded, BestEvaluation)> {
+    let loaded = load(best)?;
+    let file = best.join(EVALUATION_FILE);
+    let evaluation: BestEvaluation = serde_json::from_slice(
+        &std::fs::read(&file).with_context(|| format!("reading {}", file.display()))?,
+    )
+    .with_context(|| format!("{}: malformed", file.display()))?;
+    Ok((loaded, evaluation))
+}
+
+/// The newest checkpoint of the run `dir` that verifies; each newer one is named on stderr
+/// with why it was skipped.
+fn newest_checkpoint(dir: &Path) -> anyhow::Result<Loaded> {
     let checkpoints = dir.join("checkpoints");
     let mut versions: Vec<PathBuf> = std::fs::read_dir(&checkpoints)
         .with_context(|| {
@@ -115,13 +183,11 @@ fn locate(dir: &Path) -> anyhow::Result<(Loaded, PathBuf)> {
     for version in versions.iter().rev() {
         match load(version) {
             Ok(loaded) => {
-                if skipped > 0 {
-                    println!(
-                        "using {}, the newest valid checkpoint ({skipped} newer skipped)",
-                        loaded.checkpoint.display()
-                    );
-                }
-                return Ok((loaded, dir.join("scenario.toml")));
+                println!(
+                    "using {}, the newest valid checkpoint ({skipped} newer skipped)",
+                    loaded.checkpoint.display()
+                );
+                return Ok(loaded);
             }
             Err(e) => {
                 eprintln!(
@@ -141,16 +207,17 @@ fn locate(dir: &Path) -> anyhow::Result<(Loaded, PathBuf)> {
     )
 }
 
-/// The episodes run here with the policy of the checkpoint in `dir` and its run's scenario.
-fn local(args: &EvalArgs, dir: &Path) -> anyhow::Result<EvaluateResponse> {
-    let (
-        Loaded {
-            checkpoint,
-            mut policy,
-        },
-        scenario_file,
-    ) = locate(dir)?;
-    let scenario = ScenarioConfig::read(&scenario_file)?;
+/// The episodes run here with the policy `loaded` on `scenario`: as many and as long as the
+/// scenario's criterion says unless the arguments say otherwise.
+fn local(
+    args: &EvalArgs,
+    loaded: Loaded,
+    scenario: &ScenarioConfig,
+) -> anyhow::Result<EvaluateResponse> {
+    let Loaded {
+        checkpoint,
+        mut policy,
+    } = loaded;
     println!(
         "checkpoint {} (policy version {}), scenario '{}'",
         checkpoint.display(),
@@ -158,15 +225,49 @@ fn local(args: &EvalArgs, dir: &Path) -> anyhow::Result<EvaluateResponse> {
         scenario.name
     );
     Ok(evaluate_policy(
-        &scenario,
+        scenario,
         &mut policy,
         &EvaluateOptions {
-            episodes: args.episodes,
-            duration_s: args.duration,
+            episodes: args.episodes.unwrap_or(scenario.criterion.episodes),
+            duration_s: args
+                .duration
+                .unwrap_or_else(|| criteria::evaluation_duration_s(scenario)),
             seed: args.seed,
             trajectory: args.out.is_some(),
+            initial_phase: args.phase,
         },
     )?)
+}
+
+/// Prints each check of the scenario's criterion with its goal and PASS/FAIL, and the verdict.
+pub(crate) fn print_verdict(scenario: &ScenarioConfig, verdict: &Verdict) {
+    if verdict.checks.is_empty() {
+        println!("scenario '{}' has no [criterion]", scenario.name);
+        return;
+    }
+    println!(
+        "criterion of scenario '{}' (the worst episode counts):",
+        scenario.name
+    );
+    for check in &verdict.checks {
+        let bound = match check.bound {
+            Bound::AtLeast => "≥",
+            Bound::AtMost => "≤",
+        };
+        println!(
+            "  {:<30} {:>10.3}  {bound} {:<10.3} {}",
+            check.name,
+            check.measured,
+            check.goal,
+            if check.pass { "PASS" } else { "FAIL" }
+        );
+    }
+    println!(
+        "verdict: {} (score {:.3}, mean return {:.2})",
+        if verdict.pass { "PASS" } else { "FAIL" },
+        verdict.score,
+        verdict.mean_return
+    );
 }
 
 /// Prints the evaluation: a row per episode, the means, and the first episode's joint-angle
@@ -174,6 +275,52 @@ fn local(args: &EvalArgs, dir: &Path) -> anyhow::Result<EvaluateResponse> {
 fn print(response: &EvaluateResponse) {
     print_episodes(response);
     print_means(response);
+    print_measures(response);
+}
+
+/// The first episode's speed, steps, flight and energy measures, and each kick's result.
+fn print_measures(response: &EvaluateResponse) {
+    let shots: Vec<String> = response
+        .episodes
+        .iter()
+        .filter(|e| !e.kick_result.is_empty())
+        .map(|e| {
+            format!(
+                "{} ({:.1} m/s, {:.2} m from the target)",
+                e.kick_result, e.ball_speed_m_per_s, e.ball_target_distance_m
+            )
+        })
+        .collect();
+    if !shots.is_empty() {
+        println!("shots: {}", shots.join("; "));
+    }
+    let Some(e) = response
+        .episodes
+        .first()
+        .filter(|e| !e.joint_rmse.is_empty())
+    else {
+        return;
+    };
+    println!(
+        "first episode: speed {:.2} m/s (reference {:.2}), {} steps ({} with flight), step \
+         symmetry {:.2}, peak COM rise {:.3} m (reference {:.3}), longest flight {:.2} s, {} \
+         jump(s)",
+        e.speed_m_per_s,
+        e.reference_speed_m_per_s,
+        e.steps,
+        e.steps_with_flight,
+        e.step_symmetry,
+        e.peak_com_rise_m,
+        e.reference_peak_com_rise_m,
+        e.longest_flight_s,
+        e.jump_rises_m.len()
+    );
+    if e.gross_metabolic_rate_w_per_kg > 0.0 {
+        println!(
+            "  gross metabolic rate {:.2} W/kg, cost of transport {:.2} J/(kg·m)",
+            e.gross_metabolic_rate_w_per_kg, e.cost_of_transport_j_per_kg_m
+        );
+    }
 }
 
 /// The policy version and a row per episode.
@@ -266,7 +413,7 @@ fn print_means(response: &EvaluateResponse) {
 }
 
 /// Writes the first episode's motion as `<stem>.mot` (OpenSim, radians) and `<stem>.csv`.
-fn write_trajectory(response: &EvaluateResponse, out: &Path) -> anyhow::Result<()> {
+pub(crate) fn write_trajectory(response: &EvaluateResponse, out: &Path) -> anyhow::Result<()> {
     let Some(trajectory) = response
         .trajectory
         .as_ref()

@@ -18,6 +18,7 @@ mod inspect;
 mod ranges;
 mod reference;
 mod remote;
+mod results;
 mod scenario;
 mod simulate;
 mod status;
@@ -79,6 +80,7 @@ fn main() -> ExitCode {
             analyze::static_optimization_command(&args)
         }
         Command::View(args) => view::run(&args),
+        Command::Results(args) => results::run(&args),
         Command::Token { file } => token::run(&file),
         Command::Scenario(ScenarioCommand::List) => scenario::list(),
         Command::Scenario(ScenarioCommand::Show { scenario }) => scenario::show(&scenario),

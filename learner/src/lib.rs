@@ -9,7 +9,8 @@
 //!   [`trajectory::Trajectory`], and whose bounded queue feeds
 //! - [`training`]: the training loop on its own thread, the owner of the run's counters,
 //!   driving an [`algo::Algorithm`], with [`checkpoint_store`], [`metrics`] (Prometheus) and
-//!   [`progress`] (stdout, CSV, JSONL), whose disk writes a fault does not stop ([`retry`]);
+//!   [`progress`] (stdout, CSV, JSONL), whose disk writes a fault does not stop ([`retry`]),
+//!   and [`best`], which judges every checkpoint by the scenario's criterion and keeps the best;
 //! - evaluation: deterministic episodes and gait measures, `gait_actor::evaluate` (no
 //!   libtorch, so `gait eval` shares it);
 //! - [`auth`]: the token check and the refusal to listen beyond loopback without one;
@@ -21,6 +22,7 @@
 
 pub mod algo;
 pub mod auth;
+pub mod best;
 pub mod bounds;
 pub mod checkpoint_store;
 pub mod config;

@@ -127,6 +127,11 @@ impl RunDir {
         self.path.join("checkpoints")
     }
 
+    /// The verdict of every checkpoint by the scenario's criterion ([`crate::best`]).
+    pub fn checkpoint_scores_csv(&self) -> PathBuf {
+        self.path.join("checkpoint_scores.csv")
+    }
+
     /// The CSV metrics file.
     pub fn metrics_csv(&self) -> PathBuf {
         self.path.join("metrics.csv")

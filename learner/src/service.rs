@@ -477,6 +477,13 @@ impl Learner for LearnerService {
             }
             .into());
         }
+        if !(0.0..1.0).contains(&request.initial_phase) {
+            return Err(ServiceError::InvalidRequest {
+                field: "initial_phase",
+                message: format!("expected a phase in [0, 1), got {}", request.initial_phase),
+            }
+            .into());
+        }
         let job = EvaluationJob {
             scenario: self.inner.config.scenario.clone(),
             architecture: self.inner.config.architecture.clone(),
@@ -486,6 +493,7 @@ impl Learner for LearnerService {
                 duration_s: request.duration_s,
                 seed: request.seed,
                 trajectory: request.trajectory,
+                initial_phase: request.initial_phase,
             },
         };
         Ok(Response::new(self.inner.evaluator.run(job).await?))

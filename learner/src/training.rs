@@ -19,6 +19,7 @@ use gait_proto::v1::PolicyUpdate;
 use tokio::sync::{mpsc, watch};
 
 use crate::algo::{Algorithm, PolicySnapshot, UpdateStats};
+use crate::best::CheckpointJudge;
 use crate::checkpoint_store::{CheckpointStore, SaveError, TrainingState};
 use crate::config::ExperimentSection;
 use crate::metrics::Metrics;
@@ -145,6 +146,8 @@ pub struct Trainer {
     /// Called once when the loop ends, before the final checkpoint (ends the service's
     /// streams).
     pub on_end: Option<Box<dyn FnOnce() + Send>>,
+    /// Judges every checkpoint written and keeps the best.
+    pub judge: CheckpointJudge,
 }
 
 /// Sends `policy` to every `WatchPolicy` stream if it is finite
@@ -342,6 +345,7 @@ impl Trainer {
                     self.state.env_steps,
                     started.elapsed().as_secs_f64()
                 );
+                self.judge_checkpoint(&path);
                 Some(path)
             }
             Err(e) => {
@@ -356,6 +360,33 @@ impl Trainer {
                 );
                 None
             }
+        }
+    }
+
+    /// Judges the checkpoint just written by the scenario's criterion (the best is kept as
+    /// `checkpoints/best/`); a judgement that fails is logged and training goes on.
+    fn judge_checkpoint(&mut self, path: &std::path::Path) {
+        let started = Instant::now();
+        match self.judge.judge(path, &self.state) {
+            Ok((verdict, better)) => {
+                let best = self.judge.best().map_or(0, |b| b.version);
+                tracing::info!(
+                    "checkpoint v{} judged in {:.2} s: score {:.3}, {}{}",
+                    self.state.version,
+                    started.elapsed().as_secs_f64(),
+                    verdict.score,
+                    if verdict.pass { "PASS" } else { "FAIL" },
+                    if better {
+                        " (the new best)".to_string()
+                    } else {
+                        format!(" (best stays v{best})")
+                    }
+                );
+            }
+            Err(e) => tracing::warn!(
+                "checkpoint {} could not be judged: {e:#}; training goes on",
+                path.display()
+            ),
         }
     }
 

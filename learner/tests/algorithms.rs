@@ -640,6 +640,7 @@ fn evaluate_pendulum(algorithm: &dyn Algorithm) -> f64 {
         duration_s: 0.0,
         seed: 1_000_000,
         trajectory: false,
+        initial_phase: 0.0,
     };
     let response = evaluate_policy(&scenario, &mut policy, &options).unwrap();
     let returns: Vec<f64> = response.episodes.iter().map(|e| e.total_return).collect();

@@ -872,6 +872,7 @@ async fn evaluate_runs_deterministic_episodes_of_the_current_policy() {
         duration_s: 5.0,
         seed: 3,
         trajectory: true,
+        initial_phase: 0.0,
     };
     let response = client.evaluate(request).await.unwrap().into_inner();
     assert_eq!(response.policy_version, 0);
@@ -945,6 +946,7 @@ fn gait_measures_of_a_walking_scenario() {
         duration_s: 0.5,
         seed: 0,
         trajectory: true,
+        initial_phase: 0.0,
     };
     let response = evaluate_policy(&scenario, &mut policy, &options).unwrap();
     assert_eq!(response.policy_version, 7);
@@ -1884,6 +1886,7 @@ async fn an_evaluation_runs_one_at_a_time_and_stops_when_its_caller_goes_away() 
         duration_s: 0.0,
         seed: 1,
         trajectory: false,
+        initial_phase: 0.0,
     };
     let mut caller = client(address, Some(TOKEN)).await;
     let first = tokio::spawn(async move { caller.evaluate(long).await });

@@ -12,6 +12,7 @@ use gait_learner::algo::{
     self, AlgoError, Algorithm, AlgorithmConfig, Ingest, NetworkConfig, PolicyShape,
     PolicySnapshot, PpoConfig, UpdateStats, checkpoint,
 };
+use gait_learner::best::CheckpointJudge;
 use gait_learner::checkpoint_store::{CheckpointStore, STATE_FILE, SaveError, TrainingState};
 use gait_learner::metrics::Metrics;
 use gait_learner::progress::ProgressWriter;
@@ -407,6 +408,11 @@ fn a_refused_or_failing_final_checkpoint_is_counted_and_fails_the_run() {
             .unwrap(),
             stop: Arc::new(AtomicBool::new(false)),
             on_end: None,
+            judge: CheckpointJudge::new(
+                sim_core::task::load_scenario("pendulum").unwrap(),
+                dir.join("checkpoints"),
+                dir.join("checkpoint_scores.csv"),
+            ),
         };
         let error = trainer.run().unwrap_err().to_string();
         assert!(

@@ -171,6 +171,7 @@ impl Session {
             metrics,
             service: service_config,
             reward_terms,
+            judge,
         } = prepared;
         let e = &config.experiment;
         let initial = wire::policy_update(&algorithm.policy());
@@ -205,6 +206,7 @@ impl Session {
             progress,
             stop: Arc::clone(&stop),
             on_end: Some(on_end),
+            judge,
         };
         let done = spawn_trainer(trainer, e.learner_threads)?;
         let (address, metrics_address) = (endpoints.address, endpoints.metrics_address);

@@ -11,6 +11,7 @@ use sim_core::task::Environment;
 use super::StartOptions;
 use crate::algo::{self, Algorithm};
 use crate::auth;
+use crate::best::CheckpointJudge;
 use crate::checkpoint_store::{Checkpoint, CheckpointStore, TrainingState, fingerprint};
 use crate::config::{ExperimentConfig, ResolvedScenario};
 use crate::metrics::Metrics;
@@ -28,6 +29,7 @@ pub(super) struct Prepared {
     pub(super) metrics: Arc<Metrics>,
     pub(super) service: ServiceConfig,
     pub(super) reward_terms: Vec<String>,
+    pub(super) judge: CheckpointJudge,
 }
 
 /// Reads the run's config (with the options' overrides), loads the scenario, restores the
@@ -60,6 +62,11 @@ pub(super) fn prepare(run: &RunDir, options: &StartOptions) -> anyhow::Result<Pr
     let (algorithm, state, resumed_from) = restore(&store, &hash, build)?;
     let metrics = Arc::new(Metrics::new(reward_terms.clone(), e.budget_env_steps));
     metrics.set_counters(&state);
+    let judge = CheckpointJudge::new(
+        scenario.config.clone(),
+        run.checkpoints(),
+        run.checkpoint_scores_csv(),
+    );
     let service = ServiceConfig {
         run_name: run.name(),
         experiment_seed: e.seed,
@@ -83,6 +90,7 @@ pub(super) fn prepare(run: &RunDir, options: &StartOptions) -> anyhow::Result<Pr
         metrics,
         service,
         reward_terms,
+        judge,
     })
 }
 

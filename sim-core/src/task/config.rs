@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
+use super::criterion::CriterionConfig;
 use super::episode::EpisodeConfig;
 use super::error::ScenarioError;
 use super::kick::config::KickConfig;
@@ -49,6 +50,10 @@ pub struct ScenarioConfig {
     /// The kicking task (kind = "kick").
     #[serde(default)]
     pub kick: KickConfig,
+    /// What a trained policy must achieve (PASS/FAIL of `gait eval`, the learner's best
+    /// checkpoint).
+    #[serde(default)]
+    pub criterion: CriterionConfig,
 }
 
 /// Kinds of environment.
@@ -212,6 +217,14 @@ impl ScenarioConfig {
                 key,
                 value: value.to_string(),
                 expected: range.to_string(),
+            });
+        }
+        if let Some((key, value, expected)) = config.criterion.problem() {
+            return Err(ConfigError::Invalid {
+                path: origin.to_string(),
+                key,
+                value: value.to_string(),
+                expected: expected.to_string(),
             });
         }
         Ok(config)

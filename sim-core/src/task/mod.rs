@@ -15,6 +15,7 @@
 
 pub mod action;
 pub mod config;
+pub mod criterion;
 pub mod environment;
 pub mod episode;
 pub mod error;
@@ -29,6 +30,7 @@ pub mod termination;
 pub mod vector;
 
 pub use config::{ConfigError, ScenarioConfig, ScenarioKind};
+pub use criterion::CriterionConfig;
 pub use environment::{ActionSpace, Environment, EpisodeStatus, StepResult, Termination};
 pub use error::ScenarioError;
 pub use imitation::ImitationEnv;

@@ -48,6 +48,14 @@ const BUILTIN: &[(&str, &str)] = &[
         "transtibial",
         include_str!("../../scenarios/transtibial.toml"),
     ),
+    (
+        "transtibial_torque",
+        include_str!("../../scenarios/transtibial_torque.toml"),
+    ),
+    (
+        "walk_torque_clip2",
+        include_str!("../../scenarios/walk_torque_clip2.toml"),
+    ),
     ("kick", include_str!("../../scenarios/kick.toml")),
     ("pendulum", include_str!("../../scenarios/pendulum.toml")),
 ];

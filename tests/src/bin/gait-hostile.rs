@@ -391,6 +391,7 @@ async fn cancelled_evaluations(connection: &Connection) -> Outcome {
         duration_s: 3600.0,
         seed: 1,
         trajectory: false,
+        initial_phase: 0.0,
     };
     for _ in 0..10 {
         let mut client = connection.client(None);
@@ -401,6 +402,7 @@ async fn cancelled_evaluations(connection: &Connection) -> Outcome {
         duration_s: 0.2,
         seed: 2,
         trajectory: false,
+        initial_phase: 0.0,
     };
     let start = Instant::now();
     let mut answer = connection.client(None).evaluate(short).await;
