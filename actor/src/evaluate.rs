@@ -57,6 +57,8 @@ const MIN_SWING_S: f64 = 0.1;
 /// Shortest time with both feet in the air that counts as a flight phase of a step, s: two
 /// control steps, longer than a contact bounce; running's flight lasts about 0.1 s.
 const MIN_FLIGHT_S: f64 = 0.02;
+/// Rounding allowance of times computed as steps × control interval, s.
+const TIME_TOLERANCE_S: f64 = 1e-9;
 
 /// Why an evaluation could not run.
 #[derive(Debug, thiserror::Error)]
@@ -425,14 +427,14 @@ impl Flight {
             }
             (true, Some(since)) => {
                 self.peak_y = self.peak_y.max(y);
-                if time_s - since >= MIN_FLIGHT_S {
+                if time_s - since >= MIN_FLIGHT_S - TIME_TOLERANCE_S {
                     self.in_step = true;
                 }
             }
             (false, Some(since)) => {
                 let length = time_s - since;
                 self.longest_s = self.longest_s.max(length);
-                if length >= MIN_SWING_S {
+                if length >= MIN_SWING_S - TIME_TOLERANCE_S {
                     self.jump_rises_m.push(self.peak_y - start_y);
                 }
                 self.since = None;
@@ -672,5 +674,44 @@ impl TrajectoryRecorder {
             columns: self.columns,
             values: self.values,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Steps the flight tracker through (airborne, height) samples 10 ms apart.
+    fn fly(samples: &[(bool, f64)]) -> Flight {
+        let mut flight = Flight::default();
+        for (k, &(airborne, y)) in samples.iter().enumerate() {
+            flight.observe(airborne, k as f64 * 0.01, y, 1.0);
+        }
+        flight
+    }
+
+    #[test]
+    fn flights_of_a_tenth_of_a_second_are_jumps_and_bounces_are_not() {
+        // A 10 ms bounce, then 150 ms in the air peaking 0.3 m above the start.
+        let mut samples = vec![(false, 1.0), (true, 1.0), (false, 1.0)];
+        samples
+            .extend((0..15).map(|k| (true, 1.0 + 0.3 * (1.0 - ((k as f64 - 7.0) / 7.0).powi(2)))));
+        samples.push((false, 1.0));
+        let flight = fly(&samples);
+        assert_eq!(flight.jump_rises_m.len(), 1);
+        assert!((flight.jump_rises_m[0] - 0.3).abs() < 1e-9);
+        assert!((flight.longest_s - 0.15).abs() < 1e-9);
+        assert!(flight.in_step, "the flight marks the step under way");
+        // Running's short flights make a step's flight phase but no jump.
+        let running = fly(&[
+            (false, 1.0),
+            (true, 1.02),
+            (true, 1.03),
+            (true, 1.02),
+            (false, 1.0),
+        ]);
+        assert!(running.in_step && running.jump_rises_m.is_empty());
+        let walking = fly(&[(false, 1.0), (true, 1.0), (false, 1.0)]);
+        assert!(!walking.in_step);
     }
 }

@@ -59,7 +59,8 @@ fn the_best_of_the_judged_checkpoints_is_kept_beside_the_newest() {
             1,
             "the pendulum's mean return: {verdict:?}"
         );
-        judged.push((version, verdict, better));
+        let (_, policy) = gait_proto::policy_file::read_policy(&path).unwrap();
+        judged.push((version, verdict, better, policy));
     }
     // The first is the best at first; each later one replaced it only when it ranked higher.
     assert!(judged[0].2);
@@ -78,8 +79,8 @@ fn the_best_of_the_judged_checkpoints_is_kept_beside_the_newest() {
     assert_eq!(evaluation.env_steps, 1000 * best.0);
     // It is a complete checkpoint of its own (the newest K = 1 pruned the others).
     manifest::verify(&best_dir).unwrap();
-    let (_, update) = gait_proto::policy_file::read_policy(&best_dir).unwrap();
-    assert_eq!(update.version, best.0);
+    let (_, policy) = gait_proto::policy_file::read_policy(&best_dir).unwrap();
+    assert_eq!(policy, best.3, "best/ holds the best checkpoint's policy");
     assert_eq!(store.complete().unwrap().len(), 1);
     // One CSV row per judgement, after the header.
     let csv = std::fs::read_to_string(&scores).unwrap();

@@ -23,6 +23,8 @@ fn shipped_configs() -> Vec<PathBuf> {
         .unwrap()
         .map(|entry| entry.unwrap().path())
         .filter(|path| path.extension().is_some_and(|e| e == "toml"))
+        // The suite of `gait results`, not an experiment.
+        .filter(|path| !path.ends_with("results.toml"))
         .collect();
     configs.sort();
     configs

@@ -91,7 +91,8 @@ fn every_shipped_config_parses_and_its_scenario_builds() {
     let mut names = Vec::new();
     for entry in std::fs::read_dir(workspace().join("configs")).unwrap() {
         let path = entry.unwrap().path();
-        if path.extension().is_some_and(|e| e == "toml") {
+        // Every experiment; `results.toml` is the suite of `gait results`.
+        if path.extension().is_some_and(|e| e == "toml") && !path.ends_with("results.toml") {
             let config =
                 ExperimentConfig::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
             let scenario = ResolvedScenario::load(&config.experiment.scenario)

@@ -509,22 +509,9 @@ fn numeric_flags_out_of_range_are_refused_naming_the_flag() {
     let learner = ["status", "--learner", "http://127.0.0.1:9"];
     let sim = ["sim", "--torque", "--out", "x.sto"];
     let export = ["reference", "export", "walk", "--out", "x.mot"];
-    let id = [
-        "analyze",
-        "inverse-dynamics",
-        "--motion",
-        "x.mot",
-        "--out",
-        "y.sto",
-    ];
-    let so = [
-        "analyze",
-        "static-optimization",
-        "--motion",
-        "x.mot",
-        "--out",
-        "y.sto",
-    ];
+    let motion = ["--motion", "x.mot", "--out", "y.sto"];
+    let id = [&["analyze", "inverse-dynamics"][..], &motion].concat();
+    let so = [&["analyze", "static-optimization"][..], &motion].concat();
     let view = ["view", "x.mot", "--out", "y.svg"];
     let eval = ["eval", "--checkpoint", "runs/x"];
     let ingest = ["bench", "ingest", "--learner", "http://127.0.0.1:9"];
@@ -538,6 +525,7 @@ fn numeric_flags_out_of_range_are_refused_naming_the_flag() {
         (vec!["train", "--envs", "5000"], "--envs"),
         ([&eval[..], &["--episodes", "0"]].concat(), "--episodes"),
         ([&eval[..], &["--duration", "nan"]].concat(), "--duration"),
+        ([&eval[..], &["--phase", "1"]].concat(), "--phase"),
         ([&sim[..], &["--duration", "1e30"]].concat(), "--duration"),
         (
             [&sim[..], &["--duration", "1", "--dt", "0"]].concat(),

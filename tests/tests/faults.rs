@@ -215,19 +215,20 @@ max_policy_lag = 4
     run
 }
 
-/// `gait eval --checkpoint TARGET` for one short episode.
-fn eval(target: &Path) -> std::process::Output {
+/// `gait eval --checkpoint TARGET [ARGS]` for one short episode.
+fn eval(target: &Path, args: &[&str]) -> std::process::Output {
     Command::new(common::gait())
         .arg("eval")
         .arg("--checkpoint")
         .arg(target)
         .args(["--episodes", "1", "--duration", "1"])
+        .args(args)
         .output()
         .expect("gait eval runs")
 }
 
 #[test]
-fn gait_eval_skips_a_corrupt_newest_checkpoint_and_says_which_it_used() {
+fn gait_eval_takes_the_best_or_skips_a_corrupt_newest_checkpoint_and_says_which_it_used() {
     let dir = common::scratch("eval-corrupt");
     let run = trained_run(&dir);
     let newest = newest_checkpoint(&run);
@@ -240,13 +241,26 @@ fn gait_eval_skips_a_corrupt_newest_checkpoint_and_says_which_it_used() {
     older.sort();
     let previous = *older.last().expect("at least two checkpoints");
 
+    // By default the run's best checkpoint, which the learner judged and said so.
+    let output = eval(&run, &[]);
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert!(output.status.success(), "{stdout}");
+    assert!(
+        stdout.contains(&format!(
+            "using the best checkpoint {}",
+            run.join("checkpoints/best").display()
+        )) && stdout.contains("criterion of scenario 'pendulum'")
+            && stdout.contains("mean return"),
+        "{stdout}"
+    );
+
     // One flipped byte in the newest's published policy.
     let policy = newest_dir.join("policy_update.pb");
     let mut bytes = std::fs::read(&policy).unwrap();
     let middle = bytes.len() / 2;
     bytes[middle] ^= 0x01;
     std::fs::write(&policy, bytes).unwrap();
-    let output = eval(&run);
+    let output = eval(&run, &["--newest"]);
     let (stdout, stderr) = (
         String::from_utf8_lossy(&output.stdout),
         String::from_utf8_lossy(&output.stderr),
@@ -266,7 +280,7 @@ fn gait_eval_skips_a_corrupt_newest_checkpoint_and_says_which_it_used() {
         "{stdout}"
     );
     // Named directly, the corrupt checkpoint is refused with the file at fault.
-    let output = eval(&newest_dir);
+    let output = eval(&newest_dir, &[]);
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(!output.status.success());
     assert!(stderr.contains("policy_update.pb"), "{stderr}");

@@ -61,9 +61,14 @@ fn a_closed_stdout_cuts_the_run_with_a_final_checkpoint_and_a_failure_exit() {
     let checkpoints: Vec<_> = std::fs::read_dir(run.join("checkpoints"))
         .unwrap()
         .filter_map(Result::ok)
-        .filter(|e| e.path().join("learner_state.json").is_file())
+        .filter(|e| e.file_name() != "best" && e.path().join("learner_state.json").is_file())
         .collect();
     assert_eq!(checkpoints.len(), 1, "the final checkpoint: {stderr}");
+    // Judged by the scenario's criterion, it is also the best so far.
+    assert!(
+        run.join("checkpoints/best/evaluation.json").is_file(),
+        "{stderr}"
+    );
     // The learner stopped (its port is closed) and so did the actor.
     let address = std::fs::read_to_string(run.join("learner.addr")).unwrap();
     assert!(std::net::TcpStream::connect(address.trim()).is_err());

@@ -80,7 +80,8 @@ impl Suite {
 }
 
 /// Writes `dir/config.toml` (the row's config with `experiment.seed` and, when the row changes
-/// its scenario, `experiment.scenario` pointing at `dir/scenario.toml`) and returns its path.
+/// its scenario, `experiment.scenario` naming `dir/scenario.toml` by its absolute path) and
+/// returns its path.
 pub(crate) fn prepare_run(
     row: &Row,
     seed: u64,
@@ -89,6 +90,8 @@ pub(crate) fn prepare_run(
     dir: &Path,
 ) -> anyhow::Result<PathBuf> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    // Absolute: the learner resolves a relative scenario path against the config's directory.
+    let dir = &dir.canonicalize()?;
     let config_path = repository.join(&row.config);
     let text = std::fs::read_to_string(&config_path)
         .with_context(|| format!("reading {}", config_path.display()))?;
@@ -187,6 +190,11 @@ mod tests {
         let written: toml::Table =
             toml::from_str(&std::fs::read_to_string(&config).unwrap()).unwrap();
         assert_eq!(written["experiment"]["seed"].as_integer(), Some(3));
+        let named = written["experiment"]["scenario"].as_str().unwrap();
+        assert_eq!(
+            Path::new(named),
+            dir.canonicalize().unwrap().join("scenario.toml")
+        );
         let scenario = sim_core::task::ScenarioConfig::read(&dir.join("scenario.toml")).unwrap();
         assert_eq!(scenario.name, "walk_torque");
         assert_eq!(scenario.reference.motion, "/data/data/gaits/x.mot");
