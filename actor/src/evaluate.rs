@@ -16,7 +16,8 @@
 //!   without the basal rate) per body weight × distance; 0 when the body did not advance;
 //! - mean metabolic rate: muscle metabolic energy per second, W (0 without muscles);
 //! - cadence and step length from heel strikes: a foot's total contact force rising above 10 %
-//!   of body weight after it fell below 2 % for at least 0.1 s (shorter lifts are chatter);
+//!   of body weight after it fell below 2 % for at least 0.1 s (shorter lifts are chatter),
+//!   counted only when the other foot struck last (a stance foot re-landing is no step);
 //!   cadence = steps per minute between the first and the last strike, step length =
 //!   centre-of-mass travel between them per step; step symmetry = the mean step length led by
 //!   one foot over the other's, the shorter over the longer;
@@ -485,6 +486,15 @@ impl GaitMeasures {
         self.peak_y = self.peak_y.max(com.y);
         let forces: Vec<f64> = dynamics.contacts.iter().map(|c| c.normal_force_n).collect();
         for foot in self.feet.update(&forces, self.weight_n, time_s, first) {
+            // A step is a strike of the other foot: the same foot landing again (a jittery
+            // stance lifting and re-landing it) is chatter, not a step.
+            if self
+                .strikes
+                .last()
+                .is_some_and(|&(_, _, last)| last == foot)
+            {
+                continue;
+            }
             if !self.strikes.is_empty() && self.flight.in_step {
                 self.steps_with_flight += 1;
             }
