@@ -163,22 +163,7 @@ fn best_checkpoint(best: &Path) -> anyhow::Result<(Loaded, BestEvaluation)> {
 /// with why it was skipped.
 fn newest_checkpoint(dir: &Path) -> anyhow::Result<Loaded> {
     let checkpoints = dir.join("checkpoints");
-    let mut versions: Vec<PathBuf> = std::fs::read_dir(&checkpoints)
-        .with_context(|| {
-            format!(
-                "{} is neither a checkpoint nor a run directory",
-                dir.display()
-            )
-        })?
-        .filter_map(Result::ok)
-        .map(|e| e.path())
-        .filter(|p| {
-            p.file_name()
-                .and_then(|n| n.to_str())
-                .is_some_and(|n| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()))
-        })
-        .collect();
-    versions.sort();
+    let versions = checkpoint_versions(dir)?;
     let mut skipped = 0;
     for version in versions.iter().rev() {
         match load(version) {
@@ -205,6 +190,27 @@ fn newest_checkpoint(dir: &Path) -> anyhow::Result<Loaded> {
         "no valid checkpoint in {}: all {skipped} were skipped (above)",
         checkpoints.display()
     )
+}
+
+/// The version directories (digits only) of the run `dir`'s checkpoints, oldest first.
+pub(crate) fn checkpoint_versions(dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
+    let mut versions: Vec<PathBuf> = std::fs::read_dir(dir.join("checkpoints"))
+        .with_context(|| {
+            format!(
+                "{} is neither a checkpoint nor a run directory",
+                dir.display()
+            )
+        })?
+        .filter_map(Result::ok)
+        .map(|e| e.path())
+        .filter(|p| {
+            p.file_name()
+                .and_then(|n| n.to_str())
+                .is_some_and(|n| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()))
+        })
+        .collect();
+    versions.sort();
+    Ok(versions)
 }
 
 /// The episodes run here with the policy `loaded` on `scenario`: as many and as long as the

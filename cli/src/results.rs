@@ -243,18 +243,9 @@ fn first_pass_s(scores: &Path) -> Option<f64> {
 
 /// Training wall time, s, and environment steps of the run's newest checkpoint.
 fn run_totals(run_dir: &Path) -> anyhow::Result<(f64, u64)> {
-    let checkpoints = run_dir.join("checkpoints");
-    let newest = std::fs::read_dir(&checkpoints)
-        .with_context(|| format!("reading {}", checkpoints.display()))?
-        .filter_map(std::result::Result::ok)
-        .map(|e| e.path())
-        .filter(|p| {
-            p.file_name()
-                .and_then(|n| n.to_str())
-                .is_some_and(|n| n.len() == 12 && n.bytes().all(|b| b.is_ascii_digit()))
-        })
-        .max()
-        .with_context(|| format!("no checkpoint in {}", checkpoints.display()))?;
+    let newest = crate::eval::checkpoint_versions(run_dir)?
+        .pop()
+        .with_context(|| format!("no checkpoint in {}", run_dir.join("checkpoints").display()))?;
     let file = newest.join(gait_proto::manifest::STATE_FILE);
     let state: serde_json::Value = serde_json::from_slice(
         &std::fs::read(&file).with_context(|| format!("reading {}", file.display()))?,
