@@ -31,13 +31,15 @@
 //! - kick: the shot's result (on target, saved within the keeper's reach, wide), the ball's
 //!   release speed and the closest distance of its path to the target.
 //!
-//! Episodes start at phase `initial_phase` of the reference (0 unless asked).
+//! Episodes start at phase `initial_phase` of the reference (0 unless asked). With
+//! `trajectory`, the first episode is recorded step by step ([`recording`]).
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use crate::policy::PolicyNetwork;
 use gait_proto::v1::{CoordinateError, EpisodeEvaluation, EvaluateResponse, Trajectory};
+use recording::EpisodeRecorder;
 use sim_core::model::Motion;
 use sim_core::muscle::metabolics::BASAL_W_PER_KG;
 use sim_core::task::kick::KickEnv;
@@ -46,6 +48,8 @@ use sim_core::task::{
     episode_seed,
 };
 use sim_core::{Model, Simulator, State};
+
+pub mod recording;
 
 /// Foot contact force that counts as a strike, share of body weight.
 const STRIKE_ON: f64 = 0.10;
@@ -98,7 +102,8 @@ pub struct EvaluateOptions {
     pub duration_s: f64,
     /// Seed of the episodes (matters where the start is random, e.g. the pendulum).
     pub seed: u64,
-    /// Record the first episode's coordinates.
+    /// Record the first episode step by step ([`recording`]: state, outputs, feet, reward
+    /// terms, reference).
     pub trajectory: bool,
     /// Phase of the reference each episode starts at, in [0, 1) (imitation scenarios).
     pub initial_phase: f64,
@@ -227,12 +232,12 @@ impl<'a> Evaluation<'a> {
         let dt = env.control_interval_s();
         env.reset(seed, &mut self.observation);
         let mut gait = body(env).map(|(model, _, _)| GaitMeasures::new(model));
-        let mut trajectory = record.then(|| TrajectoryRecorder::new(env));
+        let mut trajectory = record.then(|| EpisodeRecorder::new(env));
         if let (Some(gait), Some((_, state, _))) = (gait.as_mut(), body(env)) {
             gait.observe(state, None, 0.0);
         }
         if let Some(recorder) = trajectory.as_mut() {
-            recorder.record(env, 0.0);
+            recorder.record(env, 0.0, None);
         }
         let mut result = EpisodeEvaluation::default();
         let mut term_returns = vec![0.0; self.step_terms.len()];
@@ -263,7 +268,7 @@ impl<'a> Evaluation<'a> {
                 gait.observe(state, reference, time);
             }
             if let Some(recorder) = trajectory.as_mut() {
-                recorder.record(env, time);
+                recorder.record(env, time, Some(&self.step_terms));
             }
             match step.status {
                 EpisodeStatus::Running => {}
@@ -296,7 +301,7 @@ impl<'a> Evaluation<'a> {
         if let TaskEnv::Kick(kick) = env {
             write_kick(kick, &mut result);
         }
-        Ok((result, trajectory.map(TrajectoryRecorder::finish)))
+        Ok((result, trajectory.map(EpisodeRecorder::finish)))
     }
 }
 
@@ -643,48 +648,6 @@ fn write_kick(env: &KickEnv, out: &mut EpisodeEvaluation) {
         "wide"
     }
     .to_string();
-}
-
-/// The first episode's time and coordinates.
-struct TrajectoryRecorder {
-    columns: Vec<String>,
-    values: Vec<f64>,
-}
-
-impl TrajectoryRecorder {
-    fn new(env: &TaskEnv) -> Self {
-        let mut columns = vec!["time".to_string()];
-        let coordinates = |model: &Model| {
-            (0..model.dof())
-                .map(|i| model.free_coordinate(i).name.clone())
-                .collect::<Vec<_>>()
-        };
-        match env {
-            TaskEnv::Imitation(e) => columns.extend(coordinates(e.model())),
-            TaskEnv::Kick(e) => columns.extend(coordinates(e.model())),
-            TaskEnv::Pendulum(_) => columns.extend(["theta".to_string(), "theta_dot".to_string()]),
-        }
-        Self {
-            columns,
-            values: Vec::new(),
-        }
-    }
-
-    fn record(&mut self, env: &TaskEnv, time_s: f64) {
-        self.values.push(time_s);
-        match env {
-            TaskEnv::Imitation(e) => self.values.extend_from_slice(&e.state().q),
-            TaskEnv::Kick(e) => self.values.extend_from_slice(&e.state().q),
-            TaskEnv::Pendulum(p) => self.values.extend([p.angle_rad, p.speed_rad_per_s]),
-        }
-    }
-
-    fn finish(self) -> Trajectory {
-        Trajectory {
-            columns: self.columns,
-            values: self.values,
-        }
-    }
 }
 
 #[cfg(test)]

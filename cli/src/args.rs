@@ -80,8 +80,8 @@ pub(crate) struct EvalArgs {
     /// With a run directory: its newest valid checkpoint rather than the best.
     #[arg(long, requires = "checkpoint")]
     pub(crate) newest: bool,
-    /// Episodes, 1 to 10000 (default: the scenario's criterion, `[criterion] episodes`, or 5
-    /// from a learner).
+    /// Episodes, 1 to 10000 (default: the scenario's criterion, `[criterion] episodes`; from a
+    /// learner with `--duration 0`, 1).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=10_000))]
     pub(crate) episodes: Option<u32>,
     /// Episode length, s, at most 3600 (0: the scenario's horizon; default: the criterion's

@@ -1,8 +1,9 @@
 //! `gait eval`: deterministic episodes of a trained policy, from a running learner (`Evaluate`
-//! over gRPC) or from a checkpoint on disk (run here, without libtorch, once the checkpoint's
-//! files match their checksums and its weights are finite; a run's best checkpoint unless told
-//! otherwise), with the gait measures printed, the scenario's criterion as PASS/FAIL per check,
-//! and the first episode's motion written as OpenSim `.mot` and CSV.
+//! over gRPC; the learner returns its scenario with them) or from a checkpoint on disk (run
+//! here, without libtorch, once the checkpoint's files match their checksums and its weights
+//! are finite; a run's best checkpoint unless told otherwise), with the gait measures printed,
+//! the scenario's criterion as PASS/FAIL per check, and the first episode's motion written as
+//! OpenSim `.mot` and CSV.
 
 use std::path::{Path, PathBuf};
 
@@ -25,6 +26,9 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         (Some(url), None) => {
             let response = remote(args, url)?;
             print(&response);
+            let scenario = ScenarioConfig::parse(&response.scenario_toml, "the learner's scenario")
+                .context("the scenario the learner returned with its evaluation")?;
+            print_verdict(&scenario, &criteria::judge(&scenario, &response));
             response
         }
         (None, Some(dir)) => {
@@ -42,7 +46,8 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// The episodes run by the learner at `url` (`Evaluate`).
+/// The episodes run by the learner at `url` (`Evaluate`): as many and as long as the scenario's
+/// criterion says unless the arguments say otherwise.
 fn remote(args: &EvalArgs, url: &str) -> anyhow::Result<EvaluateResponse> {
     let runtime = tokio::runtime::Builder::new_current_thread()
         .enable_all()
@@ -53,11 +58,13 @@ fn remote(args: &EvalArgs, url: &str) -> anyhow::Result<EvaluateResponse> {
         let token = crate::remote::token(&args.credentials)?;
         let request = crate::remote::authorized(
             EvaluateRequest {
-                episodes: args.episodes.unwrap_or(5),
+                episodes: args.episodes.unwrap_or(0),
                 duration_s: args.duration.unwrap_or(0.0),
                 seed: args.seed,
                 trajectory: args.out.is_some(),
                 initial_phase: args.phase,
+                // `--duration 0` asks for the horizon, which the criterion's 0 does not mean.
+                by_criterion: args.duration != Some(0.0),
             },
             token.as_deref(),
         )?;
@@ -418,7 +425,9 @@ fn print_means(response: &EvaluateResponse) {
     }
 }
 
-/// Writes the first episode's motion as `<stem>.mot` (OpenSim, radians) and `<stem>.csv`.
+/// Writes the first episode's record ([`gait_actor::evaluate::recording`]): its motion as
+/// `<stem>.mot` (time and every coordinate, radians or metres: OpenSim loads it), and every
+/// column as `<stem>.sto` (OpenSim storage) and `<stem>.csv`.
 pub(crate) fn write_trajectory(response: &EvaluateResponse, out: &Path) -> anyhow::Result<()> {
     let Some(trajectory) = response
         .trajectory
@@ -427,23 +436,34 @@ pub(crate) fn write_trajectory(response: &EvaluateResponse, out: &Path) -> anyho
     else {
         bail!("the evaluation returned no trajectory to write");
     };
-    let mut table = Table::new("gait eval", trajectory.columns.clone());
-    for row in trajectory.values.chunks(trajectory.columns.len()) {
-        table.push_row(row.to_vec());
+    let width = trajectory.columns.len();
+    // A learner before the full record sent the motion alone (0).
+    let motion_width = match trajectory.motion_columns as usize {
+        0 => width,
+        n => n.min(width),
+    };
+    let mut record = Table::new("gait eval", trajectory.columns.clone());
+    let mut motion = Table::new("gait eval", trajectory.columns[..motion_width].to_vec());
+    for row in trajectory.values.chunks(width) {
+        record.push_row(row.to_vec());
+        motion.push_row(row[..motion_width].to_vec());
     }
-    let mot = out.with_extension("mot");
-    let csv = out.with_extension("csv");
-    table
-        .write(&mot)
-        .with_context(|| format!("writing {}", mot.display()))?;
-    table
-        .write(&csv)
-        .with_context(|| format!("writing {}", csv.display()))?;
+    let written = [
+        (&motion, out.with_extension("mot")),
+        (&record, out.with_extension("sto")),
+        (&record, out.with_extension("csv")),
+    ];
+    for (table, path) in &written {
+        table
+            .write(path)
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
     println!(
-        "wrote {} and {} ({} rows)",
-        mot.display(),
-        csv.display(),
-        table.rows.len()
+        "wrote {} (motion), {} and {} ({} rows × {width} columns)",
+        written[0].1.display(),
+        written[1].1.display(),
+        written[2].1.display(),
+        record.rows.len()
     );
     Ok(())
 }

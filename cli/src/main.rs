@@ -11,7 +11,6 @@ mod analyze;
 mod args;
 mod bench_env;
 mod bench_ingest;
-mod columns;
 mod energy;
 mod eval;
 mod inspect;

@@ -5,11 +5,11 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use anyhow::{Context, bail};
+use sim_core::columns;
 use sim_core::state_file::{ControlSchedule, state_from_table};
 use sim_core::{Actuation, IntegrationParameters, Integrator, Model, Simulator, State, Table};
 
 use crate::args::{BenchSimArgs, IntegrationArgs, IntegratorArg, ModelArgs, SimArgs, StartArgs};
-use crate::columns;
 use crate::energy::EnergyLedger;
 
 /// The model of `--model`, with `--torque` or `--passive` applied.

@@ -45,6 +45,7 @@ use crate::trajectory::Trajectory;
 use crate::wire::{self, ChunkShape, ChunkSpec, Reason, ServiceError, validate};
 use deadlines::{UnaryDeadlines, WithDeadlines};
 use evaluation::{EvaluationJob, Evaluator};
+use gait_actor::criteria;
 use gait_actor::evaluate::EvaluateOptions;
 use registry::{ActorRegistry, Registration, RegistryLimits, StreamKind, StreamLease};
 
@@ -484,19 +485,31 @@ impl Learner for LearnerService {
             }
             .into());
         }
+        let scenario = &self.inner.config.scenario;
+        let by_criterion = |requested: bool| request.by_criterion && requested;
         let job = EvaluationJob {
-            scenario: self.inner.config.scenario.clone(),
+            scenario: scenario.clone(),
             architecture: self.inner.config.architecture.clone(),
             update: Arc::clone(&self.inner.policy.borrow()),
             options: EvaluateOptions {
-                episodes: request.episodes.max(1),
-                duration_s: request.duration_s,
+                episodes: if by_criterion(request.episodes == 0) {
+                    scenario.criterion.episodes
+                } else {
+                    request.episodes.max(1)
+                },
+                duration_s: if by_criterion(request.duration_s == 0.0) {
+                    criteria::evaluation_duration_s(scenario)
+                } else {
+                    request.duration_s
+                },
                 seed: request.seed,
                 trajectory: request.trajectory,
                 initial_phase: request.initial_phase,
             },
         };
-        Ok(Response::new(self.inner.evaluator.run(job).await?))
+        let mut response = self.inner.evaluator.run(job).await?;
+        response.scenario_toml = self.inner.config.scenario_toml.clone();
+        Ok(Response::new(response))
     }
 
     async fn get_status(

@@ -873,6 +873,7 @@ async fn evaluate_runs_deterministic_episodes_of_the_current_policy() {
         seed: 3,
         trajectory: true,
         initial_phase: 0.0,
+        by_criterion: false,
     };
     let response = client.evaluate(request).await.unwrap().into_inner();
     assert_eq!(response.policy_version, 0);
@@ -895,8 +896,30 @@ async fn evaluate_runs_deterministic_episodes_of_the_current_policy() {
     let again = client.evaluate(request).await.unwrap().into_inner();
     assert_eq!(again.episodes, response.episodes, "deterministic");
     let trajectory = response.trajectory.unwrap();
-    assert_eq!(trajectory.columns, ["time", "theta", "theta_dot"]);
-    assert_eq!(trajectory.values.len(), 101 * 3);
+    assert_eq!(
+        trajectory.columns,
+        [
+            "time",
+            "theta",
+            "theta_dot",
+            "reward_angle",
+            "reward_speed",
+            "reward_torque"
+        ]
+    );
+    assert_eq!(trajectory.motion_columns, 3);
+    assert_eq!(trajectory.values.len(), 101 * 6);
+    // The pendulum's terms are signed costs of weight 1: each step's sum to the return.
+    let recorded: f64 = trajectory
+        .values
+        .chunks(6)
+        .map(|row| row[3..].iter().sum::<f64>())
+        .sum();
+    assert!(
+        (recorded - response.episodes[0].total_return).abs() < 1e-6 * recorded.abs().max(1.0),
+        "recorded terms {recorded}, return {}",
+        response.episodes[0].total_return
+    );
     let refused = client
         .evaluate(EvaluateRequest {
             episodes: 100_000,
@@ -910,13 +933,47 @@ async fn evaluate_runs_deterministic_episodes_of_the_current_policy() {
     std::fs::remove_dir_all(dir).unwrap();
 }
 
-#[test]
-fn gait_measures_of_a_walking_scenario() {
-    use gait_actor::evaluate::{EvaluateOptions, evaluate_policy};
-    let scenario = sim_core::task::load_scenario("walk_torque").unwrap();
-    let env = TaskEnv::new(&scenario).unwrap();
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn evaluate_by_criterion_runs_the_criterions_episodes_and_returns_the_scenario() {
+    let dir = scratch("evaluate-criterion");
+    let config = tiny_config(&dir, "");
+    let session = Session::start(options(&config, &dir)).await.unwrap();
+    let mut client = client(session.address(), Some(TOKEN)).await;
+    let request = EvaluateRequest {
+        episodes: 0,
+        duration_s: 0.0,
+        seed: 3,
+        trajectory: false,
+        initial_phase: 0.0,
+        by_criterion: true,
+    };
+    let judged = client.evaluate(request).await.unwrap().into_inner();
+    let scenario = ScenarioConfig::parse(&judged.scenario_toml, "the response").unwrap();
+    assert_eq!(scenario.name, "pendulum");
+    assert_eq!(judged.episodes.len(), scenario.criterion.episodes as usize);
+    // The pendulum keeps its own horizon (Gymnasium's 200 steps).
+    let horizon = sim_core::task::pendulum::Pendulum::new().horizon_steps() as u32;
+    assert!(judged.episodes.iter().all(|e| e.length == horizon));
+    // Without it, 0 episodes are one.
+    let plain = EvaluateRequest {
+        by_criterion: false,
+        ..request
+    };
+    let one = client.evaluate(plain).await.unwrap().into_inner();
+    assert_eq!(one.episodes.len(), 1);
+    assert_eq!(
+        one.episodes[0], judged.episodes[0],
+        "the same first episode"
+    );
+    session.stopper().store(true, Ordering::Relaxed);
+    session.wait().await.unwrap();
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+/// A zero network for `scenario`: every action is the middle of its range.
+fn zero_policy(scenario: &ScenarioConfig, version: u64) -> gait_actor::policy::PolicyNetwork {
+    let env = TaskEnv::new(scenario).unwrap();
     let (obs, act) = (env.observation_size(), env.action_space().len());
-    // A zero network: every action is the middle of its range.
     let architecture = gait_proto::v1::PolicyArchitecture {
         observation_size: obs as u32,
         action_size: act as u32,
@@ -930,7 +987,7 @@ fn gait_measures_of_a_walking_scenario() {
         shape,
     };
     let update = PolicyUpdate {
-        version: 7,
+        version,
         weights: vec![
             tensor("layers.0.weight", vec![4, obs as u32]),
             tensor("layers.0.bias", vec![4]),
@@ -939,8 +996,60 @@ fn gait_measures_of_a_walking_scenario() {
         ],
         normalizer: None,
     };
-    let mut policy =
-        gait_actor::policy::PolicyNetwork::from_update(&architecture, &update).unwrap();
+    gait_actor::policy::PolicyNetwork::from_update(&architecture, &update).unwrap()
+}
+
+#[test]
+fn the_kick_and_the_muscle_walk_are_recorded_whole() {
+    use gait_actor::evaluate::{EvaluateOptions, evaluate_policy};
+    let options = EvaluateOptions {
+        episodes: 1,
+        duration_s: 0.2,
+        seed: 0,
+        trajectory: true,
+        initial_phase: 0.0,
+    };
+    for (name, columns) in [
+        (
+            "kick",
+            &["ball_x_m", "ball_velocity_y_m_per_s", "reward_approach_m"][..],
+        ),
+        (
+            "walk_muscle",
+            &[
+                "soleus_r_activation",
+                "soleus_r_metabolic_total_w",
+                "ankle_angle_r_muscle_moment_n_m",
+                "metabolic_rate_w",
+                "ankle_angle_r_reference",
+            ][..],
+        ),
+    ] {
+        let scenario = sim_core::task::load_scenario(name).unwrap();
+        let response =
+            evaluate_policy(&scenario, &mut zero_policy(&scenario, 1), &options).unwrap();
+        let trajectory = response.trajectory.unwrap();
+        let width = trajectory.columns.len();
+        let rows = response.episodes[0].length as usize + 1;
+        assert_eq!(trajectory.values.len(), rows * width, "{name}");
+        for column in columns {
+            assert!(
+                trajectory.columns.iter().any(|c| c == column),
+                "{name}: no column {column}"
+            );
+        }
+        assert!(
+            trajectory.values.iter().all(|v| v.is_finite()),
+            "{name}: every recorded value is finite"
+        );
+    }
+}
+
+#[test]
+fn gait_measures_of_a_walking_scenario() {
+    use gait_actor::evaluate::{EvaluateOptions, evaluate_policy};
+    let scenario = sim_core::task::load_scenario("walk_torque").unwrap();
+    let mut policy = zero_policy(&scenario, 7);
     let options = EvaluateOptions {
         episodes: 1,
         duration_s: 0.5,
@@ -992,6 +1101,113 @@ fn gait_measures_of_a_walking_scenario() {
         .position(|c| c == "hip_flexion_r")
         .unwrap();
     assert!((trajectory.values[column] - frame.q[hip]).abs() < 1e-9);
+    full_record_is_consistent(trajectory, &env, e);
+}
+
+/// Per foot of a recorded walk (`rows`, columns by `at`): its vertical force is the sum of its
+/// spheres', its centre of pressure between them (the spheres' bodies' origins, give or take a
+/// sphere's reach).
+fn feet_are_consistent(rows: &[&[f64]], at: &dyn Fn(&str) -> usize, model: &sim_core::Model) {
+    let mut feet: Vec<(&str, Vec<&str>, Vec<&str>)> = Vec::new();
+    for pair in model.contact_pairs() {
+        let body = model.bodies()[pair.body].name.as_str();
+        match feet.iter_mut().find(|(f, _, _)| *f == pair.force_name) {
+            Some((_, spheres, bodies)) => {
+                spheres.push(&pair.sphere_name);
+                bodies.push(body);
+            }
+            None => feet.push((&pair.force_name, vec![&pair.sphere_name], vec![body])),
+        }
+    }
+    assert_eq!(feet.len(), 2, "two feet");
+    let mut loaded = 0;
+    for row in rows {
+        for (foot, spheres, bodies) in &feet {
+            let total: f64 = spheres
+                .iter()
+                .map(|s| row[at(&format!("{s}_force_y_n"))])
+                .sum();
+            let grf = row[at(&format!("{foot}_grf_y_n"))];
+            assert!((grf - total).abs() < 1e-9 * total.abs().max(1.0), "{foot}");
+            if grf > 100.0 {
+                loaded += 1;
+                let xs: Vec<f64> = bodies
+                    .iter()
+                    .map(|b| row[at(&format!("{b}_pos_x_m"))])
+                    .collect();
+                let (low, high) = xs
+                    .iter()
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &x| {
+                        (l.min(x), h.max(x))
+                    });
+                let cop = row[at(&format!("{foot}_cop_x_m"))];
+                assert!(
+                    cop > low - 0.15 && cop < high + 0.15,
+                    "{foot} CoP {cop} m, its bodies at {xs:?} m"
+                );
+            }
+        }
+    }
+    assert!(loaded > 0, "a foot carried the body");
+}
+
+/// The record of `gait eval --out` (`gait_actor::evaluate::recording`) of a torque walk: each
+/// group of columns there, the feet's forces the sum of their spheres', the reward terms
+/// summing to the return, and the reference the task's.
+fn full_record_is_consistent(
+    trajectory: &gait_proto::v1::Trajectory,
+    env: &sim_core::task::ImitationEnv,
+    episode: &gait_proto::v1::EpisodeEvaluation,
+) {
+    let width = trajectory.columns.len();
+    let at = |name: &str| {
+        trajectory
+            .columns
+            .iter()
+            .position(|c| c == name)
+            .unwrap_or_else(|| panic!("no column {name} in {:?}", trajectory.columns))
+    };
+    let model = env.model();
+    assert_eq!(
+        trajectory.motion_columns as usize,
+        1 + model.coordinates().len()
+    );
+    for name in [
+        "hip_flexion_r_speed",
+        "hip_flexion_r_acceleration",
+        "com_pos_x_m",
+        "hip_flexion_r_torque_n_m",
+        "reward_imitation",
+        "hip_flexion_r_reference",
+        "com_reference_x_m",
+    ] {
+        at(name);
+    }
+    let rows: Vec<&[f64]> = trajectory.values.chunks(width).collect();
+    feet_are_consistent(&rows, &at, model);
+    // The reward terms of each step, weighted, sum to the episode's return.
+    let spec = env.reward_spec();
+    let terms: Vec<usize> = env
+        .reward_terms()
+        .iter()
+        .map(|t| at(&format!("reward_{t}")))
+        .collect();
+    let recorded: f64 = rows[1..]
+        .iter()
+        .map(|row| spec.total(&terms.iter().map(|&j| row[j]).collect::<Vec<_>>()))
+        .sum();
+    assert!(
+        (recorded - episode.total_return).abs() < 1e-6 * episode.total_return.abs().max(1.0),
+        "recorded {recorded}, return {}",
+        episode.total_return
+    );
+    // The reference columns are the reference at each step.
+    let hip = model.state_index("hip_flexion_r").unwrap();
+    for (k, row) in rows.iter().enumerate() {
+        let frame = env.reference().frame(k);
+        assert!((row[at("hip_flexion_r_reference")] - frame.q[hip]).abs() < 1e-12);
+        assert!((row[at("com_reference_y_m")] - frame.center_of_mass.y).abs() < 1e-12);
+    }
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -1887,6 +2103,7 @@ async fn an_evaluation_runs_one_at_a_time_and_stops_when_its_caller_goes_away() 
         seed: 1,
         trajectory: false,
         initial_phase: 0.0,
+        by_criterion: false,
     };
     let mut caller = client(address, Some(TOKEN)).await;
     let first = tokio::spawn(async move { caller.evaluate(long).await });

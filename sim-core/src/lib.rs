@@ -18,6 +18,7 @@
 
 pub mod actuation;
 pub mod analysis;
+pub mod columns;
 pub mod contact;
 pub mod dynamics;
 pub mod integrator;

@@ -255,6 +255,88 @@ fn scripted_swing_kicks_the_ball_forward_and_ends_the_episode() {
 }
 
 #[test]
+fn approach_sums_to_the_gap_closed_before_the_touch() {
+    let mut env = builtin();
+    let mut observation = vec![0.0; env.observation_size()];
+    let mut terms = vec![0.0; KICK_REWARD_TERMS.len()];
+    env.reset(4, &mut observation);
+    let gap_at_reset = env.kicking_gap_m();
+    let model = env.model().clone();
+    let index = |name: &str| model.state_index(name).unwrap();
+    let joints = [
+        index("hip_flexion_r"),
+        index("knee_angle_r"),
+        index("ankle_angle_r"),
+    ];
+    let initial = env.state().q.clone();
+    let (mut q, mut action) = (initial.clone(), vec![0.0; env.action_space().len()]);
+    let (mut approach, mut gap_at_touch) = (0.0, None);
+    for k in 0..100 {
+        swing_targets(
+            k as f64 * env.control_interval_s(),
+            &initial,
+            joints,
+            &mut q,
+        );
+        env.pose_action(&q, &mut action);
+        let result = env.step(&action, &mut observation, &mut terms);
+        approach += terms[4];
+        assert_eq!(terms[5], 0.0, "the scripted kick does not fall");
+        assert!(
+            (result.reward - env.reward_spec().total(&terms)).abs() < 1e-12,
+            "the reward is the weighted sum of the terms"
+        );
+        if gap_at_touch.is_none() && !env.ball_foot_contacts().iter().all(Option::is_none) {
+            gap_at_touch = Some(env.kicking_gap_m());
+        }
+        if result.status.is_done() {
+            break;
+        }
+    }
+    // The approach telescopes: gap at reset minus the gap after the step of the first touch
+    // (an overlap of millimetres), and nothing after it.
+    let gap_at_touch = gap_at_touch.expect("the foot touched the ball");
+    assert!(gap_at_reset > 0.05, "gap at reset {gap_at_reset} m");
+    assert!(
+        (approach - (gap_at_reset - gap_at_touch)).abs() < 0.05,
+        "approach {approach} m, gap {gap_at_reset} m at reset, {gap_at_touch} m at the touch"
+    );
+}
+
+#[test]
+fn a_fall_before_the_release_costs_the_fall_penalty() {
+    let mut env = builtin();
+    let mut observation = vec![0.0; env.observation_size()];
+    let mut terms = vec![0.0; KICK_REWARD_TERMS.len()];
+    env.reset(5, &mut observation);
+    // Every PD target at the low end of its range: the stance knee folds, the shooter collapses.
+    let action = vec![-1.0; env.action_space().len()];
+    let penalty = env.config().fall_penalty;
+    let mut last = None;
+    for _ in 0..env.horizon_steps() {
+        let result = env.step(&action, &mut observation, &mut terms);
+        if result.status.is_done() {
+            last = Some((result, terms.clone()));
+            break;
+        }
+        assert_eq!(terms[5], 0.0);
+    }
+    let (result, terms) = last.expect("the collapse ends the episode");
+    assert!(
+        matches!(result.status, EpisodeStatus::Terminated(reason) if reason != Termination::TaskEnded && reason != Termination::SimulatorFailure),
+        "{:?}",
+        result.status
+    );
+    assert_eq!(terms[5], 1.0);
+    assert!(
+        (result.reward - env.reward_spec().total(&terms)).abs() < 1e-12
+            && result.reward < -0.5 * penalty,
+        "reward {} with the fall penalty {penalty}",
+        result.reward
+    );
+}
+
+#[test]
 fn same_seed_gives_the_same_episode() {
     let mut a = builtin();
     let mut b = builtin();

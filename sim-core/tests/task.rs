@@ -222,6 +222,50 @@ fn each_termination_fires_on_a_constructed_state() {
 }
 
 #[test]
+fn initial_phase_probability_weights_the_starts_of_random_phase_episodes() {
+    const RESETS: u64 = 400;
+    // (starts at phase 0 of RESETS, samples a random phase draws from)
+    let starts = |probability: f64| {
+        let mut config = load_scenario("high_jump").unwrap();
+        config.episode.initial_phase_probability = probability;
+        let mut env = ImitationEnv::new(&config).unwrap();
+        let mut observation = vec![0.0; env.observation_size()];
+        let at_zero = (0..RESETS)
+            .filter(|&seed| {
+                env.reset(seed, &mut observation);
+                env.start_sample() == 0
+            })
+            .count() as f64;
+        (at_zero, env.reference().samples() - 1)
+    };
+    // A binomial count of RESETS draws lies within 4σ of its mean.
+    let within = |count: f64, p: f64| {
+        let n = RESETS as f64;
+        (count - n * p).abs() <= 4.0 * (n * p * (1.0 - p)).sqrt() + 1.0
+    };
+    let (uniform, samples) = starts(0.0);
+    let p_uniform = 1.0 / samples as f64;
+    assert!(
+        within(uniform, p_uniform),
+        "{uniform} of {RESETS}, p {p_uniform}"
+    );
+    let (half, _) = starts(0.5);
+    let p_half = 0.5 + 0.5 * p_uniform;
+    assert!(
+        within(half, p_half),
+        "{half} of {RESETS} at phase 0, p {p_half}"
+    );
+    assert_eq!(starts(1.0).0, RESETS as f64);
+    let mut config = load_scenario("high_jump").unwrap();
+    config.episode.initial_phase_probability = 1.5;
+    let error = ImitationEnv::new(&config).unwrap_err().to_string();
+    assert!(
+        error.contains("episode.initial_phase_probability"),
+        "{error}"
+    );
+}
+
+#[test]
 fn the_horizon_truncates_and_bad_actions_are_clipped() {
     let mut config = load_scenario("walk_torque").unwrap();
     config.episode.horizon_steps = 3;

@@ -417,8 +417,8 @@ fn compose_deployment_trains_and_survives_faults() {
             .expect("gait eval runs");
         let report = checked("gait eval", &[], eval);
         assert!(
-            report.contains("RMSE"),
-            "gait eval prints joint RMSE:\n{report}"
+            report.contains("RMSE") && report.contains("verdict: "),
+            "gait eval prints joint RMSE and the scenario criterion's verdict:\n{report}"
         );
         eprintln!("   gait eval from the host:\n{report}");
         let metrics = http_get(project.metrics_port, "/metrics");

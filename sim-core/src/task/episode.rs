@@ -15,6 +15,10 @@ pub struct EpisodeConfig {
     pub random_phase: bool,
     /// Phase of the first state when `random_phase` is off, in [0, 1).
     pub initial_phase: f64,
+    /// With `random_phase`, the probability that an episode starts at `initial_phase` all the
+    /// same, in [0, 1] (default 0): a curriculum weight for a one-off motion whose start is the
+    /// hard part (the jumps' take-off), which uniform phases visit in a small share of episodes.
+    pub initial_phase_probability: f64,
     /// Muscle activation of the first state (fibres start at equilibrium).
     pub initial_activation: f64,
 }
@@ -26,6 +30,7 @@ impl Default for EpisodeConfig {
             horizon_steps: 1000,
             random_phase: true,
             initial_phase: 0.0,
+            initial_phase_probability: 0.0,
             initial_activation: 0.05,
         }
     }

@@ -36,6 +36,7 @@ pub struct ImitationEnv {
     horizon_steps: usize,
     random_phase: bool,
     initial_phase: f64,
+    initial_phase_probability: f64,
     initial_activation: f64,
     action_space: ActionSpace,
     actions: ActionMap,
@@ -115,6 +116,13 @@ fn check_episode(config: &ScenarioConfig) -> Result<(), ScenarioError> {
             "a phase in [0, 1)",
         ));
     }
+    if !(0.0..=1.0).contains(&episode.initial_phase_probability) {
+        return Err(invalid(
+            "episode.initial_phase_probability",
+            episode.initial_phase_probability,
+            "a probability in [0, 1]",
+        ));
+    }
     if !(0.0..=1.0).contains(&episode.initial_activation) {
         return Err(invalid(
             "episode.initial_activation",
@@ -179,6 +187,7 @@ impl ImitationEnv {
             horizon_steps: episode.horizon_steps,
             random_phase: episode.random_phase,
             initial_phase: episode.initial_phase,
+            initial_phase_probability: episode.initial_phase_probability,
             initial_activation: episode.initial_activation,
             state,
             controls,
@@ -226,6 +235,17 @@ impl ImitationEnv {
     /// Control steps since the reset.
     pub fn steps(&self) -> usize {
         self.steps
+    }
+
+    /// The simulator (its integrator and parameters; no external loads).
+    pub fn simulator(&self) -> &Simulator {
+        &self.simulator
+    }
+
+    /// The controls of the last action (PD targets, rad or m, then excitations), in the order
+    /// of [`Model::control_names`].
+    pub fn controls(&self) -> &[f64] {
+        &self.controls
     }
 
     /// Reference sample index the episode started at.
@@ -390,8 +410,13 @@ impl Environment for ImitationEnv {
     }
 
     fn reset(&mut self, seed: u64, observation: &mut [f64]) {
-        let sample = if self.random_phase {
-            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let at_initial_phase = !self.random_phase
+            || (self.initial_phase_probability > 0.0
+                && rng.random_bool(self.initial_phase_probability));
+        let sample = if at_initial_phase {
+            self.phase_sample(self.initial_phase)
+        } else {
             let last = if self.reference.is_cyclic() {
                 self.reference.samples()
             } else {
@@ -399,8 +424,6 @@ impl Environment for ImitationEnv {
                 (self.reference.samples() - 1).max(1)
             };
             rng.random_range(0..last)
-        } else {
-            self.phase_sample(self.initial_phase)
         };
         if self.start_at(sample).is_err() {
             // The reference pose was checked at construction; a failure here can only come

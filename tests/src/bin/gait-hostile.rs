@@ -392,6 +392,7 @@ async fn cancelled_evaluations(connection: &Connection) -> Outcome {
         seed: 1,
         trajectory: false,
         initial_phase: 0.0,
+        by_criterion: false,
     };
     for _ in 0..10 {
         let mut client = connection.client(None);
@@ -403,6 +404,7 @@ async fn cancelled_evaluations(connection: &Connection) -> Outcome {
         seed: 2,
         trajectory: false,
         initial_phase: 0.0,
+        by_criterion: false,
     };
     let start = Instant::now();
     let mut answer = connection.client(None).evaluate(short).await;

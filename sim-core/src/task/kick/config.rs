@@ -64,6 +64,12 @@ pub struct KickConfig {
     pub task_weight: f64,
     /// Weight of the on-target indicator (default 0: reported only).
     pub on_target_weight: f64,
+    /// Weight of the approach term, per m the kicking foot closes on the ball before its first
+    /// touch (default 1; decision, "Episode and reward" in [`super`]).
+    pub approach_weight: f64,
+    /// Penalty of an episode ended by a `[termination]` check before the release (default 1:
+    /// the task term's largest value; decision, "Episode and reward" in [`super`]).
+    pub fall_penalty: f64,
 }
 
 impl Default for KickConfig {
@@ -108,6 +114,8 @@ impl Default for KickConfig {
             distance_scale_m: 1.0,
             task_weight: 1.0,
             on_target_weight: 0.0,
+            approach_weight: 1.0,
+            fall_penalty: 1.0,
         }
     }
 }
@@ -162,6 +170,8 @@ impl KickConfig {
                 NON_NEGATIVE,
             ),
             ("kick.release_time_s", self.release_time_s, NON_NEGATIVE),
+            ("kick.approach_weight", self.approach_weight, NON_NEGATIVE),
+            ("kick.fall_penalty", self.fall_penalty, NON_NEGATIVE),
         ];
         let sign = checks.into_iter().find(|&(_, value, expected)| {
             let bound_ok = if expected == POSITIVE {

@@ -149,6 +149,25 @@ impl Coupling {
         self.touched && self.free_time_s >= release_time_s
     }
 
+    /// Whether the foot has touched the ball since it was placed.
+    pub(super) fn touched(&self) -> bool {
+        self.touched
+    }
+
+    /// The smallest gap between a kicking sphere's surface and the ball's at `kinematics`, m
+    /// (negative while they overlap).
+    pub(super) fn kicking_gap_m(&self, kinematics: &Kinematics, model: &Model) -> f64 {
+        self.kicking
+            .iter()
+            .map(|sphere| self.gap_m(&moving_sphere(kinematics, model, sphere)))
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// The gap between `sphere`'s surface and the ball's, m.
+    fn gap_m(&self, sphere: &MovingSphere) -> f64 {
+        (self.ball.position_m - sphere.center_m).norm() - self.ball_radius_m - sphere.radius_m
+    }
+
     /// Places the ball; the touch and release bookkeeping starts over.
     pub(super) fn place_ball(&mut self, ball: BallState) {
         self.ball = ball;
@@ -273,9 +292,7 @@ impl Coupling {
         const MARGIN_M: f64 = 0.005;
         self.kicking.iter().any(|sphere| {
             let moving = moving_sphere(kinematics, model, sphere);
-            let gap = (self.ball.position_m - moving.center_m).norm()
-                - self.ball_radius_m
-                - moving.radius_m;
+            let gap = self.gap_m(&moving);
             let speed = (self.ball.velocity_m_per_s - moving.velocity_m_per_s).norm()
                 + moving.angular_velocity_rad_per_s.abs() * moving.radius_m;
             gap < speed * h_s + MARGIN_M

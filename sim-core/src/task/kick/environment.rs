@@ -28,8 +28,17 @@ use crate::task::termination::TerminationConfig;
 pub const HEIGHT_COORDINATE: &str = "pelvis_ty";
 
 /// Names of the reward terms, in the order written by [`KickEnv`]'s `step`.
-pub const KICK_REWARD_TERMS: [&str; 4] =
-    ["task", "on_target", "motor_work_j", "metabolic_energy_j"];
+pub const KICK_REWARD_TERMS: [&str; 6] = [
+    "task",
+    "on_target",
+    "motor_work_j",
+    "metabolic_energy_j",
+    "approach_m",
+    "fell",
+];
+
+/// Largest approach a step may report, m: the foot would need 100 m/s to close 1 m in 10 ms.
+const MAX_APPROACH_M: f64 = 1.0;
 
 /// Names of the values appended to the configured observation groups.
 pub const BALL_OBSERVATIONS: [&str; 6] = [
@@ -85,6 +94,11 @@ pub struct KickTerms {
     pub motor_work_j: f64,
     /// Metabolic energy of the step, J.
     pub metabolic_energy_j: f64,
+    /// How much the gap between the kicking foot and the ball closed in the step, until the
+    /// first touch (then 0), m, within ±[`MAX_APPROACH_M`].
+    pub approach_m: f64,
+    /// 1 at a step ended by a `[termination]` check before the release, else 0.
+    pub fell: f64,
 }
 
 /// The penalty-kick environment on one simulator.
@@ -116,6 +130,8 @@ pub struct KickEnv {
     target: Vector2<f64>,
     goal_x: f64,
     outcome: Option<KickOutcome>,
+    /// Gap between the kicking foot and the ball after the last step, m.
+    kicking_gap_m: f64,
     steps: usize,
     last_terms: KickTerms,
     last_observation: Vec<f64>,
@@ -185,6 +201,7 @@ impl KickEnv {
             target: Vector2::zeros(),
             goal_x: 0.0,
             outcome: None,
+            kicking_gap_m: 0.0,
             steps: 0,
             last_terms: KickTerms::default(),
             config: kick,
@@ -206,6 +223,12 @@ impl KickEnv {
     /// The simulator (its external loads are the stance holds and the ball's reactions).
     pub fn simulator(&self) -> &Simulator {
         &self.simulator
+    }
+
+    /// The controls of the last action (PD targets, rad or m, then excitations), in the order
+    /// of [`Model::control_names`].
+    pub fn controls(&self) -> &[f64] {
+        &self.controls
     }
 
     /// The task's settings.
@@ -241,6 +264,12 @@ impl KickEnv {
     /// Per kicking sphere, its contact with the ball at the start of the last integration piece.
     pub fn ball_foot_contacts(&self) -> &[Option<SphereContact>] {
         self.coupling.contacts()
+    }
+
+    /// Gap between the nearest kicking sphere's surface and the ball's after the last step or
+    /// reset, m.
+    pub fn kicking_gap_m(&self) -> f64 {
+        self.kicking_gap_m
     }
 
     /// The reward terms of the last step.
@@ -348,21 +377,32 @@ impl KickEnv {
             .map_err(|e| e.to_string())?;
         self.previous_q.copy_from_slice(&self.state.q);
         self.couple();
-        self.evaluate().map(|_| ()).map_err(|e| e.to_string())
+        self.evaluate(true).map(|_| ()).map_err(|e| e.to_string())
     }
 
-    /// Effort terms, observation and termination checks at the current state.
-    fn evaluate(&mut self) -> Result<Option<Termination>, StepError> {
+    /// Effort and approach terms, observation and termination checks at the current state;
+    /// `touched_before`: whether the foot had touched the ball before this step (the approach
+    /// then counts no more).
+    fn evaluate(&mut self, touched_before: bool) -> Result<Option<Termination>, StepError> {
         let dt = self.control_interval_s;
         let dynamics = self.simulator.evaluate(&self.state, &self.controls)?;
         let model = &self.model;
         let motor_work_j = motor_work_j(model, dynamics, &self.state.q, &self.previous_q);
         let metabolic_power_w = metabolic_power_w(model, dynamics);
+        let gap_m = self.coupling.kicking_gap_m(&dynamics.kinematics, model);
+        let approach_m = if touched_before {
+            0.0
+        } else {
+            (self.kicking_gap_m - gap_m).clamp(-MAX_APPROACH_M, MAX_APPROACH_M)
+        };
+        self.kicking_gap_m = gap_m;
         self.last_terms = KickTerms {
             task: 0.0,
             on_target: 0.0,
             motor_work_j,
             metabolic_energy_j: metabolic_power_w * dt,
+            approach_m,
+            fell: 0.0,
         };
         let pelvis = dynamics
             .kinematics
@@ -429,8 +469,9 @@ impl KickEnv {
 }
 
 /// The kick's reward in the order of [`KICK_REWARD_TERMS`]: the task term and the on-target
-/// indicator in [0, 1], the two energies per step of `control_interval_s` seconds; weights of
-/// `[kick]` and the effort weights of `[reward]` ("Episode and reward" in [`super`]).
+/// indicator in [0, 1], the two energies per step of `control_interval_s` seconds, the
+/// approach in ±[`MAX_APPROACH_M`] and the fall indicator; weights of `[kick]` and the effort
+/// weights of `[reward]` ("Episode and reward" in [`super`]).
 fn reward_spec(kick: &KickConfig, reward: &RewardConfig, control_interval_s: f64) -> RewardSpec {
     RewardSpec {
         terms: vec![
@@ -438,6 +479,8 @@ fn reward_spec(kick: &KickConfig, reward: &RewardConfig, control_interval_s: f64
             TermSpec::unit(kick.on_target_weight),
             TermSpec::effort(-reward.motor_work_weight, control_interval_s),
             TermSpec::effort(-reward.metabolic_weight, control_interval_s),
+            TermSpec::new(kick.approach_weight, -MAX_APPROACH_M, MAX_APPROACH_M),
+            TermSpec::unit(-kick.fall_penalty),
         ],
     }
 }
@@ -542,9 +585,10 @@ impl Environment for KickEnv {
     ) -> StepResult {
         self.apply_action(action);
         self.previous_q.copy_from_slice(&self.state.q);
+        let touched_before = self.coupling.touched();
         let advanced = self.advance();
         self.steps += 1;
-        let evaluated = advanced.and_then(|()| self.evaluate());
+        let evaluated = advanced.and_then(|()| self.evaluate(touched_before));
         let released = self.outcome.is_none() && self.coupling.released(self.config.release_time_s);
         let status = match evaluated {
             Err(_) => {
@@ -558,7 +602,10 @@ impl Environment for KickEnv {
                 self.outcome = Some(outcome);
                 EpisodeStatus::Terminated(Termination::TaskEnded)
             }
-            Ok(Some(reason)) => EpisodeStatus::Terminated(reason),
+            Ok(Some(reason)) => {
+                self.last_terms.fell = 1.0;
+                EpisodeStatus::Terminated(reason)
+            }
             Ok(None) if self.steps >= self.horizon_steps => EpisodeStatus::Truncated,
             Ok(None) => EpisodeStatus::Running,
         };
@@ -569,6 +616,8 @@ impl Environment for KickEnv {
             t.on_target,
             t.motor_work_j,
             t.metabolic_energy_j,
+            t.approach_m,
+            t.fell,
         ]);
         let reward = if status.earns_reward() {
             self.reward_spec

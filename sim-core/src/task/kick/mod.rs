@@ -64,11 +64,21 @@
 //! 1/(1 + d/d₀) ("indirectly proportional", d₀ = 1 m: half the reward for a miss by 1 m, about
 //! the height of the free band above the keeper), and `on_target` 0 or 1. A ball rolling on the
 //! ground has a path of one point: the task wants it lifted. Effort is reported every step as in
-//! imitation: motor work Σ|τ·Δθ| (J) and the muscles' metabolic energy (J). Total =
-//! w_task·task + w_on_target·on_target − w_motor·motor_work − w_metabolic·metabolic (`[kick]`
-//! weights, `[reward]` effort weights). Episodes also end on simulator failure and on the checks
-//! of `[termination]` (pelvis height, limit forces, accelerations; a step that releases the ball
-//! ends as `TaskEnded` all the same), or are truncated at the horizon.
+//! imitation: motor work Σ|τ·Δθ| (J) and the muscles' metabolic energy (J). Episodes also end on
+//! simulator failure and on the checks of `[termination]` (pelvis height, limit forces,
+//! accelerations; a step that releases the ball ends as `TaskEnded` all the same), or are
+//! truncated at the horizon.
+//!
+//! The study's reward alone (task term at the release minus effort) was not learned: in 10 min
+//! of PPO (1.8 M env steps) the policy learned to fall at 0.29 s, since a fall ends the effort
+//! cost and a random swing almost never releases the ball. Two terms make standing and reaching
+//! the ball worth more (decisions): `approach_m`, how much the gap between the nearest kicking
+//! sphere and the ball closed in the step, until the first touch (the shaping F = Φ(s′) − Φ(s)
+//! of the potential Φ = −w·gap, Ng, Harada & Russell, ICML 1999: it sums to w·(gap at reset −
+//! gap at the touch), so it cannot be gained by moving to and fro), and `fell`, 1 at a step
+//! ended by a `[termination]` check before the release. Total = w_task·task +
+//! w_on_target·on_target − w_motor·motor_work − w_metabolic·metabolic + w_approach·approach_m
+//! − fall_penalty·fell (`[kick]` weights, `[reward]` effort weights).
 //!
 //! # Observation
 //! The configured groups of [`super::observation`] (without the gait phase: there is no

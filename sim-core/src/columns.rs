@@ -1,8 +1,9 @@
-//! The columns `gait sim` writes: the state file (OUT) and the per-step outputs (`--outputs`).
+//! Named columns of a simulation's record, SI units in the names: the state (`gait sim`'s OUT)
+//! and the per-step outputs (`gait sim --outputs`, `gait eval --out`).
 
-use sim_core::{Model, State};
+use crate::{Model, State};
 
-/// Columns of `gait sim`'s OUT: time, every coordinate value and speed, then each muscle's
+/// Columns of a state (`gait sim`'s OUT): time, every coordinate value and speed, then each muscle's
 /// activation and fibre length.
 pub fn state_labels(model: &Model) -> Vec<String> {
     let mut labels = vec!["time".to_string()];
@@ -41,7 +42,7 @@ pub fn state_row(model: &Model, state: &State) -> Vec<f64> {
     row
 }
 
-/// Column labels of `--outputs`, SI units in the names.
+/// Column labels of a state's outputs ([`crate::Simulator::outputs`]), SI units in the names.
 pub fn outputs_labels(model: &Model) -> Vec<String> {
     let mut labels = vec!["time".to_string()];
     labels.extend(
@@ -104,7 +105,7 @@ pub fn outputs_labels(model: &Model) -> Vec<String> {
     labels
 }
 
-/// Per-muscle columns of `--outputs`, in the order of [`muscle_values`].
+/// Per-muscle columns of the outputs, in the order of [`muscle_values`].
 const MUSCLE_QUANTITIES: [&str; 17] = [
     "excitation",
     "activation",
@@ -125,7 +126,7 @@ const MUSCLE_QUANTITIES: [&str; 17] = [
     "metabolic_total_w",
 ];
 
-fn muscle_values(m: &sim_core::MuscleOutput) -> [f64; 17] {
+fn muscle_values(m: &crate::MuscleOutput) -> [f64; 17] {
     let (c, e) = (&m.contraction, &m.metabolic_rate);
     [
         m.excitation,
@@ -149,10 +150,10 @@ fn muscle_values(m: &sim_core::MuscleOutput) -> [f64; 17] {
 }
 
 /// A row of [`outputs_labels`].
-pub fn outputs_row(out: &sim_core::Outputs) -> Vec<f64> {
+pub fn outputs_row(out: &crate::Outputs) -> Vec<f64> {
     let mut row = vec![out.time_s];
     row.extend(&out.qdd);
-    let mut point = |p: &sim_core::kinematics::PointKinematics| {
+    let mut point = |p: &crate::kinematics::PointKinematics| {
         let relative = out.relative_to_root(p);
         for q in [p, &relative] {
             row.extend([
