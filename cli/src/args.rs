@@ -39,8 +39,13 @@ pub(crate) enum Command {
     Train(TrainArgs),
     /// Evaluate a policy: deterministic episodes from a running learner or a checkpoint, with
     /// falls, returns per reward term, joint-angle RMSE, cost of transport, cadence and step
-    /// length; `--out` writes the motion as OpenSim .mot and CSV.
+    /// length; `--out` writes the episode's full record (.mot motion, .sto and .csv).
     Eval(EvalArgs),
+    /// The study's analyses of a trained policy as a self-contained HTML page with SVG figures:
+    /// training curves per reward term, tracking over the gait cycle against the reference,
+    /// limit cycles, muscle activations, joint torques or muscle moments with their roughness,
+    /// ground reaction forces and the gait measures.
+    Report(ReportArgs),
     /// A running learner's health and progress: policy version, env steps, actors, returns,
     /// rejected / stale / broken uploads; `--watch` repeats, `--health` is a probe (exit 0 when
     /// SERVING), `--json` prints one object per line.
@@ -99,6 +104,23 @@ pub(crate) struct EvalArgs {
     pub(crate) out: Option<PathBuf>,
     #[command(flatten)]
     pub(crate) credentials: CredentialArgs,
+}
+
+/// `gait report`.
+#[derive(Args)]
+pub(crate) struct ReportArgs {
+    /// A run directory (its best checkpoint) or a checkpoint directory.
+    pub(crate) run: PathBuf,
+    /// More runs whose training curves join the first's (mean and spread over all).
+    #[arg(long)]
+    pub(crate) compare: Vec<PathBuf>,
+    /// Where index.html, the figures and the episode's record go.
+    #[arg(long)]
+    pub(crate) out: PathBuf,
+    /// Simulated duration of the analysed episode, s (default: the criterion's, else the
+    /// horizon).
+    #[arg(long, value_parser = ranges::number_in(0.01, 3600.0))]
+    pub(crate) duration: Option<f64>,
 }
 
 /// `gait results`.

@@ -17,6 +17,7 @@ mod inspect;
 mod ranges;
 mod reference;
 mod remote;
+mod report;
 mod results;
 mod scenario;
 mod simulate;
@@ -79,6 +80,7 @@ fn main() -> ExitCode {
             analyze::static_optimization_command(&args)
         }
         Command::View(args) => view::run(&args),
+        Command::Report(args) => report::run(&args),
         Command::Results(args) => results::run(&args),
         Command::Token { file } => token::run(&file),
         Command::Scenario(ScenarioCommand::List) => scenario::list(),

@@ -20,10 +20,10 @@ mod layout;
 mod output;
 mod palette;
 mod panel;
-mod plot;
+pub(crate) mod plot;
 mod raster;
 mod recording;
-mod svg;
+pub(crate) mod svg;
 
 use crate::args::ViewArgs;
 use filmstrip::Filmstrip;

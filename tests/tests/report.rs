@@ -1,0 +1,119 @@
+//! `gait report` on real runs: a torque walk and a muscle walk trained briefly by `gait train`
+//! (the real learner, actors and gRPC), then reported: the page self-contained, every figure
+//! drawn with data and in the page, the muscle figures only for the muscle model, and the
+//! episode's record beside it.
+
+mod common;
+
+use std::path::Path;
+use std::process::Command;
+
+/// Trains `config` for `budget` env steps with one actor into `run`.
+fn train(config: &str, budget: &str, run: &Path) {
+    let output = Command::new(common::gait())
+        .arg("train")
+        .arg(common::repo_root().join(config))
+        .args(["--actors", "1", "--budget", budget, "--run-dir"])
+        .arg(run)
+        .env_remove("GAIT_TOKEN")
+        .output()
+        .expect("gait train runs");
+    assert!(
+        output.status.success(),
+        "gait train {config}: {}",
+        common::stderr(&output)
+    );
+}
+
+/// Reports `run` (compared with `compare`) into `out`; returns the page.
+fn report(run: &Path, compare: &Path, out: &Path) -> String {
+    let output = Command::new(common::gait())
+        .arg("report")
+        .arg(run)
+        .arg("--compare")
+        .arg(compare)
+        .args(["--duration", "2", "--out"])
+        .arg(out)
+        .output()
+        .expect("gait report runs");
+    assert!(
+        output.status.success(),
+        "gait report: {}\n{}",
+        common::stdout(&output),
+        common::stderr(&output)
+    );
+    println!("{}", common::stdout(&output));
+    std::fs::read_to_string(out.join("index.html")).expect("index.html written")
+}
+
+/// Every figure in `out/figures` is in the page and draws at least one line with points.
+fn figures_are_drawn(page: &str, out: &Path) -> Vec<String> {
+    let mut names = Vec::new();
+    for entry in std::fs::read_dir(out.join("figures")).unwrap() {
+        let path = entry.unwrap().path();
+        let name = path.file_stem().unwrap().to_string_lossy().into_owned();
+        let svg = std::fs::read_to_string(&path).unwrap();
+        assert!(
+            svg.contains("<polyline points=\"") && !svg.contains("points=\"\""),
+            "{name}: no line drawn"
+        );
+        assert!(
+            page.contains(&format!("<figure id=\"{name}\">")),
+            "{name} is not in the page"
+        );
+        names.push(name);
+    }
+    assert_eq!(page.matches("<svg").count(), names.len());
+    let without_namespace = page.replace("http://www.w3.org/2000/svg", "");
+    assert!(
+        !without_namespace.contains("http") && !page.contains("<script") && !page.contains("<link"),
+        "the page is self-contained: nothing to fetch"
+    );
+    names
+}
+
+#[test]
+fn reports_of_a_torque_and_a_muscle_walk() {
+    let dir = common::scratch("report");
+    for (config, budget, muscles) in [
+        ("configs/walk_torque_ppo.toml", "8k", false),
+        ("configs/walk_muscle_ppo.toml", "4k", true),
+    ] {
+        let (run, out) = (dir.join("run"), dir.join("out"));
+        let _ = std::fs::remove_dir_all(&run);
+        train(config, budget, &run);
+        // Compared with itself: the mean and spread of the training curves are drawn all the
+        // same (one training per model keeps the test short).
+        let page = report(&run, &run, &out);
+        let names = figures_are_drawn(&page, &out);
+        for expected in [
+            "training_return",
+            "training_imitation",
+            "tracking_knee_angle",
+            "limit_cycle_ankle_angle",
+            "load_hip_flexion",
+            "grf_y",
+        ] {
+            assert!(
+                names.iter().any(|n| n == expected),
+                "{config}: no {expected}"
+            );
+        }
+        assert_eq!(
+            names.iter().any(|n| n.starts_with("activation_")),
+            muscles,
+            "{config}: activation figures only for muscles"
+        );
+        assert!(page.contains(if muscles {
+            "Muscle moments"
+        } else {
+            "Joint torques"
+        }));
+        assert!(page.contains("roughness"));
+        for file in ["episode.mot", "episode.sto", "episode.csv"] {
+            assert!(out.join(file).is_file(), "{file}");
+        }
+        let _ = std::fs::remove_dir_all(&out);
+    }
+    std::fs::remove_dir_all(dir).unwrap();
+}
