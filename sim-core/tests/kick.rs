@@ -185,6 +185,11 @@ fn swing_targets(t_s: f64, initial: &[f64], [hip, knee, ankle]: [usize; 3], q: &
     q[ankle] = 0.6;
 }
 
+/// State indices of the right hip, knee and ankle: the joints of the scripted swing.
+fn swing_joints(model: &Model) -> [usize; 3] {
+    ["hip_flexion_r", "knee_angle_r", "ankle_angle_r"].map(|name| model.state_index(name).unwrap())
+}
+
 /// A scripted swing of the right leg with PD targets: 0.15 s back (hip −0.6 rad, knee −1.4 rad),
 /// then the hip forward hard (2 rad) with the knee still bent for 0.07 s, then the knee
 /// straight; the right ankle held at 0.6 rad up, every other coordinate at its initial value.
@@ -193,13 +198,7 @@ fn scripted_kick(env: &mut KickEnv, seed: u64) -> (Vec<(EpisodeStatus, f64)>, f6
     let mut observation = vec![0.0; env.observation_size()];
     let mut terms = vec![0.0; KICK_REWARD_TERMS.len()];
     env.reset(seed, &mut observation);
-    let model = env.model().clone();
-    let index = |name: &str| model.state_index(name).unwrap();
-    let (hip, knee, ankle) = (
-        index("hip_flexion_r"),
-        index("knee_angle_r"),
-        index("ankle_angle_r"),
-    );
+    let joints = swing_joints(env.model());
     let initial = env.state().q.clone();
     let mut action = vec![0.0; env.action_space().len()];
     let mut q = initial.clone();
@@ -208,7 +207,7 @@ fn scripted_kick(env: &mut KickEnv, seed: u64) -> (Vec<(EpisodeStatus, f64)>, f6
     let mut trajectory = observation.clone();
     for k in 0..100 {
         let t = k as f64 * env.control_interval_s();
-        swing_targets(t, &initial, [hip, knee, ankle], &mut q);
+        swing_targets(t, &initial, joints, &mut q);
         env.pose_action(&q, &mut action);
         let result = env.step(&action, &mut observation, &mut terms);
         drift = drift.max(env.stance_drift_m());
@@ -262,12 +261,7 @@ fn approach_sums_to_the_gap_closed_before_the_touch() {
     env.reset(4, &mut observation);
     let gap_at_reset = env.kicking_gap_m();
     let model = env.model().clone();
-    let index = |name: &str| model.state_index(name).unwrap();
-    let joints = [
-        index("hip_flexion_r"),
-        index("knee_angle_r"),
-        index("ankle_angle_r"),
-    ];
+    let joints = swing_joints(&model);
     let initial = env.state().q.clone();
     let (mut q, mut action) = (initial.clone(), vec![0.0; env.action_space().len()]);
     let (mut approach, mut gap_at_touch) = (0.0, None);
@@ -362,12 +356,7 @@ fn a_whole_kick_allocates_nothing() {
     let mut terms = vec![0.0; KICK_REWARD_TERMS.len()];
     let mut action = vec![0.0; env.action_space().len()];
     let model = env.model().clone();
-    let index = |name: &str| model.state_index(name).unwrap();
-    let joints = [
-        index("hip_flexion_r"),
-        index("knee_angle_r"),
-        index("ankle_angle_r"),
-    ];
+    let joints = swing_joints(&model);
     let mut initial = vec![0.0; model.dof()];
     let mut q = initial.clone();
     let before = thread_allocations();

@@ -38,7 +38,7 @@ pub const KICK_REWARD_TERMS: [&str; 6] = [
 ];
 
 /// Largest approach a step may report, m: the foot would need 100 m/s to close 1 m in 10 ms.
-const MAX_APPROACH_M: f64 = 1.0;
+pub const MAX_APPROACH_M: f64 = 1.0;
 
 /// Names of the values appended to the configured observation groups.
 pub const BALL_OBSERVATIONS: [&str; 6] = [

@@ -102,5 +102,5 @@ pub use ball::{
 pub use config::KickConfig;
 pub use environment::{
     BALL_OBSERVATIONS, HEIGHT_COORDINATE, KICK_REWARD_TERMS, KickEnv, KickOutcome, KickScenario,
-    KickTerms,
+    KickTerms, MAX_APPROACH_M,
 };
