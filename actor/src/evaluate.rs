@@ -50,15 +50,10 @@ use sim_core::task::{
 use sim_core::{Model, Simulator, State};
 
 pub mod recording;
+pub mod strike;
 
-/// Foot contact force that counts as a strike, share of body weight.
-const STRIKE_ON: f64 = 0.10;
-/// Foot contact force below which a foot is in the air again, share of body weight.
-const STRIKE_OFF: f64 = 0.02;
-/// Shortest time in the air that makes the next touch-down a step, s: contact chatter and
-/// bounces of a two-sphere foot last milliseconds, a swing of walking or running about 0.4 s.
-/// Also the shortest flight of both feet that counts as a jump.
-const MIN_SWING_S: f64 = 0.1;
+use strike::{MIN_SWING_S, StrikeDetector};
+
 /// Shortest time with both feet in the air that counts as a flight phase of a step, s: two
 /// control steps, longer than a contact bounce; running's flight lasts about 0.1 s.
 const MIN_FLIGHT_S: f64 = 0.02;
@@ -357,9 +352,8 @@ struct GaitMeasures {
 struct Feet {
     /// Contact pairs of each foot (grouped by contact force).
     pairs: Vec<Vec<usize>>,
-    on_ground: Vec<bool>,
-    /// When each foot last left the ground, s.
-    lifted_at: Vec<f64>,
+    /// Each foot's contact state.
+    feet: Vec<StrikeDetector>,
 }
 
 /// The current flight phase (no foot on the ground) and the jumps so far.
@@ -378,20 +372,9 @@ struct Flight {
 
 impl Feet {
     fn new(model: &Model) -> Self {
-        let mut names: Vec<&str> = Vec::new();
-        let mut pairs: Vec<Vec<usize>> = Vec::new();
-        for (j, pair) in model.contact_pairs().iter().enumerate() {
-            match names.iter().position(|n| *n == pair.force_name) {
-                Some(f) => pairs[f].push(j),
-                None => {
-                    names.push(&pair.force_name);
-                    pairs.push(vec![j]);
-                }
-            }
-        }
+        let pairs: Vec<Vec<usize>> = model.feet().into_iter().map(|f| f.contact_pairs).collect();
         Self {
-            on_ground: vec![true; pairs.len()],
-            lifted_at: vec![f64::NEG_INFINITY; pairs.len()],
+            feet: vec![StrikeDetector::new(0.0, 1.0); pairs.len()],
             pairs,
         }
     }
@@ -403,22 +386,16 @@ impl Feet {
         for (f, pairs) in self.pairs.iter().enumerate() {
             let force: f64 = pairs.iter().map(|&j| forces_n[j].max(0.0)).sum();
             if first {
-                self.on_ground[f] = force > STRIKE_OFF * weight_n;
-            } else if !self.on_ground[f] && force > STRIKE_ON * weight_n {
-                self.on_ground[f] = true;
-                if time_s - self.lifted_at[f] >= MIN_SWING_S {
-                    struck.push(f);
-                }
-            } else if self.on_ground[f] && force < STRIKE_OFF * weight_n {
-                self.on_ground[f] = false;
-                self.lifted_at[f] = time_s;
+                self.feet[f] = StrikeDetector::new(force, weight_n);
+            } else if self.feet[f].update(force, weight_n, time_s) {
+                struck.push(f);
             }
         }
         struck
     }
 
     fn airborne(&self) -> bool {
-        !self.pairs.is_empty() && self.on_ground.iter().all(|on| !on)
+        !self.pairs.is_empty() && self.feet.iter().all(|f| !f.on_ground())
     }
 }
 

@@ -66,6 +66,11 @@ pub(crate) enum Command {
     /// its scenario's criterion from phase 0 and 5 random phases, and write results.csv,
     /// results.md and a filmstrip per row.
     Results(ResultsArgs),
+    /// Run a study's hyper-parameter experiments (studies/*.toml): every variant × seed trained
+    /// here, N at once and resumably, or emitted as Kubernetes Jobs; then a summary per variant
+    /// (final and best by the criterion, time to a threshold score, mean ± SD over seeds) as
+    /// summary.md, CSV and an HTML page with reward and score curves.
+    Study(StudyArgs),
     /// Draw a motion (.mot/.sto/.csv) as a stick-figure filmstrip above its joint-angle curves,
     /// as SVG or PNG: the motion in red, `--reference` in green, muscles coloured from blue
     /// (activation 0) to red (1) when the file has activations.
@@ -150,6 +155,34 @@ pub(crate) struct ResultsArgs {
     pub(crate) evaluate_only: bool,
 }
 
+/// `gait study`.
+#[derive(Args)]
+pub(crate) struct StudyArgs {
+    /// The study (studies/*.toml): a base config, variants and/or a grid of changed keys,
+    /// seeds and a budget per trial.
+    pub(crate) study: PathBuf,
+    /// Where the study's directory (named after the file) goes: its trials and summary.
+    #[arg(long, default_value = "runs/studies")]
+    pub(crate) out: PathBuf,
+    /// Trials at once (default: the study's `parallel`); the cores are shared out among their
+    /// learners.
+    #[arg(long, value_parser = ranges::count(1, 64))]
+    pub(crate) parallel: Option<usize>,
+    /// These seeds instead of the study's (comma-separated).
+    #[arg(long, value_delimiter = ',')]
+    pub(crate) seeds: Vec<u64>,
+    /// This budget per trial instead of the study's (as `gait train --budget` reads it).
+    #[arg(long)]
+    pub(crate) budget: Option<String>,
+    /// Only rewrite the summary from the trials on disk.
+    #[arg(long)]
+    pub(crate) summary_only: bool,
+    /// Write one Kubernetes Job manifest per trial (and the volume claim) into DIR instead of
+    /// training here.
+    #[arg(long, value_name = "DIR", conflicts_with = "summary_only")]
+    pub(crate) kubernetes: Option<PathBuf>,
+}
+
 /// `gait status`.
 #[derive(Args)]
 pub(crate) struct StatusArgs {
@@ -226,6 +259,10 @@ pub(crate) struct TrainArgs {
     /// other work: libtorch's threads then wait on each other.
     #[arg(long, value_parser = clap::value_parser!(u16))]
     pub(crate) learner_threads: Option<u16>,
+    /// Stop (checkpointing, as on SIGTERM) when the process that started it exits, even by
+    /// SIGKILL: `gait study` starts its trials so.
+    #[arg(long)]
+    pub(crate) stop_with_parent: bool,
 }
 
 #[derive(Subcommand)]

@@ -22,8 +22,10 @@ mod results;
 mod scenario;
 mod simulate;
 mod status;
+mod study;
 mod token;
 mod train;
+mod trial_config;
 mod view;
 
 use std::process::ExitCode;
@@ -82,6 +84,7 @@ fn main() -> ExitCode {
         Command::View(args) => view::run(&args),
         Command::Report(args) => report::run(&args),
         Command::Results(args) => results::run(&args),
+        Command::Study(args) => study::run(&args),
         Command::Token { file } => token::run(&file),
         Command::Scenario(ScenarioCommand::List) => scenario::list(),
         Command::Scenario(ScenarioCommand::Show { scenario }) => scenario::show(&scenario),

@@ -19,10 +19,10 @@
 //!   are spiky, muscle moments smooth" as a number);
 //! - ground reaction forces per foot over its cycle, in body weights.
 
-mod chart;
+pub(crate) mod chart;
 mod cycles;
-mod page;
-mod training;
+pub(crate) mod page;
+pub(crate) mod training;
 
 use std::path::Path;
 
@@ -175,15 +175,7 @@ impl<'a> Gait<'a> {
     fn new(record: &'a Record<'a>, model: &Model) -> Self {
         let times = record.column("time").unwrap_or_default();
         let weight_n = model.total_mass_kg() * model.gravity().norm();
-        let feet: Vec<String> = {
-            let mut names: Vec<String> = Vec::new();
-            for pair in model.contact_pairs() {
-                if !names.contains(&pair.force_name) {
-                    names.push(pair.force_name.clone());
-                }
-            }
-            names
-        };
+        let feet: Vec<String> = model.feet().into_iter().map(|f| f.name).collect();
         let side = |name, suffix: &'static str, colour| {
             let foot = feet.iter().find(|f| f.ends_with(suffix)).cloned();
             let strikes = foot

@@ -22,6 +22,7 @@ use sim_core::Table;
 use sim_core::task::{ScenarioConfig, ScenarioKind, TaskEnv};
 
 use crate::args::{ResultsArgs, ViewArgs};
+use crate::trial_config;
 use suite::{Row, Suite};
 use table::Result as RunResult;
 
@@ -33,15 +34,8 @@ const FILMSTRIP_S: f64 = 3.0;
 /// Runs the suite and writes the tables.
 pub fn run(args: &ResultsArgs) -> anyhow::Result<()> {
     let suite = Suite::read(&args.suite)?;
-    let repository = args
-        .suite
-        .canonicalize()
-        .with_context(|| format!("{}", args.suite.display()))?
-        .parent()
-        .and_then(Path::parent)
-        .context("the suite file lies in <repository>/configs/")?
-        .to_path_buf();
-    let shared = shared_dir(&repository)?;
+    let repository = trial_config::repository_of(&args.suite)?;
+    let shared = trial_config::shared_dir(&repository)?;
     let rows: Vec<&Row> = suite
         .rows
         .iter()
@@ -107,19 +101,6 @@ fn seeds(row: &Row, args: &ResultsArgs) -> Vec<u64> {
     }
 }
 
-/// The shared data directory: `GAIT_SHARED_DIR`, else `../shared` beside the repository.
-fn shared_dir(repository: &Path) -> anyhow::Result<PathBuf> {
-    let dir = std::env::var_os("GAIT_SHARED_DIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| repository.join("../shared"));
-    dir.canonicalize().with_context(|| {
-        format!(
-            "the shared data directory {} (GAIT_SHARED_DIR)",
-            dir.display()
-        )
-    })
-}
-
 /// Trains (unless `--evaluate-only`) and evaluates one row × seed.
 fn run_one(
     args: &ResultsArgs,
@@ -145,7 +126,8 @@ fn run_one(
             .to_string()
     } else {
         let budget = args.budget.clone().unwrap_or_else(|| row.budget.clone());
-        let config = suite::prepare_run(row, seed, repository, shared, &dir)?;
+        let config =
+            trial_config::write(&row.config, seed, &row.changes(), repository, shared, &dir)?;
         if run_dir.exists() {
             std::fs::remove_dir_all(&run_dir)?;
         }
@@ -242,7 +224,7 @@ fn first_pass_s(scores: &Path) -> Option<f64> {
 }
 
 /// Training wall time, s, and environment steps of the run's newest checkpoint.
-fn run_totals(run_dir: &Path) -> anyhow::Result<(f64, u64)> {
+pub(crate) fn run_totals(run_dir: &Path) -> anyhow::Result<(f64, u64)> {
     let newest = crate::eval::checkpoint_versions(run_dir)?
         .pop()
         .with_context(|| format!("no checkpoint in {}", run_dir.join("checkpoints").display()))?;

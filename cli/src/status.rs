@@ -43,10 +43,11 @@ pub fn run(args: &StatusArgs) -> anyhow::Result<()> {
                 .await
                 .map_err(|s| anyhow::anyhow!("GetStatus: {}: {}", s.code(), s.message()))?
                 .into_inner();
+            let dashboard = dashboard_url(&args.learner, status.dashboard_port);
             if args.json {
-                println!("{}", json(&status, health));
+                println!("{}", json(&status, health, dashboard.as_deref()));
             } else {
-                print!("{}", describe(&status, health));
+                print!("{}", describe(&status, health, dashboard.as_deref()));
             }
             // The flag's range (0.1 to 86400 s) makes the duration valid.
             match args.watch {
@@ -70,8 +71,23 @@ async fn health(channel: tonic::transport::Channel) -> anyhow::Result<ServingSta
     Ok(ServingStatus::try_from(response.into_inner().status).unwrap_or(ServingStatus::Unknown))
 }
 
+/// The learner's live dashboard, `http://<the learner's host>:<its metrics port>/` (plain
+/// HTTP, as its metrics endpoint), when it serves one.
+fn dashboard_url(learner: &str, port: u32) -> Option<String> {
+    if port == 0 {
+        return None;
+    }
+    let rest = learner.split_once("://").map_or(learner, |(_, r)| r);
+    let host = if rest.starts_with('[') {
+        rest.split_inclusive(']').next().unwrap_or(rest)
+    } else {
+        rest.split([':', '/']).next().unwrap_or(rest)
+    };
+    Some(format!("http://{host}:{port}/"))
+}
+
 /// The status as a few lines for a person.
-fn describe(s: &Status, health: ServingStatus) -> String {
+fn describe(s: &Status, health: ServingStatus, dashboard: Option<&str>) -> String {
     let budget = if s.budget_env_steps > 0 {
         format!(
             " of {} ({:.1} %)",
@@ -101,7 +117,7 @@ fn describe(s: &Status, health: ServingStatus) -> String {
         "{} [{}] policy version {}, {} env steps{budget}, {:.0} steps/s\n  \
          updates {}, episodes {}, actors streaming {} (registrations {})\n  \
          mean return {:.2} ({})\n  \
-         chunks rejected {}, stale {}, broken streams {}, mean policy lag {:.2}\n{disk}",
+         chunks rejected {}, stale {}, broken streams {}, mean policy lag {:.2}\n{disk}{}",
         s.run_name,
         health.as_str_name(),
         s.policy_version,
@@ -117,11 +133,12 @@ fn describe(s: &Status, health: ServingStatus) -> String {
         s.stale_chunks,
         s.broken_streams,
         s.mean_policy_lag,
+        dashboard.map_or(String::new(), |url| format!("  dashboard: {url}\n")),
     )
 }
 
 /// The status as one JSON object (one line) for scripts and tests.
-fn json(s: &Status, health: ServingStatus) -> serde_json::Value {
+fn json(s: &Status, health: ServingStatus, dashboard: Option<&str>) -> serde_json::Value {
     let terms: serde_json::Map<String, serde_json::Value> = s
         .reward_terms
         .iter()
@@ -148,5 +165,28 @@ fn json(s: &Status, health: ServingStatus) -> serde_json::Value {
         "checkpoint_write_failures": s.checkpoint_write_failures,
         "refused_checkpoints": s.refused_checkpoints,
         "metrics_write_failures": s.metrics_write_failures,
+        "dashboard_url": dashboard,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_dashboard_is_on_the_learners_host() {
+        assert_eq!(
+            dashboard_url("http://127.0.0.1:50051", 9090).as_deref(),
+            Some("http://127.0.0.1:9090/")
+        );
+        assert_eq!(
+            dashboard_url("https://learner.example:443/", 9090).as_deref(),
+            Some("http://learner.example:9090/")
+        );
+        assert_eq!(
+            dashboard_url("http://[::1]:50051", 81).as_deref(),
+            Some("http://[::1]:81/")
+        );
+        assert_eq!(dashboard_url("http://x:1", 0), None);
+    }
 }

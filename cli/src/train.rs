@@ -207,6 +207,9 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
         url: format!("http://{address}"),
         args,
         run_dir: &run_dir,
+        parent: args
+            .stop_with_parent
+            .then(std::os::unix::process::parent_id),
     };
     let mut children = Vec::with_capacity(args.actors);
     let started = (0..args.actors).try_for_each(|k| {
@@ -322,6 +325,8 @@ struct Actors<'a> {
     url: String,
     args: &'a TrainArgs,
     run_dir: &'a Path,
+    /// With `--stop-with-parent`: the process id of the parent it started under.
+    parent: Option<u32>,
 }
 
 impl Actors<'_> {
@@ -378,6 +383,13 @@ impl Actors<'_> {
                 return Ok(Some(status));
             }
             if stop_requested.load(Ordering::Relaxed) || console.closed() {
+                return Ok(None);
+            }
+            if self
+                .parent
+                .is_some_and(|p| p != std::os::unix::process::parent_id())
+            {
+                console.line("gait train: the process that started it exited; stopping");
                 return Ok(None);
             }
             for (k, actor) in actors.iter_mut().enumerate() {

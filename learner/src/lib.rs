@@ -26,6 +26,7 @@ pub mod best;
 pub mod bounds;
 pub mod checkpoint_store;
 pub mod config;
+pub mod dashboard;
 pub mod in_process;
 pub mod limits;
 pub mod metrics;

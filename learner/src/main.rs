@@ -128,9 +128,13 @@ async fn run(cli: Cli) -> anyhow::Result<()> {
     let mut interrupt = signal(SignalKind::interrupt())?;
     let session = Session::start(options).await?;
     announce(&format!(
-        "gait-learner: run directory {}; listening on {}{}",
+        "gait-learner: run directory {}; listening on {}{}{}",
         session.run_dir().path().display(),
         session.address(),
+        session
+            .metrics_address()
+            .map(|a| format!("; live dashboard http://{a}/"))
+            .unwrap_or_default(),
         session
             .resumed_from()
             .map(|p| format!("; resumed from {}", p.display()))

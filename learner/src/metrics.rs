@@ -123,6 +123,8 @@ pub struct Metrics {
     pub steps_per_second: Gauge,
     /// Mean lag, versions, of the chunks of the last progress interval.
     pub mean_policy_lag: Gauge,
+    /// Port of the metrics endpoint and its dashboard (0: none), for `GetStatus`.
+    pub dashboard_port: AtomicU32,
     rejected: Mutex<BTreeMap<Reason, u64>>,
     refused_watches: Mutex<BTreeMap<Reason, u64>>,
     limit_refusals: Mutex<BTreeMap<&'static str, u64>>,
@@ -143,6 +145,7 @@ impl Metrics {
             stale_chunks: AtomicU64::new(0),
             unauthenticated: AtomicU64::new(0),
             actors: AtomicU32::new(0),
+            dashboard_port: AtomicU32::new(0),
             registrations: AtomicU64::new(0),
             broken_streams: AtomicU64::new(0),
             skipped_gradient_steps: AtomicU64::new(0),
@@ -476,10 +479,13 @@ fn escape(label: &str) -> String {
         .replace('\n', "\\n")
 }
 
-/// Serves `GET /metrics` (HTTP/1.1, one request per connection) until `shutdown` resolves.
-pub async fn serve_prometheus(
+/// Serves the metrics port (HTTP/1.1, one request per connection) until `shutdown` resolves:
+/// `GET /metrics` (Prometheus), and the live dashboard, `GET /` and `GET /progress.json` from
+/// the run's `progress_jsonl` ([`crate::dashboard`]).
+pub async fn serve_metrics_port(
     listener: TcpListener,
     metrics: std::sync::Arc<Metrics>,
+    progress_jsonl: std::path::PathBuf,
     shutdown: impl std::future::Future<Output = ()>,
 ) {
     tokio::pin!(shutdown);
@@ -495,6 +501,7 @@ pub async fn serve_prometheus(
             },
         };
         let metrics = std::sync::Arc::clone(&metrics);
+        let progress_jsonl = progress_jsonl.clone();
         tokio::spawn(async move {
             let mut request = Vec::with_capacity(1024);
             let mut buffer = [0u8; 1024];
@@ -515,18 +522,37 @@ pub async fn serve_prometheus(
             let line = request.split(|&b| b == b'\r').next().unwrap_or_default();
             let mut parts = line.split(|&b| b == b' ');
             let (method, path) = (parts.next(), parts.next());
+            let ok = |kind: &str, body: &str| {
+                format!(
+                    "HTTP/1.1 200 OK\r\nContent-Type: {kind}\r\nContent-Length: {}\r\n\
+                     Cache-Control: no-store\r\nConnection: close\r\n\r\n{body}",
+                    body.len()
+                )
+            };
             let response = match (method, path) {
-                (Some(b"GET"), Some(b"/metrics")) => {
-                    let body = metrics.render();
+                (Some(b"GET"), Some(b"/metrics")) => ok(
+                    "text/plain; version=0.0.4; charset=utf-8",
+                    &metrics.render(),
+                ),
+                (Some(b"GET"), Some(b"/")) => {
+                    ok("text/html; charset=utf-8", crate::dashboard::PAGE)
+                }
+                (Some(b"GET"), Some(b"/progress.json")) => {
+                    let path = progress_jsonl.clone();
+                    let body =
+                        tokio::task::spawn_blocking(move || crate::dashboard::progress_json(&path))
+                            .await
+                            .unwrap_or_else(|_| "[]".to_string());
+                    ok("application/json", &body)
+                }
+                _ => {
+                    let body = "only GET /, /progress.json and /metrics here";
                     format!(
-                        "HTTP/1.1 200 OK\r\nContent-Type: text/plain; version=0.0.4; \
-                         charset=utf-8\r\nContent-Length: {}\r\nConnection: close\r\n\r\n{body}",
+                        "HTTP/1.1 404 Not Found\r\nContent-Length: {}\r\nConnection: \
+                         close\r\n\r\n{body}",
                         body.len()
                     )
                 }
-                _ => "HTTP/1.1 404 Not Found\r\nContent-Length: 22\r\nConnection: close\r\n\r\n\
-                      only GET /metrics here"
-                    .to_string(),
             };
             let _ = socket.write_all(response.as_bytes()).await;
             let _ = socket.shutdown().await;

@@ -16,6 +16,7 @@ use std::path::{Path, PathBuf};
 use std::time::{SystemTime, UNIX_EPOCH};
 
 use anyhow::{Context, bail};
+use gait_proto::manifest::RUN_LOCK_FILE;
 
 use crate::auth::TokenDigest;
 use crate::config::ResolvedScenario;
@@ -24,6 +25,13 @@ use crate::config::ResolvedScenario;
 pub const CONFIG_FILE: &str = "config.toml";
 /// The run's scenario file name.
 pub const SCENARIO_FILE: &str = "scenario.toml";
+
+/// A learner's hold on its run directory ([`RUN_LOCK_FILE`]: two learners never write one
+/// run), released when dropped or however the process ends.
+#[derive(Debug)]
+pub struct RunLock {
+    _file: std::fs::File,
+}
 
 /// A run directory.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -107,6 +115,28 @@ impl RunDir {
     /// The directory.
     pub fn path(&self) -> &Path {
         &self.path
+    }
+
+    /// Takes the run's [`RUN_LOCK_FILE`]; fails at once when another process holds it.
+    pub fn lock(&self) -> anyhow::Result<RunLock> {
+        let path = self.path.join(RUN_LOCK_FILE);
+        let file = std::fs::OpenOptions::new()
+            .create(true)
+            .truncate(false)
+            .write(true)
+            .open(&path)
+            .with_context(|| format!("opening {}", path.display()))?;
+        match file.try_lock() {
+            Ok(()) => Ok(RunLock { _file: file }),
+            Err(std::fs::TryLockError::WouldBlock) => bail!(
+                "{}: another learner is training this run (it holds {RUN_LOCK_FILE}); stop it \
+                 first, or wait for it to finish its checkpoint",
+                self.path.display()
+            ),
+            Err(std::fs::TryLockError::Error(e)) => {
+                Err(e).with_context(|| format!("locking {}", path.display()))
+            }
+        }
     }
 
     /// The run's name (the directory's).
@@ -290,6 +320,20 @@ mod tests {
             Some(TokenDigest::of("s3cret-token"))
         );
         assert_eq!(config.experiment.seed, 3);
+    }
+
+    #[test]
+    fn one_learner_at_a_time_holds_a_run() {
+        let dir = std::env::temp_dir().join(format!("gait-run-lock-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(dir.join(CONFIG_FILE), "").unwrap();
+        let run = RunDir::open(&dir).unwrap();
+        let held = run.lock().unwrap();
+        let refused = run.lock().unwrap_err().to_string();
+        assert!(refused.contains("another learner") && refused.contains(RUN_LOCK_FILE));
+        drop(held);
+        run.lock().expect("free once the first is dropped");
+        std::fs::remove_dir_all(dir).unwrap();
     }
 
     #[test]

@@ -541,6 +541,7 @@ impl Learner for LearnerService {
             checkpoint_write_failures: load(&m.checkpoint_write_failures),
             metrics_write_failures: load(&m.metrics_write_failures),
             refused_checkpoints: load(&m.refused_checkpoints),
+            dashboard_port: m.dashboard_port.load(Ordering::Relaxed),
         }))
     }
 }

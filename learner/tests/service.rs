@@ -816,6 +816,71 @@ async fn http_get(address: std::net::SocketAddr, path: &str) -> String {
     response
 }
 
+/// The JSON body of an HTTP response.
+fn json_body(response: &str) -> serde_json::Value {
+    let (_, body) = response.split_once("\r\n\r\n").expect("a head and a body");
+    serde_json::from_str(body).unwrap_or_else(|e| panic!("{e}: {body}"))
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_dashboard_shows_the_progress_as_the_learner_trains() {
+    let LiveLearner {
+        session,
+        stop,
+        honest,
+        mut client,
+        ..
+    } = live_learner_with_an_honest_actor("dashboard").await;
+    let metrics = session.metrics_address().unwrap();
+    let page = http_get(metrics, "/").await;
+    assert!(
+        page.starts_with("HTTP/1.1 200 OK") && page.contains("Content-Type: text/html"),
+        "{page}"
+    );
+    assert!(page.contains("fetch(\"progress.json\"") && !page.contains("http://"));
+    assert_eq!(
+        status(&mut client).await.dashboard_port,
+        u32::from(metrics.port())
+    );
+    let last_steps = |rows: &serde_json::Value| {
+        rows.as_array()
+            .and_then(|r| r.last())
+            .and_then(|r| r["env_steps"].as_u64())
+    };
+    let deadline = std::time::Instant::now() + Duration::from_secs(60);
+    let first = loop {
+        let rows = json_body(&http_get(metrics, "/progress.json").await);
+        if let Some(steps) = last_steps(&rows) {
+            let row = &rows.as_array().unwrap()[0];
+            assert!(
+                row["mean_return"].is_number() && row["mean_terms"].is_object(),
+                "{row}"
+            );
+            break steps;
+        }
+        assert!(
+            std::time::Instant::now() < deadline,
+            "no progress report in 60 s"
+        );
+        tokio::time::sleep(Duration::from_millis(200)).await;
+    };
+    loop {
+        let rows = json_body(&http_get(metrics, "/progress.json").await);
+        if last_steps(&rows).is_some_and(|steps| steps > first) {
+            break;
+        }
+        assert!(
+            std::time::Instant::now() < deadline,
+            "the progress did not advance"
+        );
+        tokio::time::sleep(Duration::from_millis(200)).await;
+    }
+    stop.store(true, Ordering::Relaxed);
+    honest.await.unwrap();
+    session.stopper().store(true, Ordering::Relaxed);
+    session.wait().await.unwrap();
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn health_serves_and_reflection_lists_the_learner_without_a_token() {
     use tonic_health::pb::health_check_response::ServingStatus;

@@ -19,6 +19,10 @@ use sha2::{Digest as _, Sha256};
 pub const STATE_FILE: &str = "learner_state.json";
 /// The SHA-256 of [`STATE_FILE`], as `sha256sum` writes it.
 pub const STATE_DIGEST_FILE: &str = "learner_state.sha256";
+/// In a run directory (not a checkpoint): the file a learner holds an exclusive lock on
+/// (`flock`) while it trains the run, so that two learners never write one run, e.g. a
+/// restarted study runner's and the one still checkpointing before it stops.
+pub const RUN_LOCK_FILE: &str = "learner.lock";
 
 /// Every file of a checkpoint but [`STATE_FILE`] and [`STATE_DIGEST_FILE`], by path relative
 /// to the checkpoint directory; serialised as the `files` and `sha256` keys of the state file.

@@ -65,10 +65,10 @@ impl EpisodeRecorder {
         let outputs = columns::outputs_labels(model);
         let outputs_width = outputs.len() - 1;
         columns.extend(outputs.into_iter().skip(1));
-        let feet = feet(model);
-        for (foot, _) in &feet {
+        let feet = model.feet();
+        for foot in &feet {
             columns.extend(
-                ["grf_x_n", "grf_y_n", "cop_x_m", "cop_y_m"].map(|q| format!("{foot}_{q}")),
+                ["grf_x_n", "grf_y_n", "cop_x_m", "cop_y_m"].map(|q| format!("{}_{q}", foot.name)),
             );
         }
         columns.extend(terms);
@@ -96,7 +96,7 @@ impl EpisodeRecorder {
             motion_columns,
             outputs_width,
             values: Vec::new(),
-            feet: feet.into_iter().map(|(_, pairs)| pairs).collect(),
+            feet: feet.into_iter().map(|f| f.contact_pairs).collect(),
             simulator: Some(simulator.clone()),
         }
     }
@@ -193,16 +193,4 @@ fn body(env: &TaskEnv) -> Option<(&Model, &Simulator)> {
         TaskEnv::Kick(e) => Some((e.model(), e.simulator())),
         TaskEnv::Pendulum(_) => None,
     }
-}
-
-/// Each foot of `model` (named by its contact force) with its contact pairs.
-fn feet(model: &Model) -> Vec<(String, Vec<usize>)> {
-    let mut feet: Vec<(String, Vec<usize>)> = Vec::new();
-    for (j, pair) in model.contact_pairs().iter().enumerate() {
-        match feet.iter_mut().find(|(name, _)| *name == pair.force_name) {
-            Some((_, pairs)) => pairs.push(j),
-            None => feet.push((pair.force_name.clone(), vec![j])),
-        }
-    }
-    feet
 }

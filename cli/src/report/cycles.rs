@@ -3,33 +3,25 @@
 //! way gait laboratories show kinematics, e.g. Winter, *Biomechanics and Motor Control of Human
 //! Movement*, 4th ed., 2009, ch. 1).
 
-/// Vertical force that makes a touch-down, share of body weight (as `gait eval`'s cadence).
-const STRIKE_ON: f64 = 0.10;
-/// Vertical force below which the foot is off the ground, share of body weight.
-const STRIKE_OFF: f64 = 0.02;
-/// Shortest swing before a touch-down counts as a strike, s (shorter lifts are contact chatter).
-const MIN_SWING_S: f64 = 0.1;
+use gait_actor::evaluate::strike::StrikeDetector;
+
 /// Points per cycle, 0 % to 100 %.
 pub(crate) const POINTS: usize = 101;
 
-/// The row indices of a foot's strikes: its vertical force `grf_y_n` rising above 10 % of
-/// `weight_n` after at least [`MIN_SWING_S`] below 2 %.
+/// The row indices of a foot's strikes in its vertical force `grf_y_n` (`gait eval`'s rule,
+/// [`StrikeDetector`]).
 pub(crate) fn strikes(times_s: &[f64], grf_y_n: &[f64], weight_n: f64) -> Vec<usize> {
-    let mut found = Vec::new();
-    let mut on_ground = grf_y_n.first().is_some_and(|f| *f > STRIKE_OFF * weight_n);
-    let mut lifted_at = f64::NEG_INFINITY;
-    for (k, (&t, &f)) in times_s.iter().zip(grf_y_n).enumerate() {
-        if on_ground && f < STRIKE_OFF * weight_n {
-            on_ground = false;
-            lifted_at = t;
-        } else if !on_ground && f > STRIKE_ON * weight_n {
-            on_ground = true;
-            if t - lifted_at >= MIN_SWING_S {
-                found.push(k);
-            }
-        }
-    }
-    found
+    let Some(&first) = grf_y_n.first() else {
+        return Vec::new();
+    };
+    let mut foot = StrikeDetector::new(first, weight_n);
+    times_s
+        .iter()
+        .zip(grf_y_n)
+        .enumerate()
+        .skip(1)
+        .filter_map(|(k, (&t, &f))| foot.update(f, weight_n, t).then_some(k))
+        .collect()
 }
 
 /// Mean and SD over cycles of one signal, at [`POINTS`] points from 0 % to 100 %.

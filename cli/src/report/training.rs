@@ -11,14 +11,14 @@ use super::chart::{Band, Chart, Line};
 use super::page::Section;
 
 /// Colours of the runs' own curves.
-const RUN_COLOURS: [&str; 6] = [
+pub(crate) const RUN_COLOURS: [&str; 6] = [
     "#9467bd", "#ff7f0e", "#8c564b", "#17becf", "#bcbd22", "#7f7f7f",
 ];
 /// Points of the common grid the mean is taken on.
 const GRID: usize = 60;
 
 /// A run's `metrics.csv`: header and numeric columns (empty or non-numeric cells are NaN).
-struct Metrics {
+pub(crate) struct Metrics {
     name: String,
     header: Vec<String>,
     columns: Vec<Vec<f64>>,
@@ -26,7 +26,7 @@ struct Metrics {
 
 impl Metrics {
     /// Reads `<run>/metrics.csv` (plain CSV, no quoting: the learner writes numbers and words).
-    fn read(run: &Path) -> anyhow::Result<Self> {
+    pub(crate) fn read(run: &Path) -> anyhow::Result<Self> {
         let path = run.join("metrics.csv");
         let text = std::fs::read_to_string(&path)
             .with_context(|| format!("reading {}", path.display()))?;
@@ -60,7 +60,8 @@ impl Metrics {
         })
     }
 
-    fn column(&self, name: &str) -> Option<&[f64]> {
+    /// The column `name`, if the file has it.
+    pub(crate) fn column(&self, name: &str) -> Option<&[f64]> {
         let j = self.header.iter().position(|h| h == name)?;
         Some(&self.columns[j])
     }
@@ -202,22 +203,12 @@ fn curves(
         series.push(points);
     }
     if series.len() > 1 {
-        let end = series
-            .iter()
-            .filter_map(|s| s.last().map(|p| p.0))
-            .fold(f64::INFINITY, f64::min);
-        let grid: Vec<f64> = (0..GRID)
-            .map(|i| end * i as f64 / (GRID - 1) as f64)
-            .collect();
-        let at: Vec<Vec<f64>> = series.iter().map(|s| interpolate(s, &grid)).collect();
+        let (grid, at) = common_grid(&series);
         let stat = |f: fn(f64, f64) -> f64, start: f64| -> Vec<f64> {
-            (0..GRID)
+            (0..grid.len())
                 .map(|i| at.iter().map(|s| s[i]).fold(start, f))
                 .collect()
         };
-        let mean: Vec<f64> = (0..GRID)
-            .map(|i| at.iter().map(|s| s[i]).sum::<f64>() / at.len() as f64)
-            .collect();
         chart.bands.push(Band {
             x: grid.clone(),
             low: stat(f64::min, f64::INFINITY),
@@ -226,12 +217,38 @@ fn curves(
         });
         chart.lines.push(Line {
             label: "mean".into(),
-            points: grid.into_iter().zip(mean).collect(),
+            points: mean_curve(&series),
             colour: "#000000",
             dashed: false,
         });
     }
     chart
+}
+
+/// A grid of [`GRID`] points from 0 to the end of the shortest series, and every series
+/// interpolated on it.
+fn common_grid(series: &[Vec<(f64, f64)>]) -> (Vec<f64>, Vec<Vec<f64>>) {
+    let end = series
+        .iter()
+        .filter_map(|s| s.last().map(|p| p.0))
+        .fold(f64::INFINITY, f64::min);
+    let grid: Vec<f64> = (0..GRID)
+        .map(|i| end * i as f64 / (GRID - 1) as f64)
+        .collect();
+    let at = series.iter().map(|s| interpolate(s, &grid)).collect();
+    (grid, at)
+}
+
+/// The mean of several curves (x increasing) on their common grid.
+pub(crate) fn mean_curve(series: &[Vec<(f64, f64)>]) -> Vec<(f64, f64)> {
+    if series.is_empty() {
+        return Vec::new();
+    }
+    let (grid, at) = common_grid(series);
+    grid.iter()
+        .enumerate()
+        .map(|(i, &x)| (x, at.iter().map(|s| s[i]).sum::<f64>() / at.len() as f64))
+        .collect()
 }
 
 /// `points` (x increasing) linearly interpolated at `grid`; NaN outside or where a neighbour

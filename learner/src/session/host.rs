@@ -101,6 +101,8 @@ pub(super) struct Host<H: tonic_health::pb::health_server::Health> {
     pub(super) stopping: tokio::sync::watch::Sender<bool>,
     pub(super) metrics: Arc<Metrics>,
     pub(super) trainer_stop: Arc<AtomicBool>,
+    /// The run's `metrics.jsonl`, which the dashboard shows.
+    pub(super) progress_jsonl: std::path::PathBuf,
 }
 
 impl<H: tonic_health::pb::health_server::Health> Host<H> {
@@ -118,11 +120,18 @@ impl<H: tonic_health::pb::health_server::Health> Host<H> {
             stopping,
             metrics,
             trainer_stop,
+            progress_jsonl,
         } = self;
         if let Some(listener) = endpoints.metrics_listener {
-            tokio::spawn(crate::metrics::serve_prometheus(
+            if let Some(address) = endpoints.metrics_address {
+                metrics
+                    .dashboard_port
+                    .store(u32::from(address.port()), Ordering::Relaxed);
+            }
+            tokio::spawn(crate::metrics::serve_metrics_port(
                 listener,
                 metrics,
+                progress_jsonl,
                 service::stopped(stopping.subscribe()),
             ));
         }

@@ -18,7 +18,7 @@ use tonic_health::ServingStatus;
 
 use crate::config::{DeviceChoice, ExperimentConfig};
 use crate::progress::ProgressWriter;
-use crate::run_dir::RunDir;
+use crate::run_dir::{RunDir, RunLock};
 use crate::service::{LearnerService, SERVICE_NAME};
 use crate::training::{Budget, Outcome, Schedule, Trainer};
 use crate::wire;
@@ -151,6 +151,8 @@ pub struct Session {
     resumed_from: Option<PathBuf>,
     stop: Arc<AtomicBool>,
     task: tokio::task::JoinHandle<anyhow::Result<Outcome>>,
+    /// Held until the session ends.
+    _run_lock: RunLock,
 }
 
 impl Session {
@@ -160,6 +162,7 @@ impl Session {
     pub async fn start(options: StartOptions) -> anyhow::Result<Self> {
         refuse_exposure(&options)?;
         let run = open_or_create(&options)?;
+        let run_lock = run.lock()?;
         let prepared = prepare(&run, &options)?;
         let endpoints = bind(&prepared.config, &run).await?;
         let Prepared {
@@ -217,15 +220,9 @@ impl Session {
             stopping: channels.stopping,
             metrics,
             trainer_stop: Arc::clone(&stop),
+            progress_jsonl: run.metrics_jsonl(),
         };
         let task = tokio::spawn(host.run(endpoints, done));
-        tracing::info!(
-            "run directory {}; gRPC on {address}{}",
-            run.path().display(),
-            metrics_address
-                .map(|a| format!(", metrics on http://{a}/metrics"))
-                .unwrap_or_default()
-        );
         Ok(Self {
             address,
             metrics_address,
@@ -233,6 +230,7 @@ impl Session {
             resumed_from,
             stop,
             task,
+            _run_lock: run_lock,
         })
     }
 

@@ -119,6 +119,16 @@ pub(crate) struct Segment {
     pub inertia_zz: f64,
 }
 
+/// A foot: the contact force its spheres belong to and the indices of its pairs in
+/// [`Model::contact_pairs`].
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Foot {
+    /// The contact force's name, e.g. `foot_r` (OpenSim's `HuntCrossleyForce`).
+    pub name: String,
+    /// Its contact pairs.
+    pub contact_pairs: Vec<usize>,
+}
+
 /// A compiled, runnable planar model. Immutable; share it between simulators with `Arc`.
 #[derive(Debug, Clone)]
 pub struct Model {
@@ -214,6 +224,22 @@ impl Model {
     /// Contact pairs (sphere against half-space).
     pub fn contact_pairs(&self) -> &[ContactPair] {
         &self.contact_pairs
+    }
+
+    /// The feet: the contact pairs grouped by the contact force they belong to (one
+    /// `HuntCrossleyForce` per foot in OpenSim's models), in the order of each one's first pair.
+    pub fn feet(&self) -> Vec<Foot> {
+        let mut feet: Vec<Foot> = Vec::new();
+        for (j, pair) in self.contact_pairs.iter().enumerate() {
+            match feet.iter_mut().find(|f| f.name == pair.force_name) {
+                Some(foot) => foot.contact_pairs.push(j),
+                None => feet.push(Foot {
+                    name: pair.force_name.clone(),
+                    contact_pairs: vec![j],
+                }),
+            }
+        }
+        feet
     }
 
     /// Coordinate limit forces.

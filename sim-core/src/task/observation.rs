@@ -202,13 +202,11 @@ impl ObservationLayout {
                     .ok_or_else(|| ObservationError::UnknownBody(n.clone()))
             })
             .collect::<Result<_, _>>()?;
-        let mut feet: Vec<(String, Vec<usize>)> = Vec::new();
-        for (p, pair) in model.contact_pairs().iter().enumerate() {
-            match feet.iter_mut().find(|(name, _)| *name == pair.force_name) {
-                Some((_, pairs)) => pairs.push(p),
-                None => feet.push((pair.force_name.clone(), vec![p])),
-            }
-        }
+        let feet = model
+            .feet()
+            .into_iter()
+            .map(|f| (f.name, f.contact_pairs))
+            .collect();
         let weight_n = model.total_mass_kg() * model.gravity().norm();
         let mut layout = Self {
             groups,

@@ -1,0 +1,60 @@
+//! The live dashboard on the metrics port: `GET /` is one HTML page (served from the binary,
+//! nothing fetched from elsewhere) whose script polls `GET /progress.json` every 2 s and draws
+//! the run's progress as it trains: env steps, policy version, actors, steps/s, the bottleneck
+//! and the ETA, and curves of the mean return, each reward term's mean return and steps/s.
+//! `progress.json` is the run's `metrics.jsonl` (one object per progress report) as a JSON
+//! array, thinned to at most [`MAX_ROWS`] rows evenly spread over the run.
+
+use std::path::Path;
+
+/// The page.
+pub const PAGE: &str = include_str!("dashboard.html");
+
+/// Most rows `progress.json` holds (the newest always among them).
+pub const MAX_ROWS: usize = 600;
+
+/// The progress reports in `jsonl` (the learner's `metrics.jsonl`) as a JSON array: every
+/// complete line (a line still being written is left for the next request), at most
+/// [`MAX_ROWS`] of them. A missing file is an empty array (no report yet).
+pub fn progress_json(jsonl: &Path) -> String {
+    let text = std::fs::read_to_string(jsonl).unwrap_or_default();
+    let complete = match text.rfind('\n') {
+        Some(end) => &text[..end],
+        None => "",
+    };
+    let lines: Vec<&str> = complete
+        .lines()
+        .filter(|l| l.starts_with('{') && l.ends_with('}'))
+        .collect();
+    let stride = lines.len().div_ceil(MAX_ROWS).max(1);
+    let mut kept: Vec<&str> = lines.iter().copied().step_by(stride).collect();
+    if let Some(&last) = lines.last()
+        && kept.last() != Some(&last)
+    {
+        kept.push(last);
+    }
+    format!("[{}]", kept.join(","))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn progress_keeps_complete_lines_thinned_with_the_newest() {
+        let dir = std::env::temp_dir().join(format!("gait-dashboard-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("metrics.jsonl");
+        assert_eq!(progress_json(&path), "[]");
+        let mut text: String = (0..1500)
+            .map(|k| format!("{{\"env_steps\":{k}}}\n"))
+            .collect();
+        text.push_str("{\"env_steps\":15"); // being written
+        std::fs::write(&path, text).unwrap();
+        let rows: Vec<serde_json::Value> = serde_json::from_str(&progress_json(&path)).unwrap();
+        assert!(rows.len() <= MAX_ROWS + 1, "{}", rows.len());
+        assert_eq!(rows[0]["env_steps"], 0);
+        assert_eq!(rows.last().unwrap()["env_steps"], 1499);
+        std::fs::remove_dir_all(dir).unwrap();
+    }
+}
