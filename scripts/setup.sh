@@ -3,7 +3,9 @@
 #   * the Rust toolchain must exist (cargo); nothing can fetch another one here;
 #   * a Python virtual environment in $GAIT_CACHE_DIR/venv with scripts/requirements.txt
 #     (OpenSim 4.6 for the reference checks), reinstalled only when that file changes;
-#   * the published normative gait spreadsheet the tests compare with (scripts/normative_gait.py).
+#   * the published normative gait spreadsheet the tests compare with (scripts/normative_gait.py);
+#   * Chromium (Debian's `chromium`) for the browser test of the report and the dashboard
+#     (tests/tests/browser.rs), installed with apt-get where it is missing.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 source scripts/env.sh
@@ -35,4 +37,15 @@ fi
 # Published normative gait data (Schwartz et al. 2008) for the walk and inverse-dynamics checks,
 # fetched once into $GAIT_CACHE_DIR/normative.
 "$venv/bin/python" scripts/normative_gait.py --fetch >/dev/null
+if ! command -v chromium >/dev/null 2>&1; then
+  echo "setup: installing Chromium (Debian's chromium) for tests/tests/browser.rs"
+  export DEBIAN_FRONTEND=noninteractive
+  sudo_or_not=""
+  if [ "$(id -u)" != 0 ]; then sudo_or_not="sudo"; fi
+  if ! { $sudo_or_not apt-get install -y -q --no-install-recommends chromium >/dev/null 2>&1 \
+      || { $sudo_or_not apt-get update -q >/dev/null 2>&1 \
+           && $sudo_or_not apt-get install -y -q --no-install-recommends chromium >/dev/null; }; }; then
+    echo "setup: could not install chromium; install it (apt-get install chromium) for the browser test" >&2
+  fi
+fi
 echo "setup: ok (Python: $GAIT_PYTHON, build cache: $CARGO_TARGET_DIR)"

@@ -1,0 +1,174 @@
+//! The report and the live dashboard in a real browser (headless Chromium, Debian's
+//! `chromium`, which `scripts/setup.sh` installs): a torque walk trained briefly by
+//! `gait train` while the browser loads the learner's dashboard twice — its curves drawn, no
+//! script error, and its env steps advancing — then `gait report` of that run, every figure
+//! drawn in the page. Screenshots go to `<target dir>/browser-screenshots/`.
+
+mod common;
+
+use std::io::{BufRead as _, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+/// Chromium, or a failure that says how to install it (never a skip).
+fn chromium() -> PathBuf {
+    let found = std::env::var_os("PATH").and_then(|paths| {
+        std::env::split_paths(&paths)
+            .map(|p| p.join("chromium"))
+            .find(|p| p.is_file())
+    });
+    found.expect(
+        "chromium not found: run scripts/setup.sh, or install it (apt-get install chromium)",
+    )
+}
+
+/// Where the screenshots go.
+fn screenshots() -> PathBuf {
+    let target = std::env::var_os("CARGO_TARGET_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| common::repo_root().join("target"));
+    let dir = target.join("browser-screenshots");
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// The page at `url` after its scripts ran for `budget_ms` of virtual time: its DOM, and
+/// Chromium's log (console messages included). A screenshot too, when `screenshot` is given.
+fn load(url: &str, budget_ms: u32, screenshot: Option<&Path>) -> (String, String) {
+    let profile = common::scratch(&format!("chromium-{}", budget_ms));
+    let common_args = |c: &mut Command| {
+        c.args([
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--enable-logging=stderr",
+            "--v=0",
+            "--window-size=1300,1000",
+            &format!("--virtual-time-budget={budget_ms}"),
+        ])
+        .arg(format!("--user-data-dir={}", profile.display()));
+    };
+    let mut dump = Command::new(chromium());
+    common_args(&mut dump);
+    let output = dump
+        .arg("--dump-dom")
+        .arg(url)
+        .output()
+        .expect("chromium runs");
+    assert!(
+        output.status.success(),
+        "chromium: {}",
+        common::stderr(&output)
+    );
+    if let Some(path) = screenshot {
+        let mut shot = Command::new(chromium());
+        common_args(&mut shot);
+        let status = shot
+            .arg(format!("--screenshot={}", path.display()))
+            .arg(url)
+            .output()
+            .expect("chromium runs");
+        assert!(status.status.success() && path.is_file(), "no screenshot");
+        println!("screenshot: {}", path.display());
+    }
+    (common::stdout(&output), common::stderr(&output))
+}
+
+/// No script of the page failed.
+fn no_script_errors(log: &str, page: &str) {
+    for line in log.lines() {
+        assert!(
+            !(line.contains("CONSOLE") && (line.contains("Uncaught") || line.contains("Error"))),
+            "{page}: {line}"
+        );
+    }
+}
+
+/// The env steps the dashboard shows (the fact labelled so).
+fn env_steps_shown(dom: &str) -> u64 {
+    let (before, _) = dom
+        .split_once("</b><span>env steps</span>")
+        .unwrap_or_else(|| panic!("no env steps on the dashboard:\n{dom}"));
+    before.rsplit("<b>").next().unwrap().parse().unwrap()
+}
+
+#[test]
+fn the_dashboard_and_the_report_render_in_chromium() {
+    let dir = common::scratch("browser");
+    let run = dir.join("run");
+    let mut train = Command::new(common::gait())
+        .arg("train")
+        .arg(common::repo_root().join("configs/walk_torque_ppo.toml"))
+        .args(["--actors", "1", "--budget", "10m", "--run-dir"])
+        .arg(&run)
+        .env_remove("GAIT_TOKEN")
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut lines = BufReader::new(train.stdout.take().unwrap()).lines();
+    let url = loop {
+        let line = lines
+            .next()
+            .expect("gait train announces the learner")
+            .unwrap();
+        if let Some((_, rest)) = line.split_once("live dashboard ") {
+            break rest.split(';').next().unwrap().trim().to_string();
+        }
+    };
+    // Keep reading the progress, so the pipe never fills.
+    let reader = std::thread::spawn(move || lines.map_while(Result::ok).count());
+    let shots = screenshots();
+    std::thread::sleep(Duration::from_secs(10));
+    let (dom, log) = load(&url, 3000, Some(&shots.join("dashboard-0.png")));
+    no_script_errors(&log, &url);
+    assert!(dom.matches("<polyline points=\"").count() >= 2, "{dom}");
+    let first = env_steps_shown(&dom);
+    // Chunks of 2,048 env steps arrive every few seconds (debug builds are slow): look again
+    // until the dashboard shows more.
+    let deadline = std::time::Instant::now() + Duration::from_secs(150);
+    loop {
+        std::thread::sleep(Duration::from_secs(3));
+        let (dom, log) = load(&url, 3000, None);
+        no_script_errors(&log, &url);
+        if env_steps_shown(&dom) > first {
+            load(&url, 3000, Some(&shots.join("dashboard-1.png")));
+            break;
+        }
+        assert!(
+            std::time::Instant::now() < deadline,
+            "the dashboard's env steps stayed at {first}"
+        );
+    }
+    // Enough: SIGTERM makes gait train checkpoint and stop.
+    let status = Command::new("kill")
+        .args(["-TERM", &train.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    train.wait().unwrap();
+    reader.join().unwrap();
+
+    let out = dir.join("report");
+    let output = Command::new(common::gait())
+        .arg("report")
+        .arg(&run)
+        .args(["--duration", "2", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(output.status.success(), "{}", common::stderr(&output));
+    let page = format!("file://{}", out.join("index.html").display());
+    let (dom, log) = load(&page, 500, Some(&shots.join("report.png")));
+    no_script_errors(&log, &page);
+    let figures = dom.matches("<figure id=").count();
+    assert!(figures >= 10, "{figures} figures");
+    for figure in dom.split("<figure id=").skip(1) {
+        let body = figure.split("</figure>").next().unwrap();
+        assert!(
+            body.contains("<polyline points=\"") && !body.contains("points=\"\""),
+            "a figure without data: {}",
+            &body[..body.len().min(200)]
+        );
+    }
+}
