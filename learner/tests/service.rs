@@ -837,7 +837,9 @@ async fn the_dashboard_shows_the_progress_as_the_learner_trains() {
         page.starts_with("HTTP/1.1 200 OK") && page.contains("Content-Type: text/html"),
         "{page}"
     );
-    assert!(page.contains("fetch(\"progress.json\"") && !page.contains("http://"));
+    // Self-contained: no address but the SVG namespace's.
+    let fetched = page.replace("http://www.w3.org/2000/svg", "");
+    assert!(page.contains("fetch(\"progress.json\"") && !fetched.contains("http"));
     assert_eq!(
         status(&mut client).await.dashboard_port,
         u32::from(metrics.port())
