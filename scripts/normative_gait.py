@@ -18,7 +18,9 @@ Signs are the spreadsheet's (clinical): hip and knee flexion > 0, ankle dorsifle
 hip and knee moments > 0 extensor, ankle moment > 0 plantarflexor; anterior force > 0.
 
 Usage:
-  normative_gait.py --fetch    download the spreadsheet if missing (scripts/setup.sh runs this)
+  normative_gait.py --fetch    download the spreadsheet if missing and write its groups as
+                               $GAIT_CACHE_DIR/normative/schwartz2008.json, which `gait report`
+                               reads (scripts/setup.sh runs this)
   normative_gait.py            print the five speed groups as JSON (fetching if missing)
 """
 import hashlib
@@ -131,7 +133,14 @@ def read(path: Path) -> dict:
 def main() -> None:
     path = spreadsheet()
     if sys.argv[1:] == ["--fetch"]:
-        print(f"normative gait data: {path}")
+        # The groups as JSON beside the spreadsheet: `gait report` draws its walking figures
+        # over the free-speed bands from there.
+        groups = cache_dir() / "schwartz2008.json"
+        if not groups.exists():
+            partial = groups.with_suffix(".part")
+            partial.write_text(json.dumps(read(path)))
+            partial.rename(groups)
+        print(f"normative gait data: {path}, {groups}")
         return
     json.dump(read(path), sys.stdout)
 

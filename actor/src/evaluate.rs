@@ -49,6 +49,7 @@ use sim_core::task::{
 };
 use sim_core::{Model, Simulator, State};
 
+pub mod animation;
 pub mod recording;
 pub mod strike;
 

@@ -1,11 +1,14 @@
 //! `gait report`: the study's analyses of a trained policy as one self-contained HTML page
-//! (`index.html`, inline SVG, no script, no server, nothing fetched), its figures also as SVG
-//! files in `figures/`, and the analysed episode's full record (`episode.mot`, `.sto`, `.csv`;
+//! (`index.html`, inline SVG and one inline script, no server, nothing fetched), its figures
+//! also as SVG files in `figures/`, and the analysed episode's full record (`episode.mot`, `.sto`, `.csv`;
 //! [`gait_actor::evaluate::recording`]).
 //!
 //! The episode is the policy's deterministic one from phase 0 (the best checkpoint of a run,
 //! as `gait eval`), as long as the scenario's criterion asks. Sections:
 //! - the criterion's checks and the gait measures of the episode;
+//! - the episode animated: the policy's stick figure (red) over the reference's (green,
+//!   dashed), muscles blue→red by activation, the kick's ball, playable in the page
+//!   ([`gait_actor::evaluate::animation`]), its first [`ANIMATION_S`] seconds;
 //! - training curves from each run's `metrics.csv`: mean return and each reward term against
 //!   env steps, and the return against wall time; with `--compare`, every run's curve and
 //!   their mean with the min–max spread;
@@ -17,10 +20,17 @@
 //! - joint torques of the PD actuators (torque models) or the muscles' moments (muscle models)
 //!   over the cycle, with the roughness of each ([`cycles::roughness`]: the study's "torques
 //!   are spiky, muscle moments smooth" as a number);
-//! - ground reaction forces per foot over its cycle, in body weights.
+//! - ground reaction forces per foot over its cycle, in body weights, and each foot's stance
+//!   as a share of its cycle.
+//!
+//! Walking episodes (whole cycles, a flight phase in at most a tenth of the steps) draw the
+//! published normative band under the joint angles, moments and ground reaction forces
+//! ([`normative`]: Schwartz et al. 2008, free speed, mean ± 1 SD) when
+//! `scripts/setup.sh` has fetched it.
 
 pub(crate) mod chart;
 mod cycles;
+mod normative;
 pub(crate) mod page;
 pub(crate) mod training;
 
@@ -28,19 +38,29 @@ use std::path::Path;
 
 use anyhow::{Context, bail};
 use gait_actor::criteria;
+use gait_actor::evaluate::animation::Animation;
 use gait_actor::evaluate::{EvaluateOptions, evaluate_policy};
 use gait_proto::v1::{EpisodeEvaluation, Trajectory};
 use sim_core::Model;
-use sim_core::task::{ScenarioConfig, TaskEnv};
+use sim_core::task::TaskEnv;
 
 use crate::args::ReportArgs;
 use chart::{Band, Chart, Line};
+use normative::{Normative, NormativeCurve};
 use page::{Page, Section};
 
 /// Right side, left side and reference colours.
 const RIGHT: &str = "#d62728";
 const LEFT: &str = "#1f77b4";
 const REFERENCE: &str = "#2ca02c";
+/// The published normative band.
+const NORMATIVE: &str = "#8c8c8c";
+
+/// Vertical ground reaction force above which a foot is in stance, body weights.
+const STANCE_FORCE_BW: f64 = 0.02;
+
+/// The animated part of the episode, s: its first 10 s (250 frames, about 0.4 MB of the page).
+pub const ANIMATION_S: f64 = 10.0;
 
 /// Writes the report of `args.run` into `args.out`.
 pub fn run(args: &ReportArgs) -> anyhow::Result<()> {
@@ -71,7 +91,8 @@ pub fn run(args: &ReportArgs) -> anyhow::Result<()> {
     };
     let episode = response.episodes.first().context("no episode ran")?;
     let record = Record::new(trajectory);
-    let model = model_of(&scenario)?;
+    let env = TaskEnv::new(&scenario)?;
+    let model = model_of(&env);
     let verdict = criteria::judge(&scenario, &response);
     let mut page = Page::new(&format!("gait report: {}", scenario.name));
     page.intro(&format!(
@@ -85,12 +106,25 @@ pub fn run(args: &ReportArgs) -> anyhow::Result<()> {
         if episode.fell { "fell" } else { "no fall" },
     ));
     page.push(page::verdict_section(&verdict, episode));
+    if let Some(animation) = Animation::of_episode(&env, trajectory, ANIMATION_S) {
+        page.push(page::animation_section(&animation));
+    }
     let runs: Vec<&Path> = std::iter::once(args.run.as_path())
         .chain(args.compare.iter().map(|p| p.as_path()))
         .collect();
     page.push(training::section(&runs)?);
     if let Some(model) = model {
-        let gait = Gait::new(&record, &model);
+        // A walk: whole cycles, a flight phase in at most a tenth of the steps.
+        let walking = episode.steps >= 4 && 10 * episode.steps_with_flight <= episode.steps;
+        let normative = if walking { Normative::load()? } else { None };
+        if walking && normative.is_none() {
+            println!(
+                "gait report: no normative walking data at {} (scripts/setup.sh fetches it): \
+                 the walking figures are drawn without the published band",
+                Normative::path().display()
+            );
+        }
+        let gait = Gait::new(&record, &model, normative);
         page.push(gait.tracking());
         page.push(gait.limit_cycles());
         if !model.muscles().is_empty() {
@@ -109,12 +143,12 @@ pub fn run(args: &ReportArgs) -> anyhow::Result<()> {
 }
 
 /// The model of a scenario with a body.
-fn model_of(scenario: &ScenarioConfig) -> anyhow::Result<Option<std::sync::Arc<Model>>> {
-    Ok(match TaskEnv::new(scenario)? {
+fn model_of(env: &TaskEnv) -> Option<std::sync::Arc<Model>> {
+    match env {
         TaskEnv::Imitation(e) => Some(e.model().clone()),
         TaskEnv::Kick(e) => Some(e.model().clone()),
         TaskEnv::Pendulum(_) => None,
-    })
+    }
 }
 
 /// An episode's record by column name.
@@ -167,12 +201,15 @@ struct Gait<'a> {
     times: Vec<f64>,
     sides: [Side; 2],
     weight_n: f64,
+    mass_kg: f64,
     muscles: Vec<String>,
     actuators: Vec<String>,
+    /// The published band of a walk.
+    normative: Option<Normative>,
 }
 
 impl<'a> Gait<'a> {
-    fn new(record: &'a Record<'a>, model: &Model) -> Self {
+    fn new(record: &'a Record<'a>, model: &Model, normative: Option<Normative>) -> Self {
         let times = record.column("time").unwrap_or_default();
         let weight_n = model.total_mass_kg() * model.gravity().norm();
         let feet: Vec<String> = model.feet().into_iter().map(|f| f.name).collect();
@@ -197,6 +234,8 @@ impl<'a> Gait<'a> {
             sides,
             times,
             weight_n,
+            mass_kg: model.total_mass_kg(),
+            normative,
             muscles: model.muscles().iter().map(|m| m.name.clone()).collect(),
             actuators: model.actuators().iter().map(|a| a.name.clone()).collect(),
         }
@@ -209,7 +248,7 @@ impl<'a> Gait<'a> {
 
     /// A chart of `column_of(side)` per side over its cycles (mean ± SD), scaled by `scale`;
     /// against time when the episode has no whole cycles. `reference_of` adds the reference
-    /// over the right cycles, dashed.
+    /// over the right cycles, dashed; `normative` the published band of a walk, grey.
     fn over_cycle(
         &self,
         title: &str,
@@ -217,11 +256,32 @@ impl<'a> Gait<'a> {
         scale: f64,
         column_of: &dyn Fn(&Side) -> String,
         reference_of: Option<&dyn Fn(&Side) -> String>,
+        normative: Option<NormativeCurve>,
     ) -> Chart {
         let cyclic = self.cyclic();
         let x_label = if cyclic { "gait cycle (%)" } else { "time (s)" };
         let mut chart = Chart::new(title, x_label, unit);
         let percent: Vec<f64> = (0..cycles::POINTS).map(|i| i as f64).collect();
+        if let (true, Some(band)) = (
+            cyclic,
+            self.normative
+                .as_ref()
+                .zip(normative)
+                .and_then(|(n, c)| n.band(c)),
+        ) {
+            chart.bands.push(Band {
+                x: band.percent.clone(),
+                low: band.mean.iter().zip(&band.sd).map(|(m, s)| m - s).collect(),
+                high: band.mean.iter().zip(&band.sd).map(|(m, s)| m + s).collect(),
+                colour: NORMATIVE,
+            });
+            chart.lines.push(Line {
+                label: normative::SOURCE.to_string(),
+                points: band.percent.into_iter().zip(band.mean).collect(),
+                colour: NORMATIVE,
+                dashed: false,
+            });
+        }
         for side in &self.sides {
             let mut curves = vec![(column_of(side), side.colour, false, side.name.to_string())];
             if let (Some(reference), "_r") = (reference_of, side.suffix) {
@@ -267,7 +327,10 @@ impl<'a> Gait<'a> {
         let mut section = Section::new(
             "Tracking",
             "Joint angles over the gait cycle (each side from its foot's strike to the next; \
-             mean ± SD over cycles), right red, left blue, the reference dashed green.",
+             mean ± SD over cycles), right red, left blue, the reference dashed green; in a \
+             walk, the published normal band of hips, knees and ankles in grey (Schwartz et \
+             al. 2008, free speed, mean ± 1 SD; pelvis tilt is measured from another \
+             reference there and has none).",
         );
         let degrees = 180.0 / std::f64::consts::PI;
         if self.record.has("pelvis_tilt") {
@@ -279,6 +342,7 @@ impl<'a> Gait<'a> {
                     degrees,
                     &|_| "pelvis_tilt".into(),
                     Some(&|_| "pelvis_tilt_reference".into()),
+                    None,
                 ),
             );
         }
@@ -291,6 +355,7 @@ impl<'a> Gait<'a> {
                     degrees,
                     &|s| format!("{stem}{}", s.suffix),
                     Some(&|s| format!("{stem}{}_reference", s.suffix)),
+                    NormativeCurve::angle(stem),
                 ),
             );
         }
@@ -341,6 +406,7 @@ impl<'a> Gait<'a> {
                     1.0,
                     &|s| format!("{muscle}{}_activation", s.suffix),
                     None,
+                    None,
                 ),
             );
         }
@@ -358,9 +424,11 @@ impl<'a> Gait<'a> {
         };
         let mut section = Section::new(
             title,
-            "Over the gait cycle (mean ± SD), right red, left blue; the table gives each \
-             one's roughness over the episode: RMS of the second difference over RMS of the \
-             first (0: smooth, √3 ≈ 1.73: white noise, 2: alternating spikes).",
+            "Over the gait cycle (mean ± SD), right red, left blue; in a walk, the published \
+             internal joint moment in grey (Schwartz et al. 2008, free speed, mean ± 1 SD, \
+             per kg times this body's mass); the table gives each one's roughness over the \
+             episode: RMS of the second difference over RMS of the first (0: smooth, \
+             √3 ≈ 1.73: white noise, 2: alternating spikes).",
         );
         let mut rows = Vec::new();
         for (name, stem) in JOINTS {
@@ -372,6 +440,7 @@ impl<'a> Gait<'a> {
                     1.0,
                     &|s| column(&format!("{stem}{}", s.suffix)),
                     None,
+                    NormativeCurve::moment(stem, self.mass_kg),
                 ),
             );
             for side in &self.sides {
@@ -394,7 +463,9 @@ impl<'a> Gait<'a> {
         let mut section = Section::new(
             "Ground reaction forces",
             "Each foot's ground reaction force over its gait cycle, in body weights (mean ± \
-             SD): vertical and fore–aft.",
+             SD): vertical and fore–aft; in a walk, the published band in grey (Schwartz et \
+             al. 2008, free speed, mean ± 1 SD). The table: each foot's stance, the share of \
+             its cycle with a vertical force above 2 % of body weight.",
         );
         for (axis, title) in [("y", "vertical"), ("x", "fore–aft")] {
             section.figure(
@@ -405,10 +476,42 @@ impl<'a> Gait<'a> {
                     1.0 / self.weight_n,
                     &|s| format!("{}_grf_{axis}_n", s.foot.as_deref().unwrap_or("none")),
                     None,
+                    Some(NormativeCurve::ground_reaction(axis == "y")),
                 ),
             );
         }
+        section.table(&["foot", "stance (% of its cycle)"], self.stance_rows());
         section
+    }
+
+    /// Each foot's stance as a share of its cycles (vertical force above [`STANCE_FORCE_BW`])
+    /// and the published share of a walk.
+    fn stance_rows(&self) -> Vec<Vec<String>> {
+        let mut rows: Vec<Vec<String>> = self
+            .sides
+            .iter()
+            .filter_map(|side| {
+                let grf = self
+                    .record
+                    .column(&format!("{}_grf_y_n", side.foot.as_deref()?))?;
+                let on_ground: Vec<f64> = grf
+                    .iter()
+                    .map(|f| f64::from(u8::from(*f > STANCE_FORCE_BW * self.weight_n)))
+                    .collect();
+                let profile = cycles::profile(&on_ground, &side.strikes)?;
+                let share = profile.mean.iter().sum::<f64>() / profile.mean.len() as f64;
+                Some(vec![side.name.to_string(), format!("{:.1}", 100.0 * share)])
+            })
+            .collect();
+        if let Some(normative) = &self.normative
+            && !rows.is_empty()
+        {
+            rows.push(vec![
+                "Schwartz 2008, free speed (foot off)".to_string(),
+                format!("{:.1}", normative.foot_off_percent),
+            ]);
+        }
+        rows
     }
 }
 

@@ -12,7 +12,6 @@
 //! [`panel`]) and [`curves`] (with [`plot`]) draw, [`output`] writes SVG or PNG ([`raster`]).
 
 mod curves;
-mod figure;
 mod filmstrip;
 mod header;
 mod inputs;

@@ -2,7 +2,9 @@
 //! criterion (`[criterion]`; [`gait_actor::criteria`]) on deterministic evaluation episodes of
 //! its published policy, and the best so far is kept as `checkpoints/best/` beside the newest K,
 //! with `evaluation.json` (its version, verdict and counters). Every judgement is also a row of
-//! `<run>/checkpoint_scores.csv`.
+//! `<run>/checkpoint_scores.csv`, and its first episode, animated, is the dashboard's
+//! `<run>/latest_episode.json` ([`gait_actor::evaluate::animation`], its first
+//! [`ANIMATION_S`] seconds).
 //!
 //! The evaluation is the actors' plain-Rust forward pass on one core: for a 30 s walk about
 //! 3,000 environment steps, well under a second, against the seconds of a training update.
@@ -16,12 +18,17 @@ use std::path::{Path, PathBuf};
 use anyhow::Context;
 use gait_actor::PolicyNetwork;
 use gait_actor::criteria::{self, BEST_DIR, BestEvaluation, EVALUATION_FILE, Verdict};
+use gait_actor::evaluate::animation::Animation;
 use gait_actor::evaluate::{EvaluateOptions, evaluate_policy};
 use gait_proto::policy_file::read_policy;
-use sim_core::task::ScenarioConfig;
+use gait_proto::v1::EvaluateResponse;
+use sim_core::task::{ScenarioConfig, TaskEnv};
 
 use crate::checkpoint_store::TrainingState;
-use crate::run_dir::sync_dir;
+use crate::run_dir::{sync_dir, write_atomically};
+
+/// The animated part of the judged episode on the dashboard, s.
+pub const ANIMATION_S: f64 = 10.0;
 
 /// Seed of the judging episodes (fixed, so every checkpoint sees the same episodes).
 const JUDGING_SEED: u64 = 7_919;
@@ -31,13 +38,20 @@ pub struct CheckpointJudge {
     scenario: ScenarioConfig,
     checkpoints: PathBuf,
     scores_csv: PathBuf,
+    episode_json: PathBuf,
     best: Option<BestEvaluation>,
 }
 
 impl CheckpointJudge {
     /// The judge of a run whose checkpoints lie in `checkpoints` (a resumed run's best is read
-    /// back from `best/evaluation.json`); judgements are appended to `scores_csv`.
-    pub fn new(scenario: ScenarioConfig, checkpoints: PathBuf, scores_csv: PathBuf) -> Self {
+    /// back from `best/evaluation.json`); judgements are appended to `scores_csv`, the newest
+    /// judged episode is written to `episode_json`.
+    pub fn new(
+        scenario: ScenarioConfig,
+        checkpoints: PathBuf,
+        scores_csv: PathBuf,
+        episode_json: PathBuf,
+    ) -> Self {
         let best = std::fs::read(checkpoints.join(BEST_DIR).join(EVALUATION_FILE))
             .ok()
             .and_then(|bytes| serde_json::from_slice(&bytes).ok());
@@ -45,6 +59,7 @@ impl CheckpointJudge {
             scenario,
             checkpoints,
             scores_csv,
+            episode_json,
             best,
         }
     }
@@ -64,13 +79,14 @@ impl CheckpointJudge {
             episodes: self.scenario.criterion.episodes,
             duration_s: criteria::evaluation_duration_s(&self.scenario),
             seed: JUDGING_SEED,
-            trajectory: false,
+            trajectory: true,
             initial_phase: 0.0,
         };
         let response = evaluate_policy(&self.scenario, &mut policy, &options)
             .with_context(|| format!("evaluating {}", dir.display()))?;
         let verdict = criteria::judge(&self.scenario, &response);
         self.append_score(state, &verdict)?;
+        self.write_episode(state, &verdict, &response)?;
         let better = self
             .best
             .as_ref()
@@ -86,6 +102,31 @@ impl CheckpointJudge {
             self.best = Some(evaluation);
         }
         Ok((verdict, better))
+    }
+
+    /// The judged episode for the dashboard: `{version, env_steps, score, pass, animation}`.
+    fn write_episode(
+        &self,
+        state: &TrainingState,
+        verdict: &Verdict,
+        response: &EvaluateResponse,
+    ) -> anyhow::Result<()> {
+        let Some(trajectory) = response.trajectory.as_ref() else {
+            return Ok(());
+        };
+        let env = TaskEnv::new(&self.scenario)?;
+        let Some(animation) = Animation::of_episode(&env, trajectory, ANIMATION_S) else {
+            return Ok(());
+        };
+        let json = format!(
+            "{{\"version\":{},\"env_steps\":{},\"score\":{:.4},\"pass\":{},\"animation\":{}}}",
+            state.version,
+            state.env_steps,
+            verdict.score,
+            verdict.pass,
+            animation.to_json()
+        );
+        write_atomically(&self.episode_json, json.as_bytes())
     }
 
     /// One row of `checkpoint_scores.csv` (its header first when the file is new).

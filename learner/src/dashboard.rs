@@ -3,12 +3,39 @@
 //! the run's progress as it trains: env steps, policy version, actors, steps/s, the bottleneck
 //! and the ETA, and curves of the mean return, each reward term's mean return and steps/s.
 //! `progress.json` is the run's `metrics.jsonl` (one object per progress report) as a JSON
-//! array, thinned to at most [`MAX_ROWS`] rows evenly spread over the run.
+//! array, thinned to at most [`MAX_ROWS`] rows evenly spread over the run. Every 10 s it also
+//! reads `GET /episode.json`, the newest judged checkpoint's deterministic episode
+//! (`latest_episode.json`, written by [`crate::best`]), and plays it as an animated stick
+//! figure with the report's player ([`gait_actor::evaluate::animation`]).
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use std::sync::LazyLock;
 
-/// The page.
-pub const PAGE: &str = include_str!("dashboard.html");
+use gait_actor::evaluate::animation::{PLAYER_JS, player_html};
+
+/// The run's files the dashboard reads.
+#[derive(Debug, Clone)]
+pub struct DashboardFiles {
+    /// The progress reports, one JSON object per line (`metrics.jsonl`).
+    pub progress_jsonl: PathBuf,
+    /// The newest judged checkpoint's episode (`latest_episode.json`).
+    pub latest_episode_json: PathBuf,
+}
+
+/// The page: `dashboard.html` with the stick-figure player's markup and script.
+pub fn page() -> &'static str {
+    static PAGE: LazyLock<String> = LazyLock::new(|| {
+        include_str!("dashboard.html")
+            .replace("<!-- player -->", &player_html("latest-episode", true))
+            .replace("/* player script */", PLAYER_JS)
+    });
+    &PAGE
+}
+
+/// The newest judged episode (`latest_episode.json`), or `null` before the first judgement.
+pub fn episode_json(path: &Path) -> String {
+    std::fs::read_to_string(path).unwrap_or_else(|_| "null".to_string())
+}
 
 /// Most rows `progress.json` holds (the newest always among them).
 pub const MAX_ROWS: usize = 600;

@@ -480,12 +480,12 @@ fn escape(label: &str) -> String {
 }
 
 /// Serves the metrics port (HTTP/1.1, one request per connection) until `shutdown` resolves:
-/// `GET /metrics` (Prometheus), and the live dashboard, `GET /` and `GET /progress.json` from
-/// the run's `progress_jsonl` ([`crate::dashboard`]).
+/// `GET /metrics` (Prometheus), and the live dashboard, `GET /`, `GET /progress.json` and
+/// `GET /episode.json` from the run's files ([`crate::dashboard`]).
 pub async fn serve_metrics_port(
     listener: TcpListener,
     metrics: std::sync::Arc<Metrics>,
-    progress_jsonl: std::path::PathBuf,
+    files: crate::dashboard::DashboardFiles,
     shutdown: impl std::future::Future<Output = ()>,
 ) {
     tokio::pin!(shutdown);
@@ -501,7 +501,7 @@ pub async fn serve_metrics_port(
             },
         };
         let metrics = std::sync::Arc::clone(&metrics);
-        let progress_jsonl = progress_jsonl.clone();
+        let files = files.clone();
         tokio::spawn(async move {
             let mut request = Vec::with_capacity(1024);
             let mut buffer = [0u8; 1024];
@@ -535,18 +535,26 @@ pub async fn serve_metrics_port(
                     &metrics.render(),
                 ),
                 (Some(b"GET"), Some(b"/")) => {
-                    ok("text/html; charset=utf-8", crate::dashboard::PAGE)
+                    ok("text/html; charset=utf-8", crate::dashboard::page())
                 }
                 (Some(b"GET"), Some(b"/progress.json")) => {
-                    let path = progress_jsonl.clone();
+                    let path = files.progress_jsonl.clone();
                     let body =
                         tokio::task::spawn_blocking(move || crate::dashboard::progress_json(&path))
                             .await
                             .unwrap_or_else(|_| "[]".to_string());
                     ok("application/json", &body)
                 }
+                (Some(b"GET"), Some(b"/episode.json")) => {
+                    let path = files.latest_episode_json.clone();
+                    let body =
+                        tokio::task::spawn_blocking(move || crate::dashboard::episode_json(&path))
+                            .await
+                            .unwrap_or_else(|_| "null".to_string());
+                    ok("application/json", &body)
+                }
                 _ => {
-                    let body = "only GET /, /progress.json and /metrics here";
+                    let body = "only GET /, /progress.json, /episode.json and /metrics here";
                     format!(
                         "HTTP/1.1 404 Not Found\r\nContent-Length: {}\r\nConnection: \
                          close\r\n\r\n{body}",

@@ -162,6 +162,11 @@ impl RunDir {
         self.path.join("checkpoint_scores.csv")
     }
 
+    /// The newest judged checkpoint's episode as the dashboard animates it ([`crate::best`]).
+    pub fn latest_episode_json(&self) -> PathBuf {
+        self.path.join("latest_episode.json")
+    }
+
     /// The CSV metrics file.
     pub fn metrics_csv(&self) -> PathBuf {
         self.path.join("metrics.csv")

@@ -42,7 +42,13 @@ fn the_best_of_the_judged_checkpoints_is_kept_beside_the_newest() {
     let scenario = sim_core::task::load_scenario("pendulum").unwrap();
     let store = CheckpointStore::new(checkpoints.clone(), 1);
     store.recover().unwrap();
-    let mut judge = CheckpointJudge::new(scenario.clone(), checkpoints.clone(), scores.clone());
+    let episode = dir.join("latest_episode.json");
+    let mut judge = CheckpointJudge::new(
+        scenario.clone(),
+        checkpoints.clone(),
+        scores.clone(),
+        episode.clone(),
+    );
     let mut judged = Vec::new();
     for (version, seed) in [(1, 11), (2, 12), (3, 13), (4, 14)] {
         let state = TrainingState {
@@ -87,7 +93,9 @@ fn the_best_of_the_judged_checkpoints_is_kept_beside_the_newest() {
     assert_eq!(csv.lines().count(), 1 + judged.len(), "{csv}");
     assert!(csv.starts_with("version,env_steps,wall_time_s,score,pass,mean_return,"));
     // A resumed run's judge knows the best; nothing is left half-installed.
-    let resumed = CheckpointJudge::new(scenario, checkpoints.clone(), scores);
+    let resumed = CheckpointJudge::new(scenario, checkpoints.clone(), scores, episode.clone());
+    // The pendulum has no body to animate.
+    assert!(!episode.exists());
     assert_eq!(resumed.best().unwrap().version, best.0);
     let leftovers: Vec<_> = std::fs::read_dir(&checkpoints)
         .unwrap()

@@ -840,6 +840,9 @@ async fn the_dashboard_shows_the_progress_as_the_learner_trains() {
     // Self-contained: no address but the SVG namespace's.
     let fetched = page.replace("http://www.w3.org/2000/svg", "");
     assert!(page.contains("fetch(\"progress.json\"") && !fetched.contains("http"));
+    // The stick-figure player, and no judged episode for a pendulum.
+    assert!(page.contains("function mountStickPlayer") && page.contains("id=\"latest-episode\""));
+    assert!(json_body(&http_get(metrics, "/episode.json").await).is_null());
     assert_eq!(
         status(&mut client).await.dashboard_port,
         u32::from(metrics.port())
@@ -1109,6 +1112,35 @@ fn the_kick_and_the_muscle_walk_are_recorded_whole() {
             trajectory.values.iter().all(|v| v.is_finite()),
             "{name}: every recorded value is finite"
         );
+        // The animated stick figure of the record: 0.2 s at 25 frames per second.
+        let env = TaskEnv::new(&scenario).unwrap();
+        let animation =
+            gait_actor::evaluate::animation::Animation::of_episode(&env, &trajectory, 10.0)
+                .unwrap();
+        let json: serde_json::Value = serde_json::from_str(&animation.to_json()).unwrap();
+        let frames = json["frames"].as_array().unwrap();
+        assert_eq!(frames.len(), 6, "{name}");
+        let policy = &frames[0][0];
+        assert!(
+            policy["b"].as_array().unwrap().len() >= 8,
+            "{name}: bones {policy}"
+        );
+        assert_eq!(policy["f"].as_array().unwrap().len(), 2, "{name}: two feet");
+        if name == "kick" {
+            assert_eq!(json["ball"].as_array().unwrap().len(), 6);
+            assert!(frames[0][1].is_null(), "the kick has no reference");
+        } else {
+            assert_eq!(
+                policy["m"].as_array().unwrap().len(),
+                14,
+                "the muscles drawn"
+            );
+            assert!(
+                !frames[0][1]["b"].as_array().unwrap().is_empty(),
+                "the reference"
+            );
+            assert!(json["ball"].is_null());
+        }
     }
 }
 
@@ -1169,6 +1201,52 @@ fn gait_measures_of_a_walking_scenario() {
         .unwrap();
     assert!((trajectory.values[column] - frame.q[hip]).abs() < 1e-9);
     full_record_is_consistent(trajectory, &env, e);
+}
+
+#[test]
+fn the_recorded_reference_walks_on_across_its_cycles() {
+    use gait_actor::evaluate::{EvaluateOptions, evaluate_policy};
+    let scenario = sim_core::task::load_scenario("walk_torque").unwrap();
+    // Started at 95 % of the 1.1 s cycle, the episode crosses into the next cycle at once.
+    let options = EvaluateOptions {
+        episodes: 1,
+        duration_s: 0.3,
+        seed: 0,
+        trajectory: true,
+        initial_phase: 0.95,
+    };
+    let response = evaluate_policy(&scenario, &mut zero_policy(&scenario, 1), &options).unwrap();
+    let trajectory = response.trajectory.unwrap();
+    let width = trajectory.columns.len();
+    let at = |name: &str| trajectory.columns.iter().position(|c| c == name).unwrap();
+    let TaskEnv::Imitation(env) = TaskEnv::new(&scenario).unwrap() else {
+        panic!("walk_torque is an imitation scenario");
+    };
+    let reference = env.reference();
+    let start = (0.95 * reference.samples() as f64) as usize;
+    let rows: Vec<&[f64]> = trajectory.values.chunks(width).collect();
+    assert!(
+        start + rows.len() > reference.samples(),
+        "{} rows from sample {start} of {}",
+        rows.len(),
+        reference.samples()
+    );
+    let tx = env.model().state_index("pelvis_tx").unwrap();
+    let dof = env.model().dof();
+    let (mut q, mut qd) = (vec![0.0; dof], vec![0.0; dof]);
+    for (k, row) in rows.iter().enumerate() {
+        reference.pose(start + k, &mut q, &mut qd);
+        assert!(
+            (row[at("pelvis_tx_reference")] - q[tx]).abs() < 1e-12,
+            "row {k}"
+        );
+        if k > 0 {
+            assert!(
+                row[at("pelvis_tx_reference")] > rows[k - 1][at("pelvis_tx_reference")],
+                "the reference's pelvis goes on forward at row {k}"
+            );
+        }
+    }
 }
 
 /// Per foot of a recorded walk (`rows`, columns by `at`): its vertical force is the sum of its

@@ -412,6 +412,7 @@ fn a_refused_or_failing_final_checkpoint_is_counted_and_fails_the_run() {
                 sim_core::task::load_scenario("pendulum").unwrap(),
                 dir.join("checkpoints"),
                 dir.join("checkpoint_scores.csv"),
+                dir.join("latest_episode.json"),
             ),
         };
         let error = trainer.run().unwrap_err().to_string();

@@ -30,6 +30,7 @@ pub mod muscle;
 pub mod osim;
 pub mod passive_forces;
 pub mod simulator;
+pub mod skeleton;
 pub mod state;
 pub mod state_file;
 pub mod storage;

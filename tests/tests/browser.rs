@@ -1,8 +1,10 @@
 //! The report and the live dashboard in a real browser (headless Chromium, Debian's
 //! `chromium`, which `scripts/setup.sh` installs): a torque walk trained briefly by
-//! `gait train` while the browser loads the learner's dashboard twice — its curves drawn, no
-//! script error, and its env steps advancing — then `gait report` of that run, every figure
-//! drawn in the page. Screenshots go to `<target dir>/browser-screenshots/`.
+//! `gait train` (a checkpoint judged after every update) while the browser loads the
+//! learner's dashboard — its curves drawn, no script error, its env steps advancing, and the
+//! newest judged policy's stick figure playing — then `gait report` of that run: every figure
+//! drawn in the page and its animated stick figure playing. Screenshots go to
+//! `<target dir>/browser-screenshots/`.
 
 mod common;
 
@@ -85,6 +87,19 @@ fn no_script_errors(log: &str, page: &str) {
     }
 }
 
+/// The frame the stick-figure player in the element `id` shows, and the bones drawn in it.
+fn player_frame(dom: &str, id: &str) -> (usize, usize) {
+    let (_, player) = dom
+        .split_once(&format!("id=\"{id}\""))
+        .unwrap_or_else(|| panic!("no player {id}"));
+    let player = player.split("</svg>").next().unwrap();
+    let frame = player
+        .split_once("data-frame=\"")
+        .and_then(|(_, rest)| rest.split('"').next()?.parse().ok())
+        .unwrap_or_else(|| panic!("the player {id} drew no frame: {player}"));
+    (frame, player.matches("<line ").count())
+}
+
 /// The env steps the dashboard shows (the fact labelled so).
 fn env_steps_shown(dom: &str) -> u64 {
     let (before, _) = dom
@@ -97,9 +112,19 @@ fn env_steps_shown(dom: &str) -> u64 {
 fn the_dashboard_and_the_report_render_in_chromium() {
     let dir = common::scratch("browser");
     let run = dir.join("run");
+    // The default walk, a checkpoint (and its judged episode) after every update.
+    let config = dir.join("walk_torque_ppo.toml");
+    let text = std::fs::read_to_string(common::repo_root().join("configs/walk_torque_ppo.toml"))
+        .unwrap()
+        .replace(
+            "checkpoint_every_updates = 20",
+            "checkpoint_every_updates = 1",
+        );
+    assert!(text.contains("checkpoint_every_updates = 1"));
+    std::fs::write(&config, text).unwrap();
     let mut train = Command::new(common::gait())
         .arg("train")
-        .arg(common::repo_root().join("configs/walk_torque_ppo.toml"))
+        .arg(&config)
         .args(["--actors", "1", "--budget", "10m", "--run-dir"])
         .arg(&run)
         .env_remove("GAIT_TOKEN")
@@ -119,27 +144,7 @@ fn the_dashboard_and_the_report_render_in_chromium() {
     // Keep reading the progress, so the pipe never fills.
     let reader = std::thread::spawn(move || lines.map_while(Result::ok).count());
     let shots = screenshots();
-    std::thread::sleep(Duration::from_secs(10));
-    let (dom, log) = load(&url, 3000, Some(&shots.join("dashboard-0.png")));
-    no_script_errors(&log, &url);
-    assert!(dom.matches("<polyline points=\"").count() >= 2, "{dom}");
-    let first = env_steps_shown(&dom);
-    // Chunks of 2,048 env steps arrive every few seconds (debug builds are slow): look again
-    // until the dashboard shows more.
-    let deadline = std::time::Instant::now() + Duration::from_secs(150);
-    loop {
-        std::thread::sleep(Duration::from_secs(3));
-        let (dom, log) = load(&url, 3000, None);
-        no_script_errors(&log, &url);
-        if env_steps_shown(&dom) > first {
-            load(&url, 3000, Some(&shots.join("dashboard-1.png")));
-            break;
-        }
-        assert!(
-            std::time::Instant::now() < deadline,
-            "the dashboard's env steps stayed at {first}"
-        );
-    }
+    dashboard_advances_and_plays(&url, &run, &shots);
     // Enough: SIGTERM makes gait train checkpoint and stop.
     let status = Command::new("kill")
         .args(["-TERM", &train.id().to_string()])
@@ -148,19 +153,74 @@ fn the_dashboard_and_the_report_render_in_chromium() {
     assert!(status.success());
     train.wait().unwrap();
     reader.join().unwrap();
+    report_draws_and_plays(&run, &dir.join("report"), &shots);
+}
 
-    let out = dir.join("report");
+/// The dashboard at `url` of the learner training `run`: curves drawn, env steps advancing,
+/// then the first judged checkpoint's episode drawn.
+fn dashboard_advances_and_plays(url: &str, run: &Path, shots: &Path) {
+    std::thread::sleep(Duration::from_secs(10));
+    let (dom, log) = load(url, 3000, Some(&shots.join("dashboard-0.png")));
+    no_script_errors(&log, url);
+    assert!(dom.matches("<polyline points=\"").count() >= 2, "{dom}");
+    let first = env_steps_shown(&dom);
+    // Chunks of 2,048 env steps arrive every few seconds (debug builds are slow): look again
+    // until the dashboard shows more.
+    let deadline = std::time::Instant::now() + Duration::from_secs(150);
+    loop {
+        std::thread::sleep(Duration::from_secs(3));
+        let (dom, log) = load(url, 3000, None);
+        no_script_errors(&log, url);
+        if env_steps_shown(&dom) > first {
+            load(url, 3000, Some(&shots.join("dashboard-1.png")));
+            break;
+        }
+        assert!(
+            std::time::Instant::now() < deadline,
+            "the dashboard's env steps stayed at {first}"
+        );
+    }
+    // The first judged checkpoint's episode plays on the dashboard.
+    let episode = run.join("latest_episode.json");
+    while !episode.is_file() {
+        assert!(
+            std::time::Instant::now() < deadline + Duration::from_secs(150),
+            "no checkpoint was judged"
+        );
+        std::thread::sleep(Duration::from_secs(2));
+    }
+    let (dom, log) = load(url, 2500, Some(&shots.join("dashboard-episode.png")));
+    no_script_errors(&log, url);
+    // Drawn (it loops, so the frame after 2.5 s depends on the episode's length).
+    let (frame, bones) = player_frame(&dom, "latest-episode");
+    assert!(bones >= 8, "frame {frame}, {bones} bones");
+    assert!(dom.contains("judged by the scenario's criterion"), "{dom}");
+}
+
+/// `gait report` of `run` into `out`: its animated stick figure plays and every figure draws.
+fn report_draws_and_plays(run: &Path, out: &Path, shots: &Path) {
     let output = Command::new(common::gait())
         .arg("report")
-        .arg(&run)
+        .arg(run)
         .args(["--duration", "2", "--out"])
-        .arg(&out)
+        .arg(out)
         .output()
         .unwrap();
     assert!(output.status.success(), "{}", common::stderr(&output));
     let page = format!("file://{}", out.join("index.html").display());
     let (dom, log) = load(&page, 500, Some(&shots.join("report.png")));
     no_script_errors(&log, &page);
+    // The animated stick figure plays (once, without its loop): later in (virtual) time, a
+    // later frame (25 per second: frame 2 or so after 0.1 s, 15 after 0.6 s).
+    let (early_dom, _) = load(&page, 100, None);
+    let (early, _) = player_frame(&early_dom, "stick-figure");
+    let (late_dom, _) = load(&page, 600, None);
+    let (late, bones) = player_frame(&late_dom, "stick-figure");
+    assert!(
+        bones >= 16,
+        "the policy's and the reference's bones: {bones}"
+    );
+    assert!(late > early, "the player stayed at frame {early}");
     let figures = dom.matches("<figure id=").count();
     assert!(figures >= 10, "{figures} figures");
     for figure in dom.split("<figure id=").skip(1) {

@@ -63,13 +63,27 @@ fn figures_are_drawn(page: &str, out: &Path) -> Vec<String> {
         );
         names.push(name);
     }
-    assert_eq!(page.matches("<svg").count(), names.len());
+    // The figures and the stick-figure player's.
+    assert_eq!(page.matches("<svg").count(), names.len() + 1);
     let without_namespace = page.replace("http://www.w3.org/2000/svg", "");
     assert!(
-        !without_namespace.contains("http") && !page.contains("<script") && !page.contains("<link"),
+        !without_namespace.contains("http")
+            && !page.contains("<script src")
+            && !page.contains("<link"),
         "the page is self-contained: nothing to fetch"
     );
     names
+}
+
+/// The animated stick figure's frames in the page.
+fn animation_frames(page: &str) -> Vec<serde_json::Value> {
+    let (_, rest) = page
+        .split_once("<script type=\"application/json\" id=\"stick-figure-frames\">")
+        .expect("the page holds the animation's frames");
+    let json = rest.split("</script>").next().unwrap();
+    let animation: serde_json::Value = serde_json::from_str(json).unwrap();
+    assert!(page.contains("mountStickPlayer(document.getElementById(\"stick-figure\"))"));
+    animation["frames"].as_array().unwrap().clone()
 }
 
 #[test]
@@ -110,6 +124,24 @@ fn reports_of_a_torque_and_a_muscle_walk() {
             "Joint torques"
         }));
         assert!(page.contains("roughness"));
+        let frames = animation_frames(&page);
+        assert!(!frames.is_empty(), "{config}: no frame");
+        for frame in &frames {
+            let (policy, reference) = (&frame[0], &frame[1]);
+            assert!(
+                policy["b"].as_array().unwrap().len() >= 8,
+                "{config}: {policy}"
+            );
+            assert!(
+                reference["b"].as_array().is_some(),
+                "{config}: the reference"
+            );
+            assert_eq!(
+                policy["m"].as_array().unwrap().len(),
+                if muscles { 14 } else { 0 },
+                "{config}: muscles drawn for the muscle model only"
+            );
+        }
         for file in ["episode.mot", "episode.sto", "episode.csv"] {
             assert!(out.join(file).is_file(), "{file}");
         }

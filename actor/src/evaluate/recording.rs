@@ -123,10 +123,15 @@ impl EpisodeRecorder {
         }
         match env {
             TaskEnv::Imitation(e) => {
-                let frame = e.reference().frame(e.start_sample() + e.steps());
-                self.values.extend_from_slice(frame.q);
-                self.values
-                    .extend([frame.center_of_mass.x, frame.center_of_mass.y]);
+                // The pose with the pelvis advanced by the completed cycles, as the episode
+                // started from (a frame's own coordinates are those of its cycle).
+                let step = e.start_sample() + e.steps();
+                let dof = e.model().dof();
+                let (mut q, mut qd) = (vec![0.0; dof], vec![0.0; dof]);
+                e.reference().pose(step, &mut q, &mut qd);
+                self.values.extend_from_slice(&q);
+                let com = e.reference().frame(step).center_of_mass;
+                self.values.extend([com.x, com.y]);
             }
             TaskEnv::Kick(e) => {
                 let ball = e.ball();

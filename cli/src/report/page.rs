@@ -1,12 +1,14 @@
 //! The report's HTML page: sections of figures (inline SVG, each also written to
-//! `figures/<name>.svg`) and tables of the numbers beside them. Plain HTML and CSS: it opens
-//! from disk in any browser, with nothing to fetch.
+//! `figures/<name>.svg`), tables of the numbers beside them and the animated stick figure
+//! (its frames and player script inline). Plain HTML, CSS and one script: it opens from disk
+//! in any browser, with nothing to fetch.
 
 use std::fmt::Write;
 use std::path::Path;
 
 use anyhow::Context;
 use gait_actor::criteria::{Bound, Verdict};
+use gait_actor::evaluate::animation::{Animation, PLAYER_JS, player_html};
 use gait_proto::v1::EpisodeEvaluation;
 
 use super::chart::Chart;
@@ -17,6 +19,8 @@ pub(crate) struct Section {
     caption: String,
     figures: Vec<(String, String)>,
     tables: Vec<(Vec<String>, Vec<Vec<String>>)>,
+    /// Stick-figure players: element id and the frames' JSON.
+    players: Vec<(String, String)>,
 }
 
 impl Section {
@@ -26,7 +30,15 @@ impl Section {
             caption: caption.to_string(),
             figures: Vec::new(),
             tables: Vec::new(),
+            players: Vec::new(),
         }
+    }
+
+    /// Adds a stick-figure player of `animation` with the element id `id`.
+    pub(crate) fn player(&mut self, id: &str, animation: &Animation) {
+        // Inside <script>, "</" would end the element early.
+        self.players
+            .push((id.to_string(), animation.to_json().replace("</", "<\\/")));
     }
 
     /// Adds `chart` as the figure `name` (its file `figures/<name>.svg`).
@@ -94,6 +106,13 @@ impl Page {
             for (header, rows) in &section.tables {
                 html.push_str(&table_html(header, rows));
             }
+            for (id, frames) in &section.players {
+                html.push_str(&player_html(id, false));
+                let _ = writeln!(
+                    html,
+                    "<script type=\"application/json\" id=\"{id}-frames\">{frames}</script>"
+                );
+            }
             html.push_str("<div class=\"figures\">\n");
             for (name, svg) in &section.figures {
                 let path = dir.join("figures").join(format!("{name}.svg"));
@@ -104,6 +123,22 @@ impl Page {
                 figures += 1;
             }
             html.push_str("</div>\n</section>\n");
+        }
+        let players: Vec<&String> = self
+            .sections
+            .iter()
+            .flat_map(|s| s.players.iter().map(|(id, _)| id))
+            .collect();
+        if !players.is_empty() {
+            let _ = writeln!(html, "<script>\n{PLAYER_JS}");
+            for id in players {
+                let _ = writeln!(
+                    html,
+                    "mountStickPlayer(document.getElementById(\"{id}\")).load(JSON.parse(\
+                     document.getElementById(\"{id}-frames\").textContent));"
+                );
+            }
+            html.push_str("</script>\n");
         }
         html.push_str("</body>\n</html>\n");
         let index = dir.join("index.html");
@@ -141,6 +176,24 @@ pub(crate) fn verdict_section(verdict: &Verdict, episode: &EpisodeEvaluation) ->
         .collect();
     section.table(&["check", "measured", "goal", "verdict"], checks);
     section.table(&["measure", "value"], super::measures(episode));
+    section
+}
+
+/// The episode's animated stick figure.
+pub(crate) fn animation_section(animation: &Animation) -> Section {
+    let mut section = Section::new(
+        "The episode animated",
+        &format!(
+            "The policy's stick figure (red; right side dark, left light) over the reference's \
+             (green, dashed) at the same instants, muscles coloured blue (inactive) to red (fully \
+             active); the view follows the pelvis, ground ticks every 0.5 m. The first {:.0} s \
+             ({} frames at {:.0} per second).",
+            (animation.frames() - 1) as f64 * animation.dt_s,
+            animation.frames(),
+            1.0 / animation.dt_s
+        ),
+    );
+    section.player("stick-figure", animation);
     section
 }
 

@@ -5,13 +5,13 @@
 use sim_core::Model;
 use sim_core::model::Motion;
 
-use super::figure::Side;
 use super::filmstrip::Filmstrip;
 use super::inputs::Inputs;
 use super::layout::{Layout, PLOT_HEIGHT};
 use super::palette::{MOTION, REFERENCE};
 use super::plot::{Curve, Plot};
 use super::svg::Svg;
+use sim_core::skeleton::Side;
 
 /// The coordinates one plot shows.
 pub struct CoordinateGroup {

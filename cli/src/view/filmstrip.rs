@@ -4,13 +4,13 @@
 use anyhow::bail;
 use sim_core::Model;
 
-use super::figure::{Pose, Skeleton};
 use super::inputs::Inputs;
 use super::layout::{FigureExtent, Layout};
 use super::palette::{MOTION, REFERENCE};
 use super::panel::{draw_figure, draw_ground};
 use super::recording::Recording;
 use super::svg::{Px, Svg};
+use sim_core::skeleton::{Pose, Skeleton};
 
 /// One figure of the filmstrip: its pose and the activation of each drawn muscle.
 pub struct Figure {

@@ -4,9 +4,9 @@
 use anyhow::bail;
 use sim_core::Model;
 
-use super::figure::Skeleton;
 use super::recording::Recording;
 use crate::args::ViewArgs;
+use sim_core::skeleton::Skeleton;
 
 /// Lowest foot points farther than this from the ground are reported, m.
 const GROUND_TOLERANCE_M: f64 = 0.02;

@@ -1,7 +1,7 @@
 //! Where everything lies on the page, px: the header, the filmstrip's panels (sized to hold
 //! every figure) and the grid of joint-angle plots below them.
 
-use super::figure::Pose;
+use sim_core::skeleton::Pose;
 
 /// Pixels per metre of the filmstrip.
 pub const SCALE_PX_PER_M: f64 = 150.0;

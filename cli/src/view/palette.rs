@@ -1,7 +1,8 @@
 //! The colours of a view: one palette per motion (the motion in reds, the reference in greens,
 //! right side dark and left side light) and the muscle colour by activation.
 
-use super::figure::Side;
+use gait_actor::evaluate::animation::{MOTION_COLOURS, REFERENCE_COLOURS};
+use sim_core::skeleton::Side;
 
 /// Colours of one motion's figure and curves.
 pub struct Palette {
@@ -28,21 +29,21 @@ impl Palette {
     }
 }
 
-/// The simulated (or viewed) motion: reds.
+/// The simulated (or viewed) motion: reds (the animation's colours too).
 pub const MOTION: Palette = Palette {
     class: "motion",
-    right: "#b71c1c",
-    centre: "#d32f2f",
-    left: "#e57373",
+    right: MOTION_COLOURS[2],
+    centre: MOTION_COLOURS[1],
+    left: MOTION_COLOURS[0],
     dashed: false,
 };
 
 /// The reference motion: greens.
 pub const REFERENCE: Palette = Palette {
     class: "reference",
-    right: "#1b5e20",
-    centre: "#2e7d32",
-    left: "#81c784",
+    right: REFERENCE_COLOURS[2],
+    centre: REFERENCE_COLOURS[1],
+    left: REFERENCE_COLOURS[0],
     dashed: true,
 };
 

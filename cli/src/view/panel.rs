@@ -3,11 +3,11 @@
 
 use nalgebra::Vector2;
 
-use super::figure::{MuscleLine, Pose, Side};
 use super::filmstrip::Figure;
 use super::layout::{PanelTransform, SCALE_PX_PER_M};
 use super::palette::{Palette, activation_colour};
 use super::svg::{Px, Svg, points};
+use sim_core::skeleton::{MuscleLine, Pose, Side};
 
 /// Draws `figure` in `palette`'s colours, back to front for a viewer on the right.
 pub fn draw_figure(svg: &mut Svg, figure: &Figure, palette: &Palette, to_px: &PanelTransform) {

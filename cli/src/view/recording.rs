@@ -7,7 +7,7 @@ use anyhow::{Context, bail};
 use sim_core::analysis::{KinematicTrajectory, TrajectoryOptions};
 use sim_core::{Model, Table};
 
-use super::figure::Skeleton;
+use sim_core::skeleton::Skeleton;
 
 /// A motion read from a file.
 pub struct Recording {

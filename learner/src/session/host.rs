@@ -102,7 +102,7 @@ pub(super) struct Host<H: tonic_health::pb::health_server::Health> {
     pub(super) metrics: Arc<Metrics>,
     pub(super) trainer_stop: Arc<AtomicBool>,
     /// The run's `metrics.jsonl`, which the dashboard shows.
-    pub(super) progress_jsonl: std::path::PathBuf,
+    pub(super) dashboard_files: crate::dashboard::DashboardFiles,
 }
 
 impl<H: tonic_health::pb::health_server::Health> Host<H> {
@@ -120,7 +120,7 @@ impl<H: tonic_health::pb::health_server::Health> Host<H> {
             stopping,
             metrics,
             trainer_stop,
-            progress_jsonl,
+            dashboard_files,
         } = self;
         if let Some(listener) = endpoints.metrics_listener {
             if let Some(address) = endpoints.metrics_address {
@@ -131,7 +131,7 @@ impl<H: tonic_health::pb::health_server::Health> Host<H> {
             tokio::spawn(crate::metrics::serve_metrics_port(
                 listener,
                 metrics,
-                progress_jsonl,
+                dashboard_files,
                 service::stopped(stopping.subscribe()),
             ));
         }

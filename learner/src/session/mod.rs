@@ -220,7 +220,10 @@ impl Session {
             stopping: channels.stopping,
             metrics,
             trainer_stop: Arc::clone(&stop),
-            progress_jsonl: run.metrics_jsonl(),
+            dashboard_files: crate::dashboard::DashboardFiles {
+                progress_jsonl: run.metrics_jsonl(),
+                latest_episode_json: run.latest_episode_json(),
+            },
         };
         let task = tokio::spawn(host.run(endpoints, done));
         Ok(Self {

@@ -66,6 +66,7 @@ pub(super) fn prepare(run: &RunDir, options: &StartOptions) -> anyhow::Result<Pr
         scenario.config.clone(),
         run.checkpoints(),
         run.checkpoint_scores_csv(),
+        run.latest_episode_json(),
     );
     let service = ServiceConfig {
         run_name: run.name(),

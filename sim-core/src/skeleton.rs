@@ -9,10 +9,10 @@
 //! hull of its contact spheres and of the joints of the rigid chain that holds them, up to the
 //! first joint that moves (the ankle). Muscles are their active path points.
 
+use crate::Model;
+use crate::kinematics::Kinematics;
+use crate::muscle::path::PathScratch;
 use nalgebra::{Vector2, Vector3};
-use sim_core::Model;
-use sim_core::kinematics::Kinematics;
-use sim_core::muscle::path::PathScratch;
 
 /// Which side of the body a part belongs to (ground z: + right, − left).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -155,7 +155,7 @@ impl Pose {
 }
 
 /// Whether a joint has no coordinate-driven axis (a weld).
-fn is_rigid(joint: &sim_core::model::description::JointDescription) -> bool {
+fn is_rigid(joint: &crate::model::description::JointDescription) -> bool {
     [&joint.rotation, &joint.translation_x, &joint.translation_y]
         .iter()
         .all(|axis| axis.as_ref().is_none_or(|a| a.coordinate.is_none()))
