@@ -64,7 +64,7 @@ fn figures_are_drawn(page: &str, out: &Path) -> Vec<String> {
         names.push(name);
     }
     // The figures and the stick-figure player's.
-    assert_eq!(page.matches("<svg").count(), names.len() + 1);
+    assert_eq!(page.matches("<svg xmlns=").count(), names.len() + 1);
     let without_namespace = page.replace("http://www.w3.org/2000/svg", "");
     assert!(
         !without_namespace.contains("http")
