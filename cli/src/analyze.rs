@@ -5,10 +5,12 @@ use std::path::Path;
 use anyhow::{Context, bail};
 use sim_core::analysis::{
     ContactEstimate, ForefootLoad, InverseDynamicsOptions, InverseDynamicsResult,
-    KinematicTrajectory, StaticOptimizationOptions, TrajectoryOptions, feet, ground_offset,
-    inverse_dynamics, static_optimization,
+    KinematicTrajectory, MetabolicEstimate, StaticOptimizationOptions, TrajectoryOptions, feet,
+    ground_offset, inverse_dynamics, metabolic_rate_of_activations, static_optimization,
 };
 use sim_core::model::Motion;
+use sim_core::muscle::MetabolicRate;
+use sim_core::muscle::metabolics::BASAL_W_PER_KG;
 use sim_core::{Model, Table};
 
 use crate::args::{
@@ -220,6 +222,8 @@ pub fn static_optimization_command(args: &StaticOptimizationArgs) -> anyhow::Res
         .map(|&c| model.free_coordinate(c).name.as_str())
         .collect();
     labels.extend(coordinate_names.iter().map(|c| format!("{c}_reserve")));
+    labels.extend(muscle_names.iter().map(|m| format!("{m}_metabolic_rate")));
+    let energy = metabolic_rate_of_activations(&model, &trajectory, &result.activations);
     let mut forces = Table::new(
         &format!("gait static optimization forces: {}", model.name()),
         labels,
@@ -231,6 +235,7 @@ pub fn static_optimization_command(args: &StaticOptimizationArgs) -> anyhow::Res
         let mut row = vec![*t];
         row.extend(&result.muscle_forces_n[k]);
         row.extend(&result.reserves[k]);
+        row.extend(energy.rates[k].iter().map(MetabolicRate::total_w));
         forces.push_row(row);
     }
     write(&activations, &args.out)?;
@@ -258,5 +263,44 @@ pub fn static_optimization_command(args: &StaticOptimizationArgs) -> anyhow::Res
         eprintln!("  {name:<16} {:.3}", result.max_activation(m));
     }
     eprintln!("max |reserve| {:.3} N·m", result.max_abs_reserve());
+    print_metabolic_rate(&model, &trajectory, &energy);
     Ok(())
+}
+
+/// What the activations cost (Wang 2012 under static optimisation's assumptions), per muscle
+/// and in all, with the cost of transport at the motion's mean speed (a treadmill's belt speed
+/// is in the trajectory's pelvis_tx already).
+fn print_metabolic_rate(
+    model: &Model,
+    trajectory: &KinematicTrajectory,
+    energy: &MetabolicEstimate,
+) {
+    let parts = energy.mean_parts();
+    eprintln!(
+        "metabolic rate of these activations (Wang 2012; ideal force generators, rigid tendons, \
+         excitation = activation): gross {:.2} W/kg = basal {BASAL_W_PER_KG} W/kg + muscles \
+         {:.1} W (activation heat {:.1}, maintenance heat {:.1}, shortening heat {:.1}, \
+         work {:.1} W)",
+        energy.gross_w_per_kg(),
+        parts.total_w(),
+        parts.activation_w,
+        parts.maintenance_w,
+        parts.shortening_w,
+        parts.work_w
+    );
+    for (m, muscle) in model.muscles().iter().enumerate() {
+        eprintln!("  {:<16} {:>7.1} W", muscle.name, energy.mean_muscle_w(m));
+    }
+    let span =
+        trajectory.times_s.last().unwrap_or(&0.0) - trajectory.times_s.first().unwrap_or(&0.0);
+    if let (Some(x), true) = (model.state_index("pelvis_tx"), span > 0.0) {
+        let travelled = trajectory.q.last().map_or(0.0, |q| q[x]) - trajectory.q[0][x];
+        let speed = travelled / span;
+        if speed > 0.1 {
+            eprintln!(
+                "mean speed {speed:.2} m/s: gross cost of transport {:.2} J/(kg·m)",
+                energy.gross_w_per_kg() / speed
+            );
+        }
+    }
 }

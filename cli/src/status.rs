@@ -1,11 +1,12 @@
 //! `gait status`: a running learner's health (grpc.health.v1, as probes see it) and progress
-//! (`GetStatus`): policy version, env steps, actors, returns, rejected, stale and broken
-//! trajectory uploads; once, every few seconds (`--watch`), or as JSON for scripts.
+//! (`GetStatus`): policy version, env steps, actors and each one's pace, returns, rejected,
+//! stale and broken trajectory uploads; once, every few seconds (`--watch`), or as JSON for
+//! scripts.
 
 use std::time::Duration;
 
 use anyhow::bail;
-use gait_proto::v1::{Status, StatusRequest};
+use gait_proto::v1::{ActorActivity, Status, StatusRequest};
 use tonic_health::pb::HealthCheckRequest;
 use tonic_health::pb::health_check_response::ServingStatus;
 use tonic_health::pb::health_client::HealthClient;
@@ -117,7 +118,7 @@ fn describe(s: &Status, health: ServingStatus, dashboard: Option<&str>) -> Strin
         "{} [{}] policy version {}, {} env steps{budget}, {:.0} steps/s\n  \
          updates {}, episodes {}, actors streaming {} (registrations {})\n  \
          mean return {:.2} ({})\n  \
-         chunks rejected {}, stale {}, broken streams {}, mean policy lag {:.2}\n{disk}{}",
+         chunks rejected {}, stale {}, broken streams {}, mean policy lag {:.2}\n{}{disk}{}",
         s.run_name,
         health.as_str_name(),
         s.policy_version,
@@ -133,7 +134,24 @@ fn describe(s: &Status, health: ServingStatus, dashboard: Option<&str>) -> Strin
         s.stale_chunks,
         s.broken_streams,
         s.mean_policy_lag,
+        s.actor_activity
+            .iter()
+            .map(describe_actor)
+            .collect::<String>(),
         dashboard.map_or(String::new(), |url| format!("  dashboard: {url}\n")),
+    )
+}
+
+/// One actor's pace as a line.
+fn describe_actor(a: &ActorActivity) -> String {
+    let last = if a.since_last_chunk_s < 0.0 {
+        "no chunk yet".to_string()
+    } else {
+        format!("last chunk {:.1} s ago", a.since_last_chunk_s)
+    };
+    format!(
+        "  actor {} '{}': {} envs, {} env steps, {:.0} steps/s (10 s), {last}, {} streams\n",
+        a.actor_id, a.name, a.envs, a.env_steps, a.env_steps_per_s, a.uploads
     )
 }
 
@@ -166,6 +184,16 @@ fn json(s: &Status, health: ServingStatus, dashboard: Option<&str>) -> serde_jso
         "refused_checkpoints": s.refused_checkpoints,
         "metrics_write_failures": s.metrics_write_failures,
         "dashboard_url": dashboard,
+        "actor_activity": s.actor_activity.iter().map(|a| serde_json::json!({
+            "actor_id": a.actor_id.to_string(),
+            "name": a.name,
+            "envs": a.envs,
+            "env_steps": a.env_steps,
+            "env_steps_per_s": a.env_steps_per_s,
+            "since_last_chunk_s": (a.since_last_chunk_s >= 0.0).then_some(a.since_last_chunk_s),
+            "registered_s": a.registered_s,
+            "uploads": a.uploads,
+        })).collect::<Vec<_>>(),
     })
 }
 
@@ -188,5 +216,36 @@ mod tests {
             Some("http://[::1]:81/")
         );
         assert_eq!(dashboard_url("http://x:1", 0), None);
+    }
+
+    #[test]
+    fn each_actors_pace_is_a_line_and_a_json_object() {
+        let actor = |id, since_last_chunk_s| ActorActivity {
+            actor_id: id,
+            name: format!("node-{id}"),
+            envs: 8,
+            env_steps: 4096,
+            env_steps_per_s: 812.4,
+            since_last_chunk_s,
+            registered_s: 30.0,
+            uploads: 1,
+        };
+        let status = Status {
+            actor_activity: vec![actor(1 << 40, 0.25), actor(7, -1.0)],
+            ..Status::default()
+        };
+        let text = describe(&status, ServingStatus::Serving, None);
+        assert!(
+            text.contains("actor 1099511627776 'node-1099511627776': 8 envs, 4096 env steps, 812 steps/s (10 s), last chunk 0.2 s ago, 1 streams"),
+            "{text}"
+        );
+        assert!(
+            text.contains("'node-7'") && text.contains("no chunk yet"),
+            "{text}"
+        );
+        let json = json(&status, ServingStatus::Serving, None);
+        let actors = json["actor_activity"].as_array().unwrap();
+        assert_eq!(actors[0]["actor_id"], "1099511627776");
+        assert!(actors[1]["since_last_chunk_s"].is_null());
     }
 }

@@ -1,7 +1,9 @@
 //! The live dashboard on the metrics port: `GET /` is one HTML page (served from the binary,
 //! nothing fetched from elsewhere) whose script polls `GET /progress.json` every 2 s and draws
 //! the run's progress as it trains: env steps, policy version, actors, steps/s, the bottleneck
-//! and the ETA, and curves of the mean return, each reward term's mean return and steps/s.
+//! and the ETA, and curves of the mean return, each reward term's mean return and steps/s;
+//! with it `GET /actors.json`, each live registration's pace (env steps, env steps/s over the
+//! last 10 s, time since its last chunk), drawn as a table.
 //! `progress.json` is the run's `metrics.jsonl` (one object per progress report) as a JSON
 //! array, thinned to at most [`MAX_ROWS`] rows evenly spread over the run. Every 10 s it also
 //! reads `GET /episode.json`, the newest judged checkpoint's deterministic episode
@@ -12,6 +14,8 @@ use std::path::{Path, PathBuf};
 use std::sync::LazyLock;
 
 use gait_actor::evaluate::animation::{PLAYER_JS, player_html};
+
+use crate::service::registry::ActorActivity;
 
 /// The run's files the dashboard reads.
 #[derive(Debug, Clone)]
@@ -35,6 +39,11 @@ pub fn page() -> &'static str {
 /// The newest judged episode (`latest_episode.json`), or `null` before the first judgement.
 pub fn episode_json(path: &Path) -> String {
     std::fs::read_to_string(path).unwrap_or_else(|_| "null".to_string())
+}
+
+/// The live registrations' pace as a JSON array (`/actors.json`).
+pub fn actors_json(activity: &[ActorActivity]) -> String {
+    serde_json::to_string(activity).unwrap_or_else(|_| "[]".to_string())
 }
 
 /// Most rows `progress.json` holds (the newest always among them).

@@ -481,10 +481,12 @@ fn escape(label: &str) -> String {
 
 /// Serves the metrics port (HTTP/1.1, one request per connection) until `shutdown` resolves:
 /// `GET /metrics` (Prometheus), and the live dashboard, `GET /`, `GET /progress.json` and
-/// `GET /episode.json` from the run's files ([`crate::dashboard`]).
+/// `GET /episode.json` from the run's files and `GET /actors.json` from the registrations
+/// ([`crate::dashboard`]).
 pub async fn serve_metrics_port(
     listener: TcpListener,
     metrics: std::sync::Arc<Metrics>,
+    registry: std::sync::Arc<crate::service::registry::ActorRegistry>,
     files: crate::dashboard::DashboardFiles,
     shutdown: impl std::future::Future<Output = ()>,
 ) {
@@ -501,6 +503,7 @@ pub async fn serve_metrics_port(
             },
         };
         let metrics = std::sync::Arc::clone(&metrics);
+        let registry = std::sync::Arc::clone(&registry);
         let files = files.clone();
         tokio::spawn(async move {
             let mut request = Vec::with_capacity(1024);
@@ -521,49 +524,64 @@ pub async fn serve_metrics_port(
             }
             let line = request.split(|&b| b == b'\r').next().unwrap_or_default();
             let mut parts = line.split(|&b| b == b' ');
-            let (method, path) = (parts.next(), parts.next());
-            let ok = |kind: &str, body: &str| {
-                format!(
-                    "HTTP/1.1 200 OK\r\nContent-Type: {kind}\r\nContent-Length: {}\r\n\
-                     Cache-Control: no-store\r\nConnection: close\r\n\r\n{body}",
-                    body.len()
-                )
-            };
-            let response = match (method, path) {
-                (Some(b"GET"), Some(b"/metrics")) => ok(
-                    "text/plain; version=0.0.4; charset=utf-8",
-                    &metrics.render(),
-                ),
-                (Some(b"GET"), Some(b"/")) => {
-                    ok("text/html; charset=utf-8", crate::dashboard::page())
-                }
-                (Some(b"GET"), Some(b"/progress.json")) => {
-                    let path = files.progress_jsonl.clone();
-                    let body =
-                        tokio::task::spawn_blocking(move || crate::dashboard::progress_json(&path))
-                            .await
-                            .unwrap_or_else(|_| "[]".to_string());
-                    ok("application/json", &body)
-                }
-                (Some(b"GET"), Some(b"/episode.json")) => {
-                    let path = files.latest_episode_json.clone();
-                    let body =
-                        tokio::task::spawn_blocking(move || crate::dashboard::episode_json(&path))
-                            .await
-                            .unwrap_or_else(|_| "null".to_string());
-                    ok("application/json", &body)
-                }
-                _ => {
-                    let body = "only GET /, /progress.json, /episode.json and /metrics here";
-                    format!(
-                        "HTTP/1.1 404 Not Found\r\nContent-Length: {}\r\nConnection: \
-                         close\r\n\r\n{body}",
-                        body.len()
-                    )
-                }
+            let response = match (parts.next(), parts.next()) {
+                (Some(b"GET"), Some(path)) => respond(path, &metrics, &registry, &files).await,
+                _ => not_found(),
             };
             let _ = socket.write_all(response.as_bytes()).await;
             let _ = socket.shutdown().await;
         });
     }
+}
+
+/// The response to `GET path` on the metrics port.
+async fn respond(
+    path: &[u8],
+    metrics: &Metrics,
+    registry: &crate::service::registry::ActorRegistry,
+    files: &crate::dashboard::DashboardFiles,
+) -> String {
+    const JSON: &str = "application/json";
+    match path {
+        b"/metrics" => ok(
+            "text/plain; version=0.0.4; charset=utf-8",
+            &metrics.render(),
+        ),
+        b"/" => ok("text/html; charset=utf-8", crate::dashboard::page()),
+        b"/progress.json" => {
+            let body = read_run_file(&files.progress_jsonl, crate::dashboard::progress_json);
+            ok(JSON, &body.await)
+        }
+        b"/actors.json" => ok(JSON, &crate::dashboard::actors_json(&registry.activity())),
+        b"/episode.json" => {
+            let body = read_run_file(&files.latest_episode_json, crate::dashboard::episode_json);
+            ok(JSON, &body.await)
+        }
+        _ => not_found(),
+    }
+}
+
+/// A run file turned into a response body by `read`, on a blocking thread (the disk may be
+/// slow); `null` when that thread fails.
+async fn read_run_file(path: &std::path::Path, read: fn(&std::path::Path) -> String) -> String {
+    let path = path.to_path_buf();
+    tokio::task::spawn_blocking(move || read(&path))
+        .await
+        .unwrap_or_else(|_| "null".to_string())
+}
+
+fn ok(kind: &str, body: &str) -> String {
+    format!(
+        "HTTP/1.1 200 OK\r\nContent-Type: {kind}\r\nContent-Length: {}\r\n\
+         Cache-Control: no-store\r\nConnection: close\r\n\r\n{body}",
+        body.len()
+    )
+}
+
+fn not_found() -> String {
+    let body = "only GET /, /progress.json, /actors.json, /episode.json and /metrics here";
+    format!(
+        "HTTP/1.1 404 Not Found\r\nContent-Length: {}\r\nConnection: close\r\n\r\n{body}",
+        body.len()
+    )
 }

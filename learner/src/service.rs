@@ -53,6 +53,7 @@ pub mod connections;
 pub mod deadlines;
 pub mod evaluation;
 pub mod registry;
+pub mod throughput;
 
 /// HTTP/2 flow-control window of each trajectory stream and connection, bytes.
 const TRANSPORT_WINDOW_BYTES: u32 = 64 * 1024;
@@ -231,6 +232,11 @@ impl LearnerService {
         )
     }
 
+    /// The live registrations (the dashboard's `/actors.json` reads their pace).
+    pub fn registry(&self) -> Arc<ActorRegistry> {
+        Arc::clone(&self.inner.registry)
+    }
+
     fn current_version(&self) -> u64 {
         self.inner.policy.borrow().version
     }
@@ -260,7 +266,9 @@ impl LearnerService {
         let trajectory = wire::decode_trajectory(chunk, &self.inner.config.chunks)?;
         let origin = trajectory.origin();
         validate::check_version(&origin, self.current_version())?;
-        self.inner.registry.record_chunk(lease, &origin)?;
+        self.inner
+            .registry
+            .record_chunk(lease, &origin, trajectory.steps() as u64)?;
         Ok(trajectory)
     }
 
@@ -378,12 +386,16 @@ impl Learner for LearnerService {
             );
         }
         let envs = self.granted_envs(request.requested_envs);
-        let registration = self.inner.registry.register(envs).inspect_err(|e| {
-            if let ServiceError::Limit { key, .. } = e {
-                self.inner.metrics.refuse_by_limit(key);
-            }
-            tracing::warn!("refused to register '{}': {e}", request.actor_name);
-        })?;
+        let registration = self
+            .inner
+            .registry
+            .register(&request.actor_name, envs)
+            .inspect_err(|e| {
+                if let ServiceError::Limit { key, .. } = e {
+                    self.inner.metrics.refuse_by_limit(key);
+                }
+                tracing::warn!("refused to register '{}': {e}", request.actor_name);
+            })?;
         self.inner
             .metrics
             .registrations
@@ -542,6 +554,22 @@ impl Learner for LearnerService {
             metrics_write_failures: load(&m.metrics_write_failures),
             refused_checkpoints: load(&m.refused_checkpoints),
             dashboard_port: m.dashboard_port.load(Ordering::Relaxed),
+            actor_activity: self
+                .inner
+                .registry
+                .activity()
+                .into_iter()
+                .map(|a| gait_proto::v1::ActorActivity {
+                    actor_id: a.actor_id,
+                    name: a.name,
+                    envs: a.envs,
+                    env_steps: a.env_steps,
+                    env_steps_per_s: a.env_steps_per_s,
+                    since_last_chunk_s: a.since_last_chunk_s.unwrap_or(-1.0),
+                    registered_s: a.registered_s,
+                    uploads: u32::try_from(a.uploads).unwrap_or(u32::MAX),
+                })
+                .collect(),
         }))
     }
 }

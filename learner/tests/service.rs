@@ -822,6 +822,37 @@ fn json_body(response: &str) -> serde_json::Value {
     serde_json::from_str(body).unwrap_or_else(|e| panic!("{e}: {body}"))
 }
 
+/// `/actors.json` and `GetStatus` show the one honest actor, streaming, its steps counted as
+/// they arrive (before the training loop's count of the same chunks).
+async fn the_honest_actors_pace_is_counted(metrics: std::net::SocketAddr, client: &mut Client) {
+    let trained = status(client).await;
+    let actors = json_body(&http_get(metrics, "/actors.json").await);
+    let [actor] = actors.as_array().unwrap().as_slice() else {
+        panic!("one actor expected: {actors}");
+    };
+    assert_eq!(actor["name"], "honest", "{actor}");
+    assert_eq!(
+        (actor["envs"].as_u64(), actor["uploads"].as_u64()),
+        (Some(4), Some(1))
+    );
+    assert!(
+        actor["env_steps"].as_u64().unwrap() >= trained.env_steps,
+        "{actor} {trained:?}"
+    );
+    assert!(actor["env_steps_per_s"].as_f64().unwrap() > 0.0, "{actor}");
+    assert!(
+        actor["since_last_chunk_s"].as_f64().unwrap() < 10.0,
+        "{actor}"
+    );
+    let reported = status(client).await.actor_activity;
+    assert_eq!(reported.len(), 1, "{reported:?}");
+    assert_eq!(
+        reported[0].actor_id.to_string(),
+        actor["actor_id"].as_str().unwrap()
+    );
+    assert!(reported[0].env_steps >= actor["env_steps"].as_u64().unwrap());
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_dashboard_shows_the_progress_as_the_learner_trains() {
     let LiveLearner {
@@ -880,6 +911,8 @@ async fn the_dashboard_shows_the_progress_as_the_learner_trains() {
         );
         tokio::time::sleep(Duration::from_millis(200)).await;
     }
+    the_honest_actors_pace_is_counted(metrics, &mut client).await;
+    assert!(page.contains("fetch(\"actors.json\""));
     stop.store(true, Ordering::Relaxed);
     honest.await.unwrap();
     session.stopper().store(true, Ordering::Relaxed);

@@ -528,6 +528,38 @@ fn cli_static_optimization_writes_activations_and_forces() {
     let forces = Table::read(&forces).unwrap();
     assert!(forces.column("vasti_r").is_some());
     assert!(forces.column("hip_flexion_r_reserve").is_some());
+    // What the activations cost: the printed gross rate is the file's per-muscle rates
+    // averaged, per kg, plus the basal 1.51 W/kg, and near what people spend walking at this
+    // speed: Waters & Mulroy 1999 (Gait Posture 9:207–231), 12.1 mL O₂/(kg·min) at 80 m/min,
+    // × 20.1 J/mL = 4.1 W/kg gross; the model's Wang 2012 rate without co-contraction is
+    // allowed 3–7 W/kg.
+    let gross: f64 = text
+        .split_once("gross ")
+        .and_then(|(_, rest)| rest.split_once(" W/kg"))
+        .and_then(|(value, _)| value.parse().ok())
+        .unwrap_or_else(|| panic!("no gross metabolic rate printed:\n{text}"));
+    assert!((3.0..=7.0).contains(&gross), "{gross} W/kg");
+    let muscles_w: f64 = forces
+        .rows
+        .iter()
+        .map(|row| {
+            model
+                .muscles()
+                .iter()
+                .map(|m| {
+                    row[forces
+                        .column(&format!("{}_metabolic_rate", m.name))
+                        .unwrap()]
+                })
+                .sum::<f64>()
+        })
+        .sum::<f64>()
+        / forces.rows.len() as f64;
+    let from_file = 1.51 + muscles_w / model.total_mass_kg();
+    assert!(
+        (from_file - gross).abs() < 0.006,
+        "{from_file} vs {gross} W/kg"
+    );
 }
 
 /// Bad input is refused with the file named and what was expected.

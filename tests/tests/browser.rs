@@ -171,13 +171,21 @@ fn dashboard_advances_and_plays(url: &str, run: &Path, shots: &Path) {
         std::thread::sleep(Duration::from_secs(3));
         let (dom, log) = load(url, 3000, None);
         no_script_errors(&log, url);
-        if env_steps_shown(&dom) > first {
+        // The one actor's row: its name from `gait train`, its pace over the last 10 s (a
+        // chunk within them).
+        let actors = actor_rows(&dom);
+        assert!(
+            matches!(actors.as_slice(), [row] if row[0] == "local-0"),
+            "{actors:?}"
+        );
+        let steps_per_s: f64 = actors[0][4].parse().unwrap_or(0.0);
+        if env_steps_shown(&dom) > first && steps_per_s > 0.0 {
             load(url, 3000, Some(&shots.join("dashboard-1.png")));
             break;
         }
         assert!(
             std::time::Instant::now() < deadline,
-            "the dashboard's env steps stayed at {first}"
+            "the dashboard's env steps stayed at {first} or its actor's pace at 0: {actors:?}"
         );
     }
     // The first judged checkpoint's episode plays on the dashboard.
@@ -195,6 +203,25 @@ fn dashboard_advances_and_plays(url: &str, run: &Path, shots: &Path) {
     let (frame, bones) = player_frame(&dom, "latest-episode");
     assert!(bones >= 8, "frame {frame}, {bones} bones");
     assert!(dom.contains("judged by the scenario's criterion"), "{dom}");
+}
+
+/// The cells of each row of the dashboard's actors table.
+fn actor_rows(dom: &str) -> Vec<Vec<String>> {
+    let table = dom
+        .split_once("<table id=\"actors\">")
+        .and_then(|(_, rest)| rest.split_once("</table>"))
+        .unwrap_or_else(|| panic!("no actors table on the dashboard:\n{dom}"))
+        .0;
+    let body = table.split_once("<tbody>").map_or("", |(_, b)| b);
+    body.split("<tr")
+        .skip(1)
+        .map(|row| {
+            row.split("<td>")
+                .skip(1)
+                .map(|cell| cell.split("</td>").next().unwrap_or("").to_string())
+                .collect()
+        })
+        .collect()
 }
 
 /// `gait report` of `run` into `out`: its animated stick figure plays and every figure draws.

@@ -1,7 +1,8 @@
 //! The live registrations: each actor's secret, granted environments, runs (across all its
 //! streams) and open streams, and when it was last heard from. An actor with no open stream
 //! and no upload for `limits.actor_expiry_s` is forgotten: its secret stops working, and it
-//! registers again.
+//! registers again. Each registration also keeps its pace ([`ActorSteps`]): what
+//! [`ActorRegistry::activity`] reports per actor to `GetStatus` and the dashboard.
 //!
 //! The secret is 256 bits from the operating system's generator, kept here and compared in
 //! constant time. (A signed actor id would spare the table of secrets, but the table is
@@ -19,6 +20,7 @@ use rand::rngs::SysRng;
 use subtle::ConstantTimeEq;
 
 use crate::metrics::Metrics;
+use crate::service::throughput::ActorSteps;
 use crate::wire::ServiceError;
 use crate::wire::validate::{self, Rejection, RunLedger};
 
@@ -40,9 +42,14 @@ impl StreamKind {
     }
 }
 
+/// Characters of an actor's name kept (the rest of a longer name is cut off).
+pub const MAX_NAME_CHARS: usize = 64;
+
 /// One live registration.
 #[derive(Debug)]
 struct Actor {
+    /// The name it registered with (at most [`MAX_NAME_CHARS`]).
+    name: String,
     envs: u32,
     /// 64 lowercase hex digits.
     secret: String,
@@ -50,6 +57,8 @@ struct Actor {
     uploads: usize,
     watches: usize,
     last_seen: Instant,
+    registered: Instant,
+    steps: ActorSteps,
 }
 
 impl Actor {
@@ -118,6 +127,29 @@ impl Drop for StreamLease {
     }
 }
 
+/// One live registration's pace, as `GetStatus` and the dashboard's `/actors.json` report it.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct ActorActivity {
+    /// The actor id (a decimal string in JSON: ids pass 2^53, beyond JavaScript's integers).
+    #[serde(serialize_with = "decimal_string")]
+    pub actor_id: u64,
+    /// The name it registered with (`gait-actor --name`, by default host and process).
+    pub name: String,
+    /// Environments granted.
+    pub envs: u32,
+    /// Env steps of its accepted chunks (stale ones included), this registration in total.
+    pub env_steps: u64,
+    /// Env steps per second of its accepted chunks over the last
+    /// [`RATE_WINDOW`](crate::service::throughput::RATE_WINDOW).
+    pub env_steps_per_s: f64,
+    /// Seconds since its last accepted chunk (`None` before the first).
+    pub since_last_chunk_s: Option<f64>,
+    /// Seconds since it registered.
+    pub registered_s: f64,
+    /// Open trajectory streams.
+    pub uploads: usize,
+}
+
 /// A new registration's id and secret.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Registration {
@@ -139,9 +171,9 @@ impl ActorRegistry {
         }
     }
 
-    /// Registers an actor granted `envs` environments (after forgetting the expired ones);
-    /// RESOURCE_EXHAUSTED at `limits.max_actors` live registrations.
-    pub fn register(&self, envs: u32) -> Result<Registration, ServiceError> {
+    /// Registers an actor called `name` granted `envs` environments (after forgetting the
+    /// expired ones); RESOURCE_EXHAUSTED at `limits.max_actors` live registrations.
+    pub fn register(&self, name: &str, envs: u32) -> Result<Registration, ServiceError> {
         let mut actors = lock(&self.actors);
         self.forget_expired(&mut actors, Instant::now());
         if actors.len() >= self.limits.max_actors {
@@ -156,15 +188,19 @@ impl ActorRegistry {
         })?;
         let serial = self.next_serial.fetch_add(1, Ordering::Relaxed);
         let actor_id = (self.epoch << 32) | (serial & 0xFFFF_FFFF);
+        let now = Instant::now();
         actors.insert(
             actor_id,
             Actor {
+                name: name.chars().take(MAX_NAME_CHARS).collect(),
                 envs,
                 secret: secret.clone(),
                 runs: RunLedger::new(envs),
                 uploads: 0,
                 watches: 0,
-                last_seen: Instant::now(),
+                last_seen: now,
+                registered: now,
+                steps: ActorSteps::new(now),
             },
         );
         self.set_live(&actors);
@@ -213,17 +249,46 @@ impl ActorRegistry {
         })
     }
 
-    /// Checks the run and sequence of a chunk of the lease's actor and records it when it
-    /// fits: a replayed or skipped sequence is refused whichever stream it comes on.
-    pub fn record_chunk(&self, lease: &StreamLease, chunk: &ChunkOrigin) -> Result<(), Rejection> {
+    /// Checks the run and sequence of a chunk of `env_steps` env steps of the lease's actor
+    /// and records it when it fits: a replayed or skipped sequence is refused whichever stream
+    /// it comes on.
+    pub fn record_chunk(
+        &self,
+        lease: &StreamLease,
+        chunk: &ChunkOrigin,
+        env_steps: u64,
+    ) -> Result<(), Rejection> {
         let mut actors = lock(&self.actors);
         let Some(actor) = actors.get_mut(&lease.actor_id) else {
             return Err(validate::unknown_actor(lease.actor_id));
         };
         actor.runs.check(chunk)?;
         actor.runs.record(chunk);
-        actor.last_seen = Instant::now();
+        let now = Instant::now();
+        actor.last_seen = now;
+        actor.steps.record(now, env_steps);
         Ok(())
+    }
+
+    /// Every live registration's pace, by actor id.
+    pub fn activity(&self) -> Vec<ActorActivity> {
+        let mut actors = lock(&self.actors);
+        let now = Instant::now();
+        let mut activity: Vec<ActorActivity> = actors
+            .iter_mut()
+            .map(|(&actor_id, actor)| ActorActivity {
+                actor_id,
+                name: actor.name.clone(),
+                envs: actor.envs,
+                env_steps: actor.steps.total(),
+                env_steps_per_s: actor.steps.per_second(now),
+                since_last_chunk_s: actor.steps.since_last_chunk(now).map(|d| d.as_secs_f64()),
+                registered_s: now.duration_since(actor.registered).as_secs_f64(),
+                uploads: actor.uploads,
+            })
+            .collect();
+        activity.sort_by_key(|a| a.actor_id);
+        activity
     }
 
     /// Whether `actor_id` is a live registration.
@@ -263,6 +328,10 @@ impl ActorRegistry {
     }
 }
 
+fn decimal_string<S: serde::Serializer>(id: &u64, serializer: S) -> Result<S::Ok, S::Error> {
+    serializer.collect_str(id)
+}
+
 /// 256 bits from the operating system's generator, as 64 lowercase hex digits.
 fn new_secret() -> Result<String, rand::rngs::SysError> {
     let mut bytes = [0u8; 32];
@@ -296,8 +365,8 @@ mod tests {
     #[test]
     fn secrets_are_random_hex_and_open_only_their_actor() {
         let registry = registry(4, Duration::from_secs(60));
-        let a = registry.register(2).unwrap();
-        let b = registry.register(2).unwrap();
+        let a = registry.register("a", 2).unwrap();
+        let b = registry.register("a", 2).unwrap();
         assert_eq!(a.actor_id >> 32, 3);
         assert_ne!(a.secret, b.secret);
         assert!(a.secret.len() == 64 && a.secret.bytes().all(|c| c.is_ascii_hexdigit()));
@@ -334,10 +403,47 @@ mod tests {
     }
 
     #[test]
+    fn activity_counts_each_actors_accepted_steps_and_only_those() {
+        let registry = registry(4, Duration::from_secs(60));
+        let long_name = "n".repeat(3 * MAX_NAME_CHARS);
+        let a = registry.register(&long_name, 2).unwrap();
+        let b = registry.register("idle", 1).unwrap();
+        let lease = registry
+            .open(a.actor_id, Some(&a.secret), StreamKind::Upload)
+            .unwrap();
+        let origin = |sequence| ChunkOrigin {
+            actor_id: a.actor_id,
+            run_id: 7,
+            env_index: 0,
+            sequence,
+            policy_version: 0,
+        };
+        registry.record_chunk(&lease, &origin(0), 64).unwrap();
+        registry.record_chunk(&lease, &origin(1), 64).unwrap();
+        // A replay is refused and not counted.
+        assert!(registry.record_chunk(&lease, &origin(1), 64).is_err());
+        let activity = registry.activity();
+        assert_eq!(activity.len(), 2);
+        let (first, idle) = (&activity[0], &activity[1]);
+        assert_eq!((first.actor_id, idle.actor_id), (a.actor_id, b.actor_id));
+        assert_eq!(first.name.chars().count(), MAX_NAME_CHARS);
+        assert_eq!((first.envs, first.env_steps, first.uploads), (2, 128, 1));
+        assert!(first.env_steps_per_s > 0.0 && first.since_last_chunk_s.unwrap() < 1.0);
+        assert_eq!(
+            (idle.name.as_str(), idle.env_steps, idle.uploads),
+            ("idle", 0, 0)
+        );
+        assert_eq!((idle.env_steps_per_s, idle.since_last_chunk_s), (0.0, None));
+        // Ids pass JavaScript's integers: a string in JSON.
+        let json = serde_json::to_value(first).unwrap();
+        assert_eq!(json["actor_id"], a.actor_id.to_string());
+    }
+
+    #[test]
     fn actors_without_streams_expire_and_free_their_place() {
         let expiry = Duration::from_millis(200);
         let registry = registry(1, expiry);
-        let a = registry.register(1).unwrap();
+        let a = registry.register("a", 1).unwrap();
         let lease = registry
             .open(a.actor_id, Some(&a.secret), StreamKind::Upload)
             .unwrap();
@@ -345,7 +451,7 @@ mod tests {
         assert_eq!(registry.sweep(), 0);
         assert!(
             registry
-                .register(1)
+                .register("a", 1)
                 .unwrap_err()
                 .to_string()
                 .contains("limits.max_actors")
@@ -359,6 +465,6 @@ mod tests {
             .err()
             .unwrap();
         assert!(error.to_string().contains("register again"), "{error}");
-        registry.register(1).unwrap();
+        registry.register("a", 1).unwrap();
     }
 }

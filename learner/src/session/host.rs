@@ -131,6 +131,7 @@ impl<H: tonic_health::pb::health_server::Health> Host<H> {
             tokio::spawn(crate::metrics::serve_metrics_port(
                 listener,
                 metrics,
+                service.registry(),
                 dashboard_files,
                 service::stopped(stopping.subscribe()),
             ));

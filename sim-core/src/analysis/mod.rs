@@ -1,11 +1,13 @@
 //! Analyses of recorded or simulated motions: inverse dynamics and static optimisation.
 //!
 //! A motion file becomes a [`KinematicTrajectory`] (filtered q, q̇, q̈); [`ground_offset`]
-//! places its feet on the model's ground; [`inverse_dynamics()`] gives the joint moments and
-//! [`static_optimization()`] the muscle activations that produce them.
+//! places its feet on the model's ground; [`inverse_dynamics()`] gives the joint moments,
+//! [`static_optimization()`] the muscle activations that produce them and
+//! [`metabolic_rate_of_activations`] what those activations cost.
 
 pub mod filter;
 pub mod inverse_dynamics;
+pub mod metabolic_cost;
 mod qp;
 pub mod static_optimization;
 pub mod trajectory;
@@ -16,6 +18,7 @@ pub use inverse_dynamics::{
     ContactEstimate, ContactForce, ForefootLoad, InverseDynamicsOptions, InverseDynamicsResult,
     feet, ground_offset, inverse_dynamics,
 };
+pub use metabolic_cost::{MetabolicEstimate, metabolic_rate_of_activations};
 pub use static_optimization::{
     StaticOptimizationOptions, StaticOptimizationResult, actuated_coordinates, static_optimization,
 };
