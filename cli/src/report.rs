@@ -17,6 +17,8 @@
 //!   cycles (jumps, the kick) against time;
 //! - limit cycles: angle against angular velocity of hips, knees and ankles, right over left;
 //! - muscle activations over the cycle, right against left (muscle models);
+//! - metabolic energy per muscle and in its four parts, beside what static optimisation of the
+//!   same motion needs (muscle models; [`energy`]);
 //! - joint torques of the PD actuators (torque models) or the muscles' moments (muscle models)
 //!   over the cycle, with the roughness of each ([`cycles::roughness`]: the study's "torques
 //!   are spiky, muscle moments smooth" as a number);
@@ -30,6 +32,7 @@
 
 pub(crate) mod chart;
 mod cycles;
+mod energy;
 mod normative;
 pub(crate) mod page;
 pub(crate) mod training;
@@ -114,24 +117,7 @@ pub fn run(args: &ReportArgs) -> anyhow::Result<()> {
         .collect();
     page.push(training::section(&runs)?);
     if let Some(model) = model {
-        // A walk: whole cycles, a flight phase in at most a tenth of the steps.
-        let walking = episode.steps >= 4 && 10 * episode.steps_with_flight <= episode.steps;
-        let normative = if walking { Normative::load()? } else { None };
-        if walking && normative.is_none() {
-            println!(
-                "gait report: no normative walking data at {} (scripts/setup.sh fetches it): \
-                 the walking figures are drawn without the published band",
-                Normative::path().display()
-            );
-        }
-        let gait = Gait::new(&record, &model, normative);
-        page.push(gait.tracking());
-        page.push(gait.limit_cycles());
-        if !model.muscles().is_empty() {
-            page.push(gait.activations());
-        }
-        page.push(gait.joint_loads());
-        page.push(gait.ground_reactions());
+        push_body_sections(&mut page, &record, &model, episode, &args.out)?;
     }
     let written = page.write(&args.out)?;
     println!(
@@ -139,6 +125,43 @@ pub fn run(args: &ReportArgs) -> anyhow::Result<()> {
         args.out.join("index.html").display(),
         started.elapsed().as_secs_f64()
     );
+    Ok(())
+}
+
+/// The sections of a body's episode: tracking, limit cycles, muscle activations and energy,
+/// joint loads and ground reactions (the published band under a walk's).
+fn push_body_sections(
+    page: &mut Page,
+    record: &Record<'_>,
+    model: &Model,
+    episode: &EpisodeEvaluation,
+    out: &Path,
+) -> anyhow::Result<()> {
+    // A walk: whole cycles, a flight phase in at most a tenth of the steps.
+    let walking = episode.steps >= 4 && 10 * episode.steps_with_flight <= episode.steps;
+    let normative = if walking { Normative::load()? } else { None };
+    if walking && normative.is_none() {
+        println!(
+            "gait report: no normative walking data at {} (scripts/setup.sh fetches it): \
+             the walking figures are drawn without the published band",
+            Normative::path().display()
+        );
+    }
+    let gait = Gait::new(record, model, normative);
+    page.push(gait.tracking());
+    page.push(gait.limit_cycles());
+    if !model.muscles().is_empty() {
+        page.push(gait.activations());
+        let times = record.column("time").unwrap_or_default();
+        page.push(energy::section(
+            &|name| record.column(name),
+            &times,
+            model,
+            &out.join("episode.mot"),
+        ));
+    }
+    page.push(gait.joint_loads());
+    page.push(gait.ground_reactions());
     Ok(())
 }
 

@@ -124,6 +124,18 @@ fn reports_of_a_torque_and_a_muscle_walk() {
             "Joint torques"
         }));
         assert!(page.contains("roughness"));
+        // Where a muscle model's energy goes, beside static optimisation of the same motion.
+        assert_eq!(
+            page.contains("<h2>Metabolic energy</h2>"),
+            muscles,
+            "{config}: the energy section only for muscles"
+        );
+        if muscles {
+            assert!(
+                page.contains("all muscles (gross W/kg)") && page.contains("maintenance heat"),
+                "{config}: the energy tables"
+            );
+        }
         let frames = animation_frames(&page);
         assert!(!frames.is_empty(), "{config}: no frame");
         for frame in &frames {
