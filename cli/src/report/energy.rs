@@ -46,7 +46,7 @@ pub(super) fn section(
     let optimised = least_activation_cost(model, motion, (start, end));
     let how = match &optimised {
         Ok(_) => format!(
-            "`gait analyze static-optimization --motion episode.mot --start {start} --end {end}` \
+            "gait analyze static-optimization --motion episode.mot --start {start} --end {end} \
              gives the same"
         ),
         Err(e) => format!("not computed here: {e:#}"),
