@@ -18,12 +18,11 @@
 //! activations is common practice (e.g. Anderson & Pandy 2001, J. Biomech. 34:153–161, compare
 //! the metabolic energy of static and dynamic optimisation for gait).
 
+use super::muscle_paths::MusclePaths;
 use super::trajectory::KinematicTrajectory;
-use crate::dynamics::{Dynamics, ForceSelection};
 use crate::model::Model;
 use crate::muscle::metabolics::BASAL_W_PER_KG;
 use crate::muscle::{Contraction, MetabolicRate};
-use crate::state::StateView;
 
 /// Metabolic rates per frame and muscle of an activation solution.
 #[derive(Debug, Clone, PartialEq)]
@@ -88,33 +87,11 @@ pub fn metabolic_rate_of_activations(
         trajectory.len(),
         "one activation row per frame"
     );
-    let selection = ForceSelection {
-        contact: false,
-        passive: false,
-        actuators: false,
-        muscles: true,
-    };
-    let mut dynamics = Dynamics::new(model);
-    let fiber_length: Vec<f64> = model
-        .muscles
-        .iter()
-        .map(|m| m.contraction.parameters().optimal_fiber_length_m)
-        .collect();
+    let mut paths = MusclePaths::new(model);
     let mut rates = Vec::with_capacity(trajectory.len());
     for (k, a) in activations.iter().enumerate() {
         assert_eq!(a.len(), muscles, "one activation per muscle");
-        // Only the paths are read: the muscle states feed tendon forces that are not used.
-        dynamics.assemble(
-            model,
-            &StateView {
-                q: &trajectory.q[k],
-                qd: &trajectory.qd[k],
-                activation: a,
-                fiber_length: &fiber_length,
-            },
-            &[],
-            selection,
-        );
+        let dynamics = paths.at(model, trajectory, k, a);
         let frame = model
             .muscles
             .iter()

@@ -8,6 +8,7 @@
 pub mod filter;
 pub mod inverse_dynamics;
 pub mod metabolic_cost;
+mod muscle_paths;
 mod qp;
 pub mod static_optimization;
 pub mod trajectory;

@@ -32,11 +32,11 @@
 
 use super::AnalysisError;
 use super::inverse_dynamics::InverseDynamicsResult;
+use super::muscle_paths::MusclePaths;
 use super::qp::ConvexProgram;
 use super::trajectory::KinematicTrajectory;
-use crate::dynamics::{Dynamics, ForceSelection};
+use crate::dynamics::Dynamics;
 use crate::model::Model;
-use crate::state::StateView;
 
 /// Options of [`static_optimization`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -144,20 +144,7 @@ pub fn static_optimization(
         .map(|m| m.contraction.parameters().max_isometric_force_n)
         .collect();
     let lower = lower_bounds(model, options);
-    // Muscle states only feed the (unused) tendon forces of the path evaluation.
-    let activation = lower.clone();
-    let fiber_length: Vec<f64> = model
-        .muscles
-        .iter()
-        .map(|m| m.contraction.parameters().optimal_fiber_length_m)
-        .collect();
-    let selection = ForceSelection {
-        contact: false,
-        passive: false,
-        actuators: false,
-        muscles: true,
-    };
-    let mut dynamics = Dynamics::new(model);
+    let mut paths = MusclePaths::new(model);
     let mut arms = vec![0.0; model.dof()];
     let mut result = StaticOptimizationResult {
         times_s: trajectory.times_s.clone(),
@@ -169,18 +156,8 @@ pub fn static_optimization(
         moment_errors: Vec::with_capacity(trajectory.len()),
     };
     for k in 0..trajectory.len() {
-        dynamics.assemble(
-            model,
-            &StateView {
-                q: &trajectory.q[k],
-                qd: &trajectory.qd[k],
-                activation: &activation,
-                fiber_length: &fiber_length,
-            },
-            &[],
-            selection,
-        );
-        let strength = strengths(model, &dynamics, &coordinates, &f_max, &mut arms);
+        let dynamics = paths.at(model, trajectory, k, &lower);
+        let strength = strengths(model, dynamics, &coordinates, &f_max, &mut arms);
         let tau: Vec<f64> = coordinates
             .iter()
             .map(|&c| moments.generalized_forces[k][c])
