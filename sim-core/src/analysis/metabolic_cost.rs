@@ -14,9 +14,7 @@
 //! the task's reward and `gait eval` use), plus the basal 1.51 W/kg. It estimates what tracking
 //! the motion costs with the least activation (Σa², not energy, is minimised, so it is not a
 //! strict lower bound): the floor a learned controller of the same model meets when it tracks
-//! that motion without co-contraction. Computing metabolic cost from static-optimisation
-//! activations is common practice (e.g. Anderson & Pandy 2001, J. Biomech. 34:153–161, compare
-//! the metabolic energy of static and dynamic optimisation for gait).
+//! that motion without co-contraction.
 
 use super::muscle_paths::MusclePaths;
 use super::trajectory::KinematicTrajectory;
