@@ -8,11 +8,22 @@ mod common;
 use std::path::Path;
 use std::process::Command;
 
-/// Trains `config` for `budget` env steps with one actor into `run`.
+/// Trains `config` for `budget` env steps with one actor into `run`, writing progress every
+/// 0.2 s (not the default 2 s): a release build trains the budget in about 2 s, and each
+/// training curve needs at least two progress rows to draw a line.
 fn train(config: &str, budget: &str, run: &Path) {
+    let text = std::fs::read_to_string(common::repo_root().join(config)).unwrap();
+    assert!(text.contains("[experiment]\n"), "{config}: no [experiment]");
+    let frequent = text.replacen(
+        "[experiment]\n",
+        "[experiment]\nprogress_interval_s = 0.2\n",
+        1,
+    );
+    let copy = run.with_extension("toml");
+    std::fs::write(&copy, frequent).unwrap();
     let output = Command::new(common::gait())
         .arg("train")
-        .arg(common::repo_root().join(config))
+        .arg(&copy)
         .args(["--actors", "1", "--budget", budget, "--run-dir"])
         .arg(run)
         .env_remove("GAIT_TOKEN")
