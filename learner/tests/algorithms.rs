@@ -63,6 +63,7 @@ fn small_network() -> NetworkConfig {
     NetworkConfig {
         hidden: vec![16, 16],
         activation: Activation::Tanh,
+        ..NetworkConfig::default()
     }
 }
 
@@ -395,6 +396,7 @@ fn policy_broadcast_has_the_wire_names_and_the_actor_reproduces_it() {
     let network = NetworkConfig {
         hidden: vec![8, 4],
         activation: Activation::Tanh,
+        ..NetworkConfig::default()
     };
     let algorithm = build(small_ppo(), &network, 3, 2, 5, Device::Cpu);
     let update = wire::policy_update(&algorithm.policy());
@@ -443,6 +445,44 @@ fn policy_broadcast_has_the_wire_names_and_the_actor_reproduces_it() {
     let ddpg = build(small_ddpg(), &network, 3, 2, 5, Device::Cpu);
     assert!(ddpg.architecture().tanh_output);
     assert!(ddpg.policy().tensors.iter().all(|t| t.name != "log_std"));
+}
+
+/// The actions of `algorithm`'s broadcast policy for 64 observations in ±2, observation-major.
+fn policy_actions(algorithm: &dyn Algorithm) -> Vec<f64> {
+    let mut network = policy_network(algorithm).unwrap();
+    let (observations, actions) = (network.observation_size(), network.action_size());
+    let inputs: Vec<f32> = (0..64 * observations)
+        .map(|i| ((i * 37 % 101) as f32 / 25.0) - 2.0)
+        .collect();
+    let mut out = vec![0.0f32; 64 * actions];
+    network.forward(&inputs, 64, &mut out);
+    out.into_iter().map(f64::from).collect()
+}
+
+#[test]
+fn centred_actions_are_the_untrained_policys_mean() {
+    tch::set_num_threads(1);
+    let centre = [-0.9, 0.5];
+    let mut ppo = build(small_ppo(), &small_network(), 3, 2, 5, Device::Cpu);
+    ppo.centre_actions_on(&centre);
+    for (i, a) in policy_actions(ppo.as_ref()).iter().enumerate() {
+        assert!(
+            close(*a, centre[i % 2], 0.02),
+            "PPO: {a} vs {}",
+            centre[i % 2]
+        );
+    }
+    // DDPG's tanh actor has PyTorch's default initialisation, whose output is not near 0: the
+    // centring adds atanh(centre) before the tanh of every output.
+    let mut ddpg = build(small_ddpg(), &small_network(), 3, 2, 5, Device::Cpu);
+    let before = policy_actions(ddpg.as_ref());
+    ddpg.centre_actions_on(&centre);
+    let after = policy_actions(ddpg.as_ref());
+    for (i, (b, a)) in before.iter().zip(&after).enumerate() {
+        let shift = a.atanh() - b.atanh();
+        let expected = f64::atanh(centre[i % 2]);
+        assert!(close(shift, expected, 1e-3), "DDPG: {b} → {a}");
+    }
 }
 
 #[test]
@@ -727,6 +767,7 @@ fn ppo_learns_pendulum() {
     let network = NetworkConfig {
         hidden: vec![64, 64],
         activation: Activation::Tanh,
+        ..NetworkConfig::default()
     };
     let mean = learn_pendulum(config, network, 4, 1024, 300_000);
     assert!(mean >= -200.0, "mean return {mean}");
@@ -755,6 +796,7 @@ fn ddpg_learns_pendulum() {
     let network = NetworkConfig {
         hidden: vec![400, 300],
         activation: Activation::Relu,
+        ..NetworkConfig::default()
     };
     let mean = learn_pendulum(config, network, 1, 10, 30_000);
     assert!(mean >= -200.0, "mean return {mean}");

@@ -370,6 +370,57 @@ async fn register_returns_a_spec_that_builds_and_the_policy_starts_at_version_ze
     std::fs::remove_dir_all(dir).unwrap();
 }
 
+/// The excitations of the first policy a learner of `walk_muscle` broadcasts, from the
+/// scenario's reset observation, with `network.start_at_rest` as given.
+async fn untrained_excitations(start_at_rest: bool) -> Vec<f64> {
+    let dir = scratch(&format!("rest-{start_at_rest}"));
+    let config = dir.join("muscle.toml");
+    std::fs::write(
+        &config,
+        format!(
+            "[experiment]\nscenario = \"walk_muscle\"\nalgorithm = \"ppo\"\nenvs_per_actor = 1\n\
+             chunk_steps = 32\nlisten = \"127.0.0.1:0\"\ndevice = \"cpu\"\ntoken = \"{TOKEN}\"\n\
+             checkpoint_every_seconds = 0.0\n\n[network]\nhidden = [16, 16]\n\
+             start_at_rest = {start_at_rest}\n"
+        ),
+    )
+    .unwrap();
+    let session = Session::start(options(&config, &dir)).await.unwrap();
+    let mut client = client(session.address(), Some(TOKEN)).await;
+    let spec = register(&mut client, "rest").await;
+    let mut client = actor_client(session.address(), Some(TOKEN), &spec).await;
+    let policy = first_policy(&mut client, spec.actor_id).await;
+    let mut network = PolicyNetwork::from_update(spec.policy.as_ref().unwrap(), &policy).unwrap();
+    let mut env =
+        TaskEnv::new(&ScenarioConfig::parse(&spec.scenario_toml, "spec").unwrap()).unwrap();
+    let mut observation = vec![0.0; env.observation_size()];
+    env.reset(1, &mut observation);
+    let observation: Vec<f32> = observation.iter().map(|&o| o as f32).collect();
+    let mut normalized = vec![0.0f32; network.action_size()];
+    network.forward(&observation, 1, &mut normalized);
+    let mut excitations = vec![0.0; normalized.len()];
+    env.action_space()
+        .from_normalized(&normalized, &mut excitations);
+    session.stopper().store(true, Ordering::Relaxed);
+    session.wait().await.unwrap();
+    std::fs::remove_dir_all(dir).unwrap();
+    excitations
+}
+
+/// An untrained muscle policy excites every muscle at the episode's initial activation (0.05),
+/// where a mid-range output (`start_at_rest = false`) co-contracts them all at 0.5.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_untrained_muscle_policy_starts_at_rest() {
+    for (start_at_rest, rest) in [(true, 0.05), (false, 0.5)] {
+        let excitations = untrained_excitations(start_at_rest).await;
+        assert_eq!(excitations.len(), 14, "one excitation per muscle");
+        assert!(
+            excitations.iter().all(|u| (u - rest).abs() < 0.02),
+            "start_at_rest = {start_at_rest}: {excitations:?}, expected about {rest}"
+        );
+    }
+}
+
 /// A learner of the tiny config (with a metrics endpoint) that has made its first update,
 /// fed by an honest actor until `stop` is set.
 struct LiveLearner {
@@ -1403,6 +1454,7 @@ async fn a_full_queue_stops_the_service_reading_instead_of_growing_memory() {
     let network = NetworkConfig {
         hidden: vec![16],
         activation: Activation::Tanh,
+        ..NetworkConfig::default()
     };
     let algorithm = gait_learner::algo::build(ppo.clone(), &network, 3, 1, 0, tch::Device::Cpu);
     let initial = wire::policy_update(&algorithm.policy());

@@ -260,6 +260,9 @@ impl Algorithm for FaultyDisk {
     fn architecture(&self) -> PolicyShape {
         self.inner.architecture()
     }
+    fn centre_actions_on(&mut self, normalized: &[f64]) {
+        self.inner.centre_actions_on(normalized);
+    }
     fn save(&self, dir: &Path, include_replay: bool) -> Result<(), AlgoError> {
         match self.fault {
             None => self.inner.save(dir, include_replay),

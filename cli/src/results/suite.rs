@@ -1,5 +1,6 @@
 //! The suite file of `gait results` (`configs/results.toml`): one `[[row]]` per scenario and
-//! algorithm, with its experiment config, budget, seeds and changes to its scenario.
+//! algorithm, with its experiment config, budget, seeds and changes to the config and its
+//! scenario.
 
 use std::path::{Path, PathBuf};
 
@@ -43,13 +44,17 @@ pub(crate) struct Row {
     /// strings `{shared}` stands for the shared data directory (`GAIT_SHARED_DIR`).
     #[serde(default)]
     pub(crate) scenario: Option<toml::Table>,
+    /// Keys merged into the experiment config (a TOML table like a config file's, e.g.
+    /// `[row.overrides.network] start_at_rest = false`).
+    #[serde(default)]
+    pub(crate) overrides: Option<toml::Table>,
 }
 
 impl Row {
-    /// The row's changes to its config's scenario.
+    /// The row's changes to its config and to the config's scenario.
     pub(crate) fn changes(&self) -> Changes {
         Changes {
-            config: toml::Table::new(),
+            config: self.overrides.clone().unwrap_or_default(),
             scenario: self.scenario.clone().unwrap_or_default(),
         }
     }
@@ -87,5 +92,33 @@ impl Suite {
             }
         }
         Ok(suite)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_shipped_suite_reads_and_a_rows_overrides_change_its_config() {
+        let repository = Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap();
+        let suite = Suite::read(&repository.join("configs/results.toml")).unwrap();
+        let row = suite
+            .rows
+            .iter()
+            .find(|r| r.name == "walk_muscle_mid_range")
+            .unwrap();
+        let changes = row.changes();
+        assert_eq!(
+            changes.config["network"]["start_at_rest"].as_bool(),
+            Some(false)
+        );
+        assert!(changes.scenario.is_empty());
+        let plain = suite
+            .rows
+            .iter()
+            .find(|r| r.name == "walk_muscle_ppo")
+            .unwrap();
+        assert_eq!(plain.changes(), Changes::default());
     }
 }

@@ -62,6 +62,12 @@ pub struct NetworkConfig {
     pub hidden: Vec<usize>,
     /// Hidden nonlinearity. Default tanh (the study).
     pub activation: Activation,
+    /// Whether the untrained policy's mean action is the environment's rest action
+    /// ([`sim_core::task::ActionSpace::rest`]: muscle excitations at the episode's initial
+    /// activation, 0.05) rather than the middle of every range (excitation 0.5, every muscle
+    /// co-contracting from the first step). Set through the output layer's bias; PD targets
+    /// and torques rest mid-range either way. Default true; a resumed run keeps its weights.
+    pub start_at_rest: bool,
 }
 
 impl Default for NetworkConfig {
@@ -69,6 +75,7 @@ impl Default for NetworkConfig {
         Self {
             hidden: vec![512, 512],
             activation: Activation::Tanh,
+            start_at_rest: true,
         }
     }
 }

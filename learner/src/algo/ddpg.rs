@@ -311,6 +311,16 @@ impl Algorithm for Ddpg {
         }
     }
 
+    fn centre_actions_on(&mut self, normalized: &[f64]) {
+        // Inside tanh's range: atanh(±0.99) ≈ ±2.65 leaves the actor a gradient.
+        let bias: Vec<f64> = normalized
+            .iter()
+            .map(|a| a.clamp(-0.99, 0.99).atanh())
+            .collect();
+        self.actor.shift_output_bias(&bias);
+        self.target_actor.copy_from(&self.actor);
+    }
+
     fn architecture(&self) -> PolicyShape {
         PolicyShape::new(self.observation_size, self.action_size, &self.network, true)
     }

@@ -51,6 +51,12 @@ pub trait Algorithm: Send {
     fn policy(&self) -> PolicySnapshot;
     /// The policy network's shape (PPO: Gaussian mean, `tanh_output` false; DDPG: true).
     fn architecture(&self) -> PolicyShape;
+    /// Centres the policy's actions on `normalized` (one value per action, in [−1, 1]) by
+    /// adding to its output layer's bias what moves a zero output there: PPO adds `normalized`
+    /// to a zero bias, so its Gaussian mean is `normalized` up to the output weights'
+    /// orthogonal gain of 0.01; DDPG adds atanh(`normalized`) under its tanh. A 0 changes
+    /// nothing. Meant for a fresh algorithm, before its first update.
+    fn centre_actions_on(&mut self, normalized: &[f64]);
     /// Writes everything needed to resume exactly into `dir`, an existing empty directory
     /// (file list in [`checkpoint`]); the replay buffer only with `include_replay`.
     fn save(&self, dir: &Path, include_replay: bool) -> Result<(), AlgoError>;

@@ -138,6 +138,19 @@ impl Mlp {
         }
     }
 
+    /// Adds `values` (one per output) to the output layer's bias, e.g. to centre an untrained
+    /// policy's actions.
+    ///
+    /// # Panics
+    /// When `values` does not have one value per output.
+    pub fn shift_output_bias(&mut self, values: &[f64]) {
+        let bias = self.biases.last_mut().expect("an MLP has an output layer");
+        assert_eq!(bias.size(), [values.len() as i64], "one bias per output");
+        let values: Vec<f32> = values.iter().map(|&v| v as f32).collect();
+        let source = Tensor::from_slice(&values).to_device(bias.device());
+        let _ = tch::no_grad(|| bias.g_add_(&source));
+    }
+
     /// Makes this network a copy of `other` (same architecture).
     pub fn copy_from(&mut self, other: &Mlp) {
         tch::no_grad(|| {

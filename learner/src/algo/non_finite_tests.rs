@@ -37,6 +37,7 @@ fn network() -> NetworkConfig {
     NetworkConfig {
         hidden: vec![8],
         activation: Activation::Tanh,
+        ..NetworkConfig::default()
     }
 }
 

@@ -43,6 +43,12 @@ pub(super) fn prepare(run: &RunDir, options: &StartOptions) -> anyhow::Result<Pr
     let scenario = ResolvedScenario::load(&e.scenario)?;
     let env = scenario.build()?;
     let (observation_size, action_size) = (env.observation_size(), env.action_space().len());
+    let space = env.action_space();
+    let initial_actions = if config.network.start_at_rest {
+        space.to_normalized(&space.rest)
+    } else {
+        vec![0.0; action_size]
+    };
     let reward_terms = env.reward_terms().to_vec();
     let device = e.device.resolve()?;
     let store = CheckpointStore::new(run.checkpoints(), e.keep_checkpoints);
@@ -50,14 +56,16 @@ pub(super) fn prepare(run: &RunDir, options: &StartOptions) -> anyhow::Result<Pr
     let hash = fingerprint(&[&config_text, &scenario.text]);
     let algorithm_config = config.algorithm();
     let build = || {
-        algo::build(
+        let mut algorithm = algo::build(
             algorithm_config.clone(),
             &config.network,
             observation_size,
             action_size,
             e.seed,
             device,
-        )
+        );
+        algorithm.centre_actions_on(&initial_actions);
+        algorithm
     };
     let (algorithm, state, resumed_from) = restore(&store, &hash, build)?;
     let metrics = Arc::new(Metrics::new(reward_terms.clone(), e.budget_env_steps));

@@ -24,13 +24,15 @@ pub struct ActionMap {
 }
 
 impl ActionMap {
-    /// The map of `model` and its action space (PD targets in [−1, 1], excitations in [0, 1]).
-    pub fn new(model: &Model) -> (Self, ActionSpace) {
+    /// The map of `model` and its action space (PD targets in [−1, 1] resting at 0,
+    /// excitations in [0, 1] resting at `rest_excitation`, the episode's initial activation).
+    pub fn new(model: &Model, rest_excitation: f64) -> (Self, ActionSpace) {
         let mut maps = Vec::new();
         let mut space = ActionSpace {
             low: Vec::new(),
             high: Vec::new(),
             names: Vec::new(),
+            rest: Vec::new(),
         };
         for actuator in model.actuators() {
             let range = model.free_coordinate(actuator.coordinate).range;
@@ -41,12 +43,14 @@ impl ActionMap {
             });
             space.low.push(-1.0);
             space.high.push(1.0);
+            space.rest.push(0.0);
             space.names.push(actuator.name.clone());
         }
         for muscle in model.muscles() {
             maps.push(ControlMap::Excitation);
             space.low.push(0.0);
             space.high.push(1.0);
+            space.rest.push(rest_excitation);
             space.names.push(muscle.name.clone());
         }
         (Self { maps }, space)
@@ -100,8 +104,12 @@ mod tests {
     #[test]
     fn targets_span_the_coordinate_range_and_invert() {
         let model = Model::load("torque").unwrap();
-        let (map, space) = ActionMap::new(&model);
+        let (map, space) = ActionMap::new(&model, 0.05);
         assert_eq!(space.len(), model.actuators().len());
+        assert!(
+            space.rest.iter().all(|&r| r == 0.0),
+            "PD targets rest mid-range"
+        );
         let mut controls = vec![0.0; space.len()];
         map.apply(&vec![-1.0; space.len()], &mut controls);
         for (c, actuator) in controls.iter().zip(model.actuators()) {
@@ -117,5 +125,27 @@ mod tests {
         }
         map.apply(&vec![f64::NAN; space.len()], &mut controls);
         assert!(controls.iter().all(|c| c.is_finite()));
+    }
+
+    #[test]
+    fn excitations_rest_at_the_initial_activation() {
+        let model = Model::load("default").unwrap();
+        let (map, space) = ActionMap::new(&model, 0.05);
+        assert_eq!(space.len(), model.muscles().len());
+        assert!(space.rest.iter().all(|&r| r == 0.05));
+        let normalized = space.to_normalized(&space.rest);
+        assert!(
+            normalized.iter().all(|&n| (n + 0.9).abs() < 1e-12),
+            "{normalized:?}"
+        );
+        let as_f32: Vec<f32> = normalized.iter().map(|&n| n as f32).collect();
+        let mut action = vec![0.0; space.len()];
+        space.from_normalized(&as_f32, &mut action);
+        let mut controls = vec![0.0; space.len()];
+        map.apply(&action, &mut controls);
+        assert!(
+            controls.iter().all(|&u| (u - 0.05).abs() < 1e-7),
+            "{controls:?}"
+        );
     }
 }

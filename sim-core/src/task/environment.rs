@@ -12,6 +12,11 @@ pub struct ActionSpace {
     pub high: Vec<f64>,
     /// Name per component (the actuator, muscle or joint it drives).
     pub names: Vec<String>,
+    /// The action an untrained policy should centre on, per component (the learner's
+    /// `network.start_at_rest`): mid-range for PD targets and torques, the episode's initial
+    /// activation for muscle excitations (u = a keeps each activation where the reset put it,
+    /// instead of the 0.5 of a mid-range excitation, which co-contracts every muscle).
+    pub rest: Vec<f64>,
 }
 
 impl ActionSpace {
@@ -39,6 +44,23 @@ impl ActionSpace {
             let a = f64::from(a.clamp(-1.0, 1.0));
             *out = low + (a + 1.0) * 0.5 * (high - low);
         }
+    }
+
+    /// The normalised policy output of `action` (the inverse of [`Self::from_normalized`]):
+    /// `2 (x − low)/(high − low) − 1`, clipped to [−1, 1]; 0 for a component whose bounds are
+    /// equal.
+    pub fn to_normalized(&self, action: &[f64]) -> Vec<f64> {
+        action
+            .iter()
+            .zip(self.low.iter().zip(&self.high))
+            .map(|(&x, (&low, &high))| {
+                if high > low {
+                    (2.0 * (x - low) / (high - low) - 1.0).clamp(-1.0, 1.0)
+                } else {
+                    0.0
+                }
+            })
+            .collect()
     }
 }
 

@@ -155,7 +155,7 @@ impl ImitationEnv {
                 scenario: config.name.clone(),
                 source,
             })?;
-        let (actions, space) = ActionMap::new(&model);
+        let (actions, space) = ActionMap::new(&model, episode.initial_activation);
         let tracked = (0..model.dof())
             .filter(|&i| model.free_coordinate(i).motion == Motion::Rotational)
             .collect();

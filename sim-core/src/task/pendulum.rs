@@ -65,6 +65,7 @@ impl Pendulum {
                 low: vec![-MAX_TORQUE_N_M],
                 high: vec![MAX_TORQUE_N_M],
                 names: vec!["torque".into()],
+                rest: vec![0.0],
             },
             reward_terms: vec!["angle".into(), "speed".into(), "torque".into()],
             // Each cost term at its worst: |θ_n| ≤ π, |θ̇| ≤ 8 rad/s, |u| ≤ 2 N·m.

@@ -580,6 +580,10 @@ impl Algorithm for Ppo {
         }
     }
 
+    fn centre_actions_on(&mut self, normalized: &[f64]) {
+        self.policy.shift_output_bias(normalized);
+    }
+
     fn architecture(&self) -> PolicyShape {
         PolicyShape::new(
             self.observation_size,

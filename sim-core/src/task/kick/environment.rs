@@ -169,7 +169,7 @@ impl KickEnv {
         }
         let coupling = Coupling::new(&model, &kick).map_err(invalid)?;
         let (height_coordinate, base_q) = initial_pose(&model, &kick).map_err(invalid)?;
-        let (actions, action_space) = ActionMap::new(&model);
+        let (actions, action_space) = ActionMap::new(&model, scenario.episode.initial_activation);
         let observation_names = layout
             .names()
             .iter()
