@@ -363,6 +363,10 @@ fn configuration_defaults_are_the_studys_and_toml_is_strict() {
     assert_eq!((c.policy_lr, c.value_lr), (3e-4, 1e-3));
     assert_eq!(parsed.network.hidden, vec![512, 512]);
     assert_eq!(parsed.network.activation, Activation::Tanh);
+    assert!(
+        !parsed.network.start_at_rest,
+        "untrained excitations mid-range"
+    );
     let parsed = ExperimentConfig::parse(
         "[experiment]\nalgorithm = \"ddpg\"\n[network]\nhidden = [64]\nactivation = \"relu\"\n",
         "test",

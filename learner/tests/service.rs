@@ -44,15 +44,26 @@ fn scratch(name: &str) -> PathBuf {
 
 /// A tiny pendulum PPO experiment (2 × 16 network, 256-step batches) on a free port.
 fn tiny_config(dir: &Path, extra_experiment: &str) -> PathBuf {
+    small_config(dir, "pendulum", extra_experiment, "")
+}
+
+/// A small PPO config of `scenario` (4 envs per actor, chunks of 32 steps, a 2 × 16 network)
+/// with extra `[experiment]` and `[network]` lines.
+fn small_config(
+    dir: &Path,
+    scenario: &str,
+    extra_experiment: &str,
+    extra_network: &str,
+) -> PathBuf {
     let path = dir.join("tiny.toml");
     std::fs::write(
         &path,
         format!(
-            "[experiment]\nscenario = \"pendulum\"\nalgorithm = \"ppo\"\nenvs_per_actor = 4\n\
+            "[experiment]\nscenario = \"{scenario}\"\nalgorithm = \"ppo\"\nenvs_per_actor = 4\n\
              chunk_steps = 32\nlisten = \"127.0.0.1:0\"\ndevice = \"cpu\"\ntoken = \"{TOKEN}\"\n\
              progress_interval_s = 0.25\ncheckpoint_every_seconds = 0.0\n{extra_experiment}\n\
-             [network]\nhidden = [16, 16]\n\n[ppo]\nbatch_steps = 256\nminibatch_size = 64\n\
-             epochs = 2\nmax_policy_lag = 8\n"
+             [network]\nhidden = [16, 16]\n{extra_network}\n[ppo]\nbatch_steps = 256\n\
+             minibatch_size = 64\nepochs = 2\nmax_policy_lag = 8\n"
         ),
     )
     .unwrap();
@@ -374,17 +385,8 @@ async fn register_returns_a_spec_that_builds_and_the_policy_starts_at_version_ze
 /// scenario's reset observation, with `network.start_at_rest` as given.
 async fn untrained_excitations(start_at_rest: bool) -> Vec<f64> {
     let dir = scratch(&format!("rest-{start_at_rest}"));
-    let config = dir.join("muscle.toml");
-    std::fs::write(
-        &config,
-        format!(
-            "[experiment]\nscenario = \"walk_muscle\"\nalgorithm = \"ppo\"\nenvs_per_actor = 1\n\
-             chunk_steps = 32\nlisten = \"127.0.0.1:0\"\ndevice = \"cpu\"\ntoken = \"{TOKEN}\"\n\
-             checkpoint_every_seconds = 0.0\n\n[network]\nhidden = [16, 16]\n\
-             start_at_rest = {start_at_rest}\n"
-        ),
-    )
-    .unwrap();
+    let network = format!("start_at_rest = {start_at_rest}\n");
+    let config = small_config(&dir, "walk_muscle", "", &network);
     let session = Session::start(options(&config, &dir)).await.unwrap();
     let mut client = client(session.address(), Some(TOKEN)).await;
     let spec = register(&mut client, "rest").await;

@@ -45,7 +45,7 @@ pub(crate) struct Row {
     #[serde(default)]
     pub(crate) scenario: Option<toml::Table>,
     /// Keys merged into the experiment config (a TOML table like a config file's, e.g.
-    /// `[row.overrides.network] start_at_rest = false`).
+    /// `[row.overrides.network] start_at_rest = true`).
     #[serde(default)]
     pub(crate) overrides: Option<toml::Table>,
 }
@@ -106,12 +106,12 @@ mod tests {
         let row = suite
             .rows
             .iter()
-            .find(|r| r.name == "walk_muscle_mid_range")
+            .find(|r| r.name == "walk_muscle_at_rest")
             .unwrap();
         let changes = row.changes();
         assert_eq!(
             changes.config["network"]["start_at_rest"].as_bool(),
-            Some(false)
+            Some(true)
         );
         assert!(changes.scenario.is_empty());
         let plain = suite

@@ -66,7 +66,8 @@ pub struct NetworkConfig {
     /// ([`sim_core::task::ActionSpace::rest`]: muscle excitations at the episode's initial
     /// activation, 0.05) rather than the middle of every range (excitation 0.5, every muscle
     /// co-contracting from the first step). Set through the output layer's bias; PD targets
-    /// and torques rest mid-range either way. Default true; a resumed run keeps its weights.
+    /// and torques rest mid-range either way. Default false: a 30-min muscle walk started at
+    /// rest spent no less (README, batch G). A resumed run keeps its weights.
     pub start_at_rest: bool,
 }
 
@@ -75,7 +76,7 @@ impl Default for NetworkConfig {
         Self {
             hidden: vec![512, 512],
             activation: Activation::Tanh,
-            start_at_rest: true,
+            start_at_rest: false,
         }
     }
 }
