@@ -293,6 +293,60 @@ fn the_horizon_truncates_and_bad_actions_are_clipped() {
     assert!(obs.iter().all(|v| v.is_finite()));
 }
 
+#[test]
+fn a_one_off_reference_ends_in_its_end_pose_and_can_end_the_episode() {
+    let jump = imitation("high_jump");
+    let reference = jump.reference();
+    let last = reference.samples() - 1;
+    let model = jump.model();
+    let at = |sample: usize, coordinate: &str| {
+        reference.frame(sample).q[model.state_index(coordinate).unwrap()]
+    };
+    // The built-in jump's last keyframe (1.51 s): hip 25°, knee −30°, in flight above the
+    // take-off height; not its first pose (quiet stance) again.
+    assert!((at(last, "hip_flexion_r").to_degrees() - 25.0).abs() < 1e-6);
+    assert!((at(last, "knee_angle_r").to_degrees() + 30.0).abs() < 1e-6);
+    assert!(at(last, "pelvis_ty") > at(0, "pelvis_ty") + 0.1);
+    assert_eq!(at(last + 40, "hip_flexion_r"), at(last, "hip_flexion_r"));
+
+    // Started three samples before the end, the episode ends on reaching the last sample.
+    let statuses = |end_with_reference: bool| {
+        let mut config = load_scenario("high_jump").unwrap();
+        config.episode.random_phase = false;
+        config.episode.end_with_reference = end_with_reference;
+        config.episode.initial_phase = (last as f64 - 2.5) / (last + 1) as f64;
+        let mut env = ImitationEnv::new(&config).unwrap();
+        let mut obs = vec![0.0; env.observation_size()];
+        let mut terms = vec![0.0; env.reward_terms().len()];
+        env.reset(0, &mut obs);
+        assert_eq!(env.start_sample(), last - 3);
+        let mut action = vec![0.0; env.action_space().len()];
+        (0..3)
+            .map(|_| {
+                env.reference_action(&mut action);
+                env.step(&action, &mut obs, &mut terms).status
+            })
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(
+        statuses(true),
+        [
+            EpisodeStatus::Running,
+            EpisodeStatus::Running,
+            EpisodeStatus::Terminated(Termination::TaskEnded)
+        ]
+    );
+    assert_eq!(statuses(false), [EpisodeStatus::Running; 3]);
+
+    let mut walk = load_scenario("walk_torque").unwrap();
+    walk.episode.end_with_reference = true;
+    let error = ImitationEnv::new(&walk).unwrap_err().to_string();
+    assert!(
+        error.contains("episode.end_with_reference") && error.contains("cyclic"),
+        "{error}"
+    );
+}
+
 /// Mean (r_q, r_e, r_c) and the time they cover: the first `window_s`, or until the episode
 /// ends, of `scenario` from phase 0 with PD targets
 /// from the reference: `feedforward` adds the inverse-dynamics torque of the reference and the

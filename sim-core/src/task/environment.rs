@@ -127,7 +127,8 @@ pub enum Termination {
     Acceleration,
     /// The simulator refused the step or produced non-finite or diverging values.
     SimulatorFailure,
-    /// A task-specific end (the kick's ball came to rest or left the field, ...).
+    /// A task-specific end: the kick's ball came to rest or left the field, or a one-off
+    /// reference reached its end (`episode.end_with_reference`). Not a fall.
     TaskEnded,
 }
 

@@ -19,6 +19,11 @@ pub struct EpisodeConfig {
     /// same, in [0, 1] (default 0): a curriculum weight for a one-off motion whose start is the
     /// hard part (the jumps' take-off), which uniform phases visit in a small share of episodes.
     pub initial_phase_probability: f64,
+    /// Whether the episode ends (`Terminated(TaskEnded)`, not a fall) at the last sample of a
+    /// one-off reference (default off: the reference then holds its end pose until the
+    /// horizon). For a motion with no objective after its end, such as the high jump, whose
+    /// clip ends in flight: past it there is nothing to imitate. Only for a one-off reference.
+    pub end_with_reference: bool,
     /// Muscle activation of the first state (fibres start at equilibrium).
     pub initial_activation: f64,
 }
@@ -31,6 +36,7 @@ impl Default for EpisodeConfig {
             random_phase: true,
             initial_phase: 0.0,
             initial_phase_probability: 0.0,
+            end_with_reference: false,
             initial_activation: 0.05,
         }
     }

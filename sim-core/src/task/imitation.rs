@@ -37,6 +37,7 @@ pub struct ImitationEnv {
     random_phase: bool,
     initial_phase: f64,
     initial_phase_probability: f64,
+    end_with_reference: bool,
     initial_activation: f64,
     action_space: ActionSpace,
     actions: ActionMap,
@@ -150,6 +151,14 @@ impl ImitationEnv {
     ) -> Result<Self, ScenarioError> {
         check_episode(config)?;
         let episode = &config.episode;
+        if episode.end_with_reference && reference.is_cyclic() {
+            return Err(ScenarioError::Invalid {
+                scenario: config.name.clone(),
+                key: "episode.end_with_reference",
+                value: format!("true (reference '{}' is cyclic)", reference.name()),
+                expected: "false for a cyclic reference: it has no end to stop at",
+            });
+        }
         let layout = ObservationLayout::new(&model, &config.observation, config.model.height_m)
             .map_err(|source| ScenarioError::Observation {
                 scenario: config.name.clone(),
@@ -188,6 +197,7 @@ impl ImitationEnv {
             random_phase: episode.random_phase,
             initial_phase: episode.initial_phase,
             initial_phase_probability: episode.initial_phase_probability,
+            end_with_reference: episode.end_with_reference,
             initial_activation: episode.initial_activation,
             state,
             controls,
@@ -263,6 +273,12 @@ impl ImitationEnv {
     pub fn reference_action(&self, action: &mut [f64]) {
         let frame = self.reference.frame(self.start_sample + self.steps + 1);
         self.actions.pose_action(frame.q, 0.0, action);
+    }
+
+    /// Whether the step reached the last sample of a one-off reference that ends the episode
+    /// (`episode.end_with_reference`).
+    fn reference_ended(&self) -> bool {
+        self.end_with_reference && self.start_sample + self.steps + 1 >= self.reference.samples()
     }
 
     fn phase_sample(&self, phase: f64) -> usize {
@@ -454,6 +470,7 @@ impl Environment for ImitationEnv {
                 EpisodeStatus::Terminated(Termination::SimulatorFailure)
             }
             Ok(Some(reason)) => EpisodeStatus::Terminated(reason),
+            Ok(None) if self.reference_ended() => EpisodeStatus::Terminated(Termination::TaskEnded),
             Ok(None) if self.steps >= self.horizon_steps => EpisodeStatus::Truncated,
             Ok(None) => EpisodeStatus::Running,
         };

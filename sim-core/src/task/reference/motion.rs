@@ -306,7 +306,9 @@ impl ReferenceMotion {
         let samples = clip_samples(options, cyclic, n, dt)?;
         let mut q = vec![0.0; samples * dof];
         for k in 0..samples {
-            let (cycles, i) = (k / n, k % n);
+            // A cyclic clip repeats its n intervals; a one-off one has n + 1 samples, the last
+            // its end pose (not the first pose again).
+            let (cycles, i) = if cyclic { (k / n, k % n) } else { (0, k) };
             for c in 0..dof {
                 q[k * dof + c] = series.values[c][i] + cycles as f64 * advance[c];
             }
