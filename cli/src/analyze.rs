@@ -6,7 +6,7 @@ use anyhow::{Context, bail};
 use sim_core::analysis::{
     ContactEstimate, ForefootLoad, InverseDynamicsOptions, InverseDynamicsResult,
     KinematicTrajectory, MetabolicEstimate, StaticOptimizationOptions, TrajectoryOptions, feet,
-    ground_offset, inverse_dynamics, metabolic_rate_of_activations, static_optimization,
+    ground_offset, inverse_dynamics, metabolic_rate_of_activations, pd_reach, static_optimization,
 };
 use sim_core::model::Motion;
 use sim_core::muscle::MetabolicRate;
@@ -135,7 +135,11 @@ fn generalized_force_label(model: &Model, i: usize) -> String {
 /// Runs `gait analyze inverse-dynamics`: writes the moments, ground forces and centres of
 /// pressure per frame and prints each coordinate's peaks.
 pub fn inverse_dynamics_command(args: &InverseDynamicsArgs) -> anyhow::Result<()> {
-    let Analysed { model, moments, .. } = analyse(&args.analysis)?;
+    let Analysed {
+        model,
+        trajectory,
+        moments,
+    } = analyse(&args.analysis)?;
     let n = model.dof();
     let (feet, foot_of) = feet(&model);
     let mut labels = vec!["time".to_string()];
@@ -191,6 +195,41 @@ pub fn inverse_dynamics_command(args: &InverseDynamicsArgs) -> anyhow::Result<()
             high,
             high / mass
         );
+    }
+    print_pd_reach(&model, &trajectory, &moments)
+}
+
+/// For a torque-driven model, where its PD actuators cannot give the moments the motion needs
+/// (targets inside each coordinate's range, the model's K_P, K_D and torque limit).
+fn print_pd_reach(
+    model: &Model,
+    trajectory: &KinematicTrajectory,
+    moments: &InverseDynamicsResult,
+) -> anyhow::Result<()> {
+    let reach = pd_reach(model, trajectory, moments)?;
+    if reach.is_empty() {
+        return Ok(());
+    }
+    eprintln!(
+        "PD actuators' reach (targets inside each coordinate's range, the model's K_P, K_D and torque limit):"
+    );
+    for r in &reach {
+        match r.worst {
+            None => eprintln!(
+                "  {:<22} every frame within reach ({} frames)",
+                r.actuator, r.frames
+            ),
+            Some(w) => eprintln!(
+                "  {:<22} {} of {} frames out of reach; worst at {:.2} s: needs {:.1} N·m, can give {:.1} to {:.1} N·m",
+                r.actuator,
+                r.frames_out_of_reach,
+                r.frames,
+                w.time_s,
+                w.required_n_m,
+                w.reach_n_m.0,
+                w.reach_n_m.1
+            ),
+        }
     }
     Ok(())
 }

@@ -496,6 +496,60 @@ fn cli_inverse_dynamics_writes_moments() {
     }
 }
 
+/// With a torque-driven model, `gait analyze inverse-dynamics` says where its PD actuators cannot
+/// give the moments: the built-in high jump's last push-off needs more plantarflexion at the
+/// left ankle (range ±60°, K_P 50 N·m/rad) than the study's PD law can give.
+#[test]
+fn cli_inverse_dynamics_says_where_the_pd_actuators_fall_short() {
+    let dir = scratch("pd_reach");
+    let motion = dir.join("high_jump.mot");
+    let export = gait(&[
+        "reference",
+        "export",
+        "high_jump",
+        "--out",
+        path_str(&motion),
+    ]);
+    assert!(export.status.success(), "{}", stderr(&export));
+    let out = dir.join("id.sto");
+    let analyse = |model: &str| {
+        let output = gait(&[
+            "analyze",
+            "inverse-dynamics",
+            "--model",
+            model,
+            "--motion",
+            path_str(&motion),
+            "--out",
+            path_str(&out),
+            "--start",
+            "0",
+            "--end",
+            "1.0",
+        ]);
+        let text = stderr(&output);
+        assert!(output.status.success(), "{text}");
+        text
+    };
+    let torque = analyse("torque");
+    println!("{torque}");
+    assert!(torque.contains("PD actuators' reach"), "{torque}");
+    let line = |name: &str| {
+        torque
+            .lines()
+            .find(|l| l.trim_start().starts_with(name) && !l.contains("/kg"))
+            .unwrap_or_else(|| panic!("no reach line for {name}: {torque}"))
+            .to_string()
+    };
+    assert!(line("ankle_angle_l").contains("out of reach"), "{torque}");
+    assert!(
+        !torque.contains("pelvis_tilt  "),
+        "the root residual is not a joint: {torque}"
+    );
+    let muscles = analyse("default");
+    assert!(!muscles.contains("PD actuators' reach"), "{muscles}");
+}
+
 /// `gait analyze static-optimization` writes activations per muscle (and forces, reserves).
 #[test]
 fn cli_static_optimization_writes_activations_and_forces() {

@@ -2,13 +2,15 @@
 //!
 //! A motion file becomes a [`KinematicTrajectory`] (filtered q, q̇, q̈); [`ground_offset`]
 //! places its feet on the model's ground; [`inverse_dynamics()`] gives the joint moments,
-//! [`static_optimization()`] the muscle activations that produce them and
-//! [`metabolic_rate_of_activations`] what those activations cost.
+//! [`static_optimization()`] the muscle activations that produce them,
+//! [`metabolic_rate_of_activations`] what those activations cost and [`pd_reach`] whether a
+//! torque-driven model's PD actuators can produce them at all.
 
 pub mod filter;
 pub mod inverse_dynamics;
 pub mod metabolic_cost;
 mod muscle_paths;
+pub mod pd_capability;
 mod qp;
 pub mod static_optimization;
 pub mod trajectory;
@@ -20,6 +22,7 @@ pub use inverse_dynamics::{
     feet, ground_offset, inverse_dynamics,
 };
 pub use metabolic_cost::{MetabolicEstimate, metabolic_rate_of_activations};
+pub use pd_capability::{PdReach, PdShortfall, pd_reach};
 pub use static_optimization::{
     StaticOptimizationOptions, StaticOptimizationResult, actuated_coordinates, static_optimization,
 };
