@@ -5,7 +5,11 @@
 //! Models; [`PdActuator::torque`]). At a frame (q, q̇) the actuator can therefore give any
 //! moment between its torques for the range's two ends, and nothing outside. Set against the
 //! moments of [`inverse_dynamics`](super::inverse_dynamics()), this says where a reference is
-//! out of the model's reach: no policy can track it there, however it is trained.
+//! out of the model's reach: no policy reproduces its exact motion there, however it is trained
+//! (in double support the feet's shares of the ground force are an estimate, so there the
+//! moments are one solution of several). A policy may still track the angles closely by moving
+//! a little differently: the built-in walk's push-off is out of the left ankle's reach, and
+//! torque walking tracks it within 5°.
 
 use super::{AnalysisError, InverseDynamicsResult, KinematicTrajectory};
 use crate::Model;
