@@ -6,7 +6,8 @@ use anyhow::{Context, bail};
 use sim_core::analysis::{
     ContactEstimate, ForefootLoad, InverseDynamicsOptions, InverseDynamicsResult,
     KinematicTrajectory, MetabolicEstimate, StaticOptimizationOptions, TrajectoryOptions, feet,
-    ground_offset, inverse_dynamics, metabolic_rate_of_activations, pd_reach, static_optimization,
+    ground_offset, inverse_dynamics, metabolic_rate_of_activations, pd_reach, root_residuals,
+    static_optimization,
 };
 use sim_core::model::Motion;
 use sim_core::muscle::MetabolicRate;
@@ -196,7 +197,38 @@ pub fn inverse_dynamics_command(args: &InverseDynamicsArgs) -> anyhow::Result<()
             high / mass
         );
     }
+    print_root_residuals(&model, &moments);
     print_pd_reach(&model, &trajectory, &moments)
+}
+
+/// The residual forces on the pelvis, RMS and peak, against body weight (N) or body mass (N·m).
+fn print_root_residuals(model: &Model, moments: &InverseDynamicsResult) {
+    let mass = model.total_mass_kg();
+    let weight = mass * model.gravity().norm();
+    eprintln!(
+        "root residuals (pelvis forces the ground contact does not give; near 0 on pelvis_tx and pelvis_ty for a motion a body can make):"
+    );
+    for r in root_residuals(model, moments) {
+        let (unit, share) = if r.translational {
+            (
+                "N",
+                format!("{:.1} % of body weight", 100.0 * r.rms / weight),
+            )
+        } else {
+            ("N·m", format!("{:.2} /kg", r.rms / mass))
+        };
+        eprintln!(
+            "  {:<22} rms {:>7.1} {unit:<3} ({share})  peak {:>7.1} {unit} at {:.2} s",
+            format!(
+                "{}_{}",
+                r.coordinate,
+                if r.translational { "force" } else { "moment" }
+            ),
+            r.rms,
+            r.peak,
+            r.peak_time_s
+        );
+    }
 }
 
 /// For a torque-driven model, where its PD actuators cannot give the moments the motion needs

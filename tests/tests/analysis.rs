@@ -17,7 +17,7 @@ use sim_core::Model;
 use sim_core::analysis::{
     ContactEstimate, ForefootLoad, InverseDynamicsOptions, InverseDynamicsResult,
     KinematicTrajectory, StaticOptimizationOptions, StaticOptimizationResult, TrajectoryOptions,
-    feet, ground_offset, inverse_dynamics, static_optimization,
+    feet, ground_offset, inverse_dynamics, root_residuals, static_optimization,
 };
 use sim_core::storage::Table;
 
@@ -430,6 +430,46 @@ fn path_str(path: &Path) -> &str {
     path.to_str().unwrap()
 }
 
+/// The root residuals say how far a motion is from one a body can make: none on the pelvis
+/// translations of the recorded walk (a foot is always down and the whole-body estimate gives
+/// the ground force Newton's law asks for), and little on SCONE's predictive high jump, a
+/// simulation of this very model with its own contact (its push-off and flight, away from the
+/// record's ends where the derivatives are one-sided). The pelvis-tilt residual of the walk is
+/// this model's rigid trunk (no lumbar joint, no arms).
+#[test]
+fn recorded_and_simulated_motions_leave_small_root_residuals() {
+    let walk = walk();
+    let weight = walk.model.total_mass_kg() * walk.model.gravity().norm();
+    let residuals = root_residuals(&walk.model, &walk.moments);
+    let rms = |residuals: &[sim_core::analysis::RootResidual], name: &str| {
+        residuals
+            .iter()
+            .find(|r| r.coordinate == name)
+            .unwrap_or_else(|| panic!("no {name} residual: {residuals:?}"))
+            .rms
+    };
+    println!("subject01 walk: {residuals:?}");
+    assert_eq!(residuals.len(), 3, "{residuals:?}");
+    assert!(rms(&residuals, "pelvis_tx") < 1e-6 * weight);
+    assert!(rms(&residuals, "pelvis_ty") < 1e-6 * weight);
+    assert!((20.0..150.0).contains(&rms(&residuals, "pelvis_tilt")));
+
+    let model = &walk.model;
+    let path = common::shared_dir().join("data/gaits/f0914m.FC2.HighJump.D2.sto");
+    let table = Table::read(&path).unwrap();
+    let mut trajectory =
+        KinematicTrajectory::from_table(model, &table, TrajectoryOptions::default()).unwrap();
+    let offset = ground_offset(model, &trajectory).unwrap();
+    trajectory.shift(model.state_index("pelvis_ty").unwrap(), offset);
+    let mut moments =
+        inverse_dynamics(model, &trajectory, &InverseDynamicsOptions::default()).unwrap();
+    moments.keep_window(0.05, 1.08);
+    let jump = root_residuals(model, &moments);
+    println!("SCONE high jump 0.05–1.08 s: {jump:?}");
+    assert!(rms(&jump, "pelvis_ty") < 0.1 * weight, "{jump:?}");
+    assert!(rms(&jump, "pelvis_tx") < 0.1 * weight, "{jump:?}");
+}
+
 /// `gait analyze inverse-dynamics` writes the library's moments as OpenSim-style columns.
 #[test]
 fn cli_inverse_dynamics_writes_moments() {
@@ -542,6 +582,13 @@ fn cli_inverse_dynamics_says_where_the_pd_actuators_fall_short() {
             .to_string()
     };
     assert!(line("ankle_angle_l").contains("out of reach"), "{torque}");
+    let residuals = torque
+        .split("root residuals")
+        .nth(1)
+        .unwrap_or_else(|| panic!("no root residuals: {torque}"));
+    for name in ["pelvis_tilt_moment", "pelvis_tx_force", "pelvis_ty_force"] {
+        assert!(residuals.contains(name), "{name}: {torque}");
+    }
     assert!(
         !torque.contains("pelvis_tilt  "),
         "the root residual is not a joint: {torque}"

@@ -353,20 +353,23 @@ fn subtract_contact_forces(
     }
 }
 
-/// Free translational coordinates of the root segment (the pelvis's `pelvis_tx`, `pelvis_ty`).
-fn root_translations(model: &Model) -> Vec<usize> {
+/// Free coordinates of the root segment (the pelvis's `pelvis_tilt`, `pelvis_tx`, `pelvis_ty`),
+/// state indices.
+pub(super) fn root_coordinates(model: &Model) -> Vec<usize> {
     model
         .segments
         .iter()
         .find(|s| s.parent.is_none())
-        .map(|root| {
-            root.own_coordinates
-                .iter()
-                .copied()
-                .filter(|&c| model.free_coordinate(c).motion == Motion::Translational)
-                .collect()
-        })
+        .map(|root| root.own_coordinates.clone())
         .unwrap_or_default()
+}
+
+/// Free translational coordinates of the root segment (the pelvis's `pelvis_tx`, `pelvis_ty`).
+fn root_translations(model: &Model) -> Vec<usize> {
+    root_coordinates(model)
+        .into_iter()
+        .filter(|&c| model.free_coordinate(c).motion == Motion::Translational)
+        .collect()
 }
 
 /// The model's feet (its Hunt–Crossley forces, e.g. `foot_r`, in order of first appearance)

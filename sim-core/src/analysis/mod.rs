@@ -4,7 +4,8 @@
 //! places its feet on the model's ground; [`inverse_dynamics()`] gives the joint moments,
 //! [`static_optimization()`] the muscle activations that produce them,
 //! [`metabolic_rate_of_activations`] what those activations cost and [`pd_reach`] whether a
-//! torque-driven model's PD actuators can produce them at all.
+//! torque-driven model's PD actuators can produce them at all; [`root_residuals`] how far the
+//! motion is from one the ground forces can produce.
 
 pub mod filter;
 pub mod inverse_dynamics;
@@ -12,6 +13,7 @@ pub mod metabolic_cost;
 mod muscle_paths;
 pub mod pd_capability;
 mod qp;
+pub mod root_residuals;
 pub mod static_optimization;
 pub mod trajectory;
 
@@ -23,6 +25,7 @@ pub use inverse_dynamics::{
 };
 pub use metabolic_cost::{MetabolicEstimate, metabolic_rate_of_activations};
 pub use pd_capability::{PdReach, PdShortfall, pd_reach};
+pub use root_residuals::{RootResidual, root_residuals};
 pub use static_optimization::{
     StaticOptimizationOptions, StaticOptimizationResult, actuated_coordinates, static_optimization,
 };
