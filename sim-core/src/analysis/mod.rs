@@ -4,7 +4,7 @@
 //! places its feet on the model's ground; [`inverse_dynamics()`] gives the joint moments,
 //! [`static_optimization()`] the muscle activations that produce them,
 //! [`metabolic_rate_of_activations`] what those activations cost and [`pd_reach`] whether a
-//! torque-driven model's PD actuators can produce them at all; [`root_residuals`] how far the
+//! torque-driven model's PD actuators can produce them at all; [`root_residuals()`] how far the
 //! motion is from one the ground forces can produce.
 
 pub mod filter;
