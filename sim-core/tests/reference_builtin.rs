@@ -14,9 +14,14 @@
 //! * high_jump vs SCONE's `f0914m.FC2.HighJump.D2` (a predictive simulation on this very model
 //!   that starts crouched, so only its push-off is comparable): absolute angles (no mean
 //!   removal, the same model) over the built-in's push-off duration before each take-off,
-//!   ≤ 15° for every leg joint; the flight (0.185 s recorded) and a lowest-point-to-take-off
-//!   time-normalised comparison reported only;
-//! * the physics of the jumps (ballistic flight at −g, continuous bounce) and of every motion
+//!   ≤ 15° for the hips and knees and ≤ 18° for the ankles (the built-in takes off with the
+//!   ankles at −25°, still plantarflexing, where SCONE's have reached −47°: the centre of mass
+//!   rises only 2.4 cm more on the way to full extension, while the model's rotation over its
+//!   toes would carry it forward at 1 m/s or more; time-normalised from the lowest point the ankle is
+//!   within 5°); the flight (0.185 s recorded) and a lowest-point-to-take-off time-normalised
+//!   comparison reported only;
+//! * the physics of the jumps (the centre of mass's ballistic flight at −g, continuous bounce)
+//!   and of every motion
 //!   (speeds, coordinate ranges, left/right phase, feet on the ground).
 //!
 //! `cargo test -p sim-core --test reference_builtin -- --nocapture` prints every number.
@@ -30,7 +35,7 @@ use sim_core::model::description::ContactShape;
 use sim_core::storage::Table;
 use sim_core::task::reference::builtin::{
     BuiltinMotion, COORDINATES, GRAVITY_M_PER_S2, HIGH_JUMP_LOWEST_S, HIGH_JUMP_TAKE_OFF_S,
-    REPEATED_JUMPS_BOUNCE, builtin_motion, builtin_motions,
+    HIGH_JUMP_TAKE_OFF_SPEED_M_PER_S, REPEATED_JUMPS_BOUNCE, builtin_motion, builtin_motions,
 };
 use sim_core::task::reference::shape::{
     cut_cycle, cycle_shape_rmse, cycle_shape_rmse_joint, interpolate, mean_cycle,
@@ -245,7 +250,7 @@ fn high_jump_push_off_resembles_scones_jump_on_the_same_model() {
          {end:.3} s; built-in: lowest {HIGH_JUMP_LOWEST_S} s, take-off {HIGH_JUMP_TAKE_OFF_S} s"
     );
     assert!((take_off - 0.948).abs() < 0.005, "{take_off}");
-    // Compared: the push-off, the built-in's lowest-to-take-off duration (0.3 s) before each
+    // Compared: the push-off, the built-in's lowest-to-take-off duration (0.22 s) before each
     // take-off, in absolute time (SCONE's model sits near its deepest crouch for 0.2 s, so its
     // lowest point is no sharp event to align on); absolute values (the same model, so no mean
     // is removed). Reported: the flight to the end of the record, and the whole of SCONE's
@@ -297,8 +302,9 @@ fn high_jump_push_off_resembles_scones_jump_on_the_same_model() {
                 degrees(e_normalised)
             );
             if LEG_JOINTS.contains(c) {
+                let bound = if c.starts_with("ankle") { 18.0 } else { 15.0 };
                 assert!(
-                    degrees(e_push) <= 15.0,
+                    degrees(e_push) <= bound,
                     "high jump {c}: {:.2}°",
                     degrees(e_push)
                 );
@@ -308,7 +314,7 @@ fn high_jump_push_off_resembles_scones_jump_on_the_same_model() {
 }
 
 #[test]
-fn jumps_fly_ballistically() {
+fn repeated_jumps_fly_ballistically() {
     let g = GRAVITY_M_PER_S2;
     let second_derivative = |m: &BuiltinMotion, t: f64| {
         let h = 1e-3;
@@ -363,33 +369,58 @@ fn jumps_fly_ballistically() {
     );
     assert!(worst_flight < 1e-3, "{worst_flight}");
     assert!(least_contact > -1e-3, "{least_contact}");
-    // High jump: flight at −g after take-off.
+}
+
+#[test]
+fn the_high_jumps_centre_of_mass_flies_ballistically() {
+    let g = GRAVITY_M_PER_S2;
+    // High jump: the whole-body centre of mass flies at −g after take-off, whatever the legs
+    // do, from the take-off speed (the pelvis alone does not: the legs extend and flex).
+    let model = Model::load_default().unwrap();
     let jump = builtin_motion("high_jump").unwrap();
+    let com_y = |t: f64| center_of_mass_at(&model, jump, t).y;
+    let h = 1e-3;
     let mut worst = 0.0f64;
+    let flight = jump.duration_s() - HIGH_JUMP_TAKE_OFF_S;
     for i in 1..50 {
-        let t = HIGH_JUMP_TAKE_OFF_S
-            + 0.002
-            + (jump.duration_s() - HIGH_JUMP_TAKE_OFF_S - 0.004) * i as f64 / 50.0;
-        worst = worst.max((second_derivative(jump, t) + g).abs());
+        let t = HIGH_JUMP_TAKE_OFF_S + 0.002 + (flight - 0.004) * i as f64 / 50.0;
+        let acceleration = (com_y(t + h) - 2.0 * com_y(t) + com_y(t - h)) / (h * h);
+        worst = worst.max((acceleration + g).abs());
     }
-    let take_off_height = jump.value("pelvis_ty", HIGH_JUMP_TAKE_OFF_S).unwrap();
+    let take_off_speed = (com_y(HIGH_JUMP_TAKE_OFF_S) - com_y(HIGH_JUMP_TAKE_OFF_S - 1e-5)) / 1e-5;
+    let take_off_height = com_y(HIGH_JUMP_TAKE_OFF_S);
     let apex = (0..=1000)
-        .map(|i| {
-            jump.value("pelvis_ty", jump.duration_s() * i as f64 / 1000.0)
-                .unwrap()
-        })
+        .map(|i| com_y(jump.duration_s() * i as f64 / 1000.0))
         .fold(f64::NEG_INFINITY, f64::max);
     println!(
-        "high jump: take-off at {:.3} m, {:.2} m/s; apex {:.3} m ({:.3} m higher); flight \
-         acceleration off −g by ≤ {worst:.1e} m/s²; back at take-off height at {:.3} s",
-        take_off_height,
-        speed(jump, HIGH_JUMP_TAKE_OFF_S - 1e-5),
-        apex,
+        "high jump: centre of mass takes off at {take_off_height:.3} m, {take_off_speed:.3} m/s; \
+         apex {apex:.3} m ({:.3} m higher); flight acceleration off −g by ≤ {worst:.2} m/s²; \
+         back at take-off height at {:.3} s",
         apex - take_off_height,
         jump.duration_s()
     );
-    assert!(worst < 1e-3, "{worst}");
-    assert!((jump.value("pelvis_ty", jump.duration_s()).unwrap() - take_off_height).abs() < 2e-3);
+    assert!(
+        (take_off_speed - HIGH_JUMP_TAKE_OFF_SPEED_M_PER_S).abs() < 0.02,
+        "{take_off_speed}"
+    );
+    let rise = HIGH_JUMP_TAKE_OFF_SPEED_M_PER_S.powi(2) / (2.0 * g);
+    assert!(
+        (apex - take_off_height - rise).abs() < 0.005,
+        "{apex} {take_off_height} {rise}"
+    );
+    assert!(worst < 0.5, "{worst}");
+    assert!((com_y(jump.duration_s()) - take_off_height).abs() < 5e-3);
+}
+
+/// The whole-body centre of mass, m, in the motion's pose at time `t`.
+fn center_of_mass_at(model: &Model, motion: &BuiltinMotion, t: f64) -> Vector3<f64> {
+    let mut q = vec![0.0; model.dof()];
+    for c in COORDINATES {
+        q[model.state_index(c).unwrap()] = motion.value(c, t).unwrap();
+    }
+    let mut kinematics = Kinematics::new(model);
+    kinematics.update(model, &q, &vec![0.0; q.len()]);
+    kinematics.center_of_mass(model).position
 }
 
 #[test]

@@ -302,7 +302,7 @@ fn a_one_off_reference_ends_in_its_end_pose_and_can_end_the_episode() {
     let at = |sample: usize, coordinate: &str| {
         reference.frame(sample).q[model.state_index(coordinate).unwrap()]
     };
-    // The built-in jump's last keyframe (1.51 s): hip 25°, knee −30°, in flight above the
+    // The built-in jump's last keyframe (1.43 s): hip 25°, knee −30°, in flight above the
     // take-off height; not its first pose (quiet stance) again.
     assert!((at(last, "hip_flexion_r").to_degrees() - 25.0).abs() < 1e-6);
     assert!((at(last, "knee_angle_r").to_degrees() + 30.0).abs() < 1e-6);

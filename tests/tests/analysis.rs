@@ -20,6 +20,10 @@ use sim_core::analysis::{
     feet, ground_offset, inverse_dynamics, root_residuals, static_optimization,
 };
 use sim_core::storage::Table;
+use sim_core::task::reference::builtin::{
+    HIGH_JUMP_LOWEST_S, HIGH_JUMP_TAKE_OFF_S, builtin_motion,
+};
+use sim_core::task::reference::{ReferenceMotion, ReferenceOptions};
 
 /// Belt speed of the recording, m/s (the README's estimate from the markers).
 const TREADMILL_SPEED_M_PER_S: f64 = 1.1;
@@ -468,6 +472,28 @@ fn recorded_and_simulated_motions_leave_small_root_residuals() {
     println!("SCONE high jump 0.05–1.08 s: {jump:?}");
     assert!(rms(&jump, "pelvis_ty") < 0.1 * weight, "{jump:?}");
     assert!(rms(&jump, "pelvis_tx") < 0.1 * weight, "{jump:?}");
+
+    // The built-in high jump's push-off is one the ground can give: the feet push and never
+    // pull (the reference authored before this check needed 434 N rms, 59 % of body weight,
+    // from 0.7 s to its take-off).
+    let builtin = ReferenceMotion::from_builtin(
+        model,
+        builtin_motion("high_jump").unwrap(),
+        &ReferenceOptions::default(),
+    )
+    .unwrap()
+    .to_table(model, 1);
+    let mut trajectory =
+        KinematicTrajectory::from_table(model, &builtin, TrajectoryOptions::default()).unwrap();
+    let offset = ground_offset(model, &trajectory).unwrap();
+    trajectory.shift(model.state_index("pelvis_ty").unwrap(), offset);
+    let mut moments =
+        inverse_dynamics(model, &trajectory, &InverseDynamicsOptions::default()).unwrap();
+    moments.keep_window(HIGH_JUMP_LOWEST_S, HIGH_JUMP_TAKE_OFF_S - 0.01);
+    let push_off = root_residuals(model, &moments);
+    println!("built-in high jump, push-off: {push_off:?}");
+    assert!(rms(&push_off, "pelvis_ty") < 0.01 * weight, "{push_off:?}");
+    assert!(rms(&push_off, "pelvis_tx") < 0.01 * weight, "{push_off:?}");
 }
 
 /// `gait analyze inverse-dynamics` writes the library's moments as OpenSim-style columns.

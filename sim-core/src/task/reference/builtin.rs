@@ -42,7 +42,8 @@
 //! **Against the recordings** (cycle-shape RMSE, one phase shift for all joints; see the
 //! test): walk vs `subject01_walk_IK` 2.6–6.0° per leg joint, 4.4° mean (knees 6.0° / 5.5°
 //! and left ankle 5.1° exceed the issue's 5°); run vs `subject02_running_ik` 5.4–8.3°, 6.8°
-//! mean (left ankle 8.3° exceeds 8°); high-jump push-off vs SCONE's jump on this model 3–9°.
+//! mean (left ankle 8.3° exceeds 8°); high-jump push-off vs SCONE's jump on this model 6–17°
+//! (hip 11.5°, knee 7.6°; ankle 17.1°: the built-in takes off before full extension).
 
 use std::f64::consts::{PI, TAU};
 
@@ -94,9 +95,11 @@ impl FourierSeries {
     }
 }
 
-/// A one-off curve through keyframes, interpolated by a monotone piecewise cubic (Fritsch–
-/// Carlson, as PCHIP: C¹, no overshoot between keyframes, zero slope at a keyframe that is a
-/// local extremum and at both ends). Outside `[times_s[0], last]` it holds the end value.
+/// A one-off curve through keyframes, interpolated by a piecewise cubic Hermite curve (C¹)
+/// through the keyframes with their `slopes`, or where none are given with the slopes of a
+/// monotone cubic (Fritsch–Carlson, as PCHIP: no overshoot between keyframes, zero slope at a
+/// keyframe that is a local extremum and at both ends). Outside `[times_s[0], last]` it holds
+/// the end value.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Keyframes {
     /// Model coordinate it describes (for a leg: the right side's name).
@@ -105,37 +108,51 @@ pub struct Keyframes {
     pub times_s: &'static [f64],
     /// Value at each keyframe, in the unit that `scale` turns into rad or m.
     pub values: &'static [f64],
+    /// Slope at each keyframe, in the unit of `values` per second; empty for the monotone
+    /// cubic's.
+    pub slopes: &'static [f64],
     /// Factor from `values` to the coordinate's unit (π/180 for degrees, 1 for SI).
     pub scale: f64,
-    /// Slope at the last keyframe in the unit of `values` per second (default 0: at rest).
-    pub end_slope: f64,
 }
 
 impl Keyframes {
     /// Value at time `time_s` (s), rad or m.
     pub fn value(&self, time_s: f64) -> f64 {
-        self.scale * pchip(self.times_s, self.values, self.end_slope, time_s)
-    }
-}
-
-/// Monotone cubic Hermite interpolation (Fritsch & Carlson 1980, the slopes of Fritsch &
-/// Butland 1984 as used by PCHIP), slope 0 at the first keyframe and `end_slope` at the last.
-fn pchip(x: &[f64], y: &[f64], end_slope: f64, t: f64) -> f64 {
-    let n = x.len();
-    debug_assert!(n == y.len() && n > 0);
-    if n == 1 || t <= x[0] {
-        return y[0];
-    }
-    if t >= x[n - 1] {
-        return y[n - 1];
-    }
-    let i = x.partition_point(|&v| v <= t) - 1;
-    let slope = |k: usize| -> f64 {
-        if k == 0 {
-            return 0.0;
+        let (x, y) = (self.times_s, self.values);
+        let n = x.len();
+        debug_assert!(n == y.len() && n > 0);
+        debug_assert!(self.slopes.is_empty() || self.slopes.len() == n);
+        if n == 1 || time_s <= x[0] {
+            return self.scale * y[0];
         }
-        if k == n - 1 {
-            return end_slope;
+        if time_s >= x[n - 1] {
+            return self.scale * y[n - 1];
+        }
+        let i = x.partition_point(|&v| v <= time_s) - 1;
+        let h = x[i + 1] - x[i];
+        let s = (time_s - x[i]) / h;
+        let (m0, m1) = (
+            self.slope_at_keyframe(i) * h,
+            self.slope_at_keyframe(i + 1) * h,
+        );
+        let (s2, s3) = (s * s, s * s * s);
+        self.scale
+            * ((2.0 * s3 - 3.0 * s2 + 1.0) * y[i]
+                + (s3 - 2.0 * s2 + s) * m0
+                + (-2.0 * s3 + 3.0 * s2) * y[i + 1]
+                + (s3 - s2) * m1)
+    }
+
+    /// The curve's slope at keyframe `k`, in the unit of `values` per second: the given one,
+    /// or the monotone cubic's (the slopes of Fritsch & Butland 1984 as used by PCHIP; 0 at
+    /// both ends and at a local extremum).
+    pub fn slope_at_keyframe(&self, k: usize) -> f64 {
+        if !self.slopes.is_empty() {
+            return self.slopes[k];
+        }
+        let (x, y) = (self.times_s, self.values);
+        if k == 0 || k + 1 >= x.len() {
+            return 0.0;
         }
         let (h0, h1) = (x[k] - x[k - 1], x[k + 1] - x[k]);
         let (d0, d1) = ((y[k] - y[k - 1]) / h0, (y[k + 1] - y[k]) / h1);
@@ -144,15 +161,7 @@ fn pchip(x: &[f64], y: &[f64], end_slope: f64, t: f64) -> f64 {
         }
         let (w0, w1) = (2.0 * h1 + h0, h1 + 2.0 * h0);
         (w0 + w1) / (w0 / d0 + w1 / d1)
-    };
-    let h = x[i + 1] - x[i];
-    let s = (t - x[i]) / h;
-    let (m0, m1) = (slope(i) * h, slope(i + 1) * h);
-    let (s2, s3) = (s * s, s * s * s);
-    (2.0 * s3 - 3.0 * s2 + 1.0) * y[i]
-        + (s3 - 2.0 * s2 + s) * m0
-        + (-2.0 * s3 + 3.0 * s2) * y[i + 1]
-        + (s3 - s2) * m1
+    }
 }
 
 /// Pelvis height of a cyclic jump in place: a ground contact in which the body bounces like a
@@ -196,34 +205,6 @@ impl Bounce {
     }
 }
 
-/// Pelvis height of a one-off jump: keyframes on the ground up to take-off (the last keyframe,
-/// whose slope is the take-off speed), then a ballistic flight from there.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct JumpHeight {
-    /// Heights on the ground, m (the last keyframe is the take-off; its `end_slope` is the
-    /// vertical take-off speed, m/s).
-    pub ground: Keyframes,
-}
-
-impl JumpHeight {
-    /// Time of take-off, s.
-    pub fn take_off_s(&self) -> f64 {
-        *self.ground.times_s.last().expect("keyframes")
-    }
-
-    /// Height at time `time_s` (s), m; after take-off `y₀ + v₀ s − g s²/2`.
-    pub fn value(&self, time_s: f64) -> f64 {
-        let t0 = self.take_off_s();
-        if time_s <= t0 {
-            return self.ground.value(time_s);
-        }
-        let s = time_s - t0;
-        let y0 = self.ground.value(t0);
-        let v0 = self.ground.scale * self.ground.end_slope;
-        y0 + v0 * s - 0.5 * GRAVITY_M_PER_S2 * s * s
-    }
-}
-
 /// How one coordinate of a built-in motion is described.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Curve {
@@ -233,8 +214,6 @@ pub enum Curve {
     Keyframes(Keyframes),
     /// Pelvis height of a cyclic jump, in the phase of the motion.
     Bounce(Bounce),
-    /// Pelvis height of a one-off jump, in time.
-    JumpHeight(JumpHeight),
 }
 
 impl Curve {
@@ -243,7 +222,7 @@ impl Curve {
         match self {
             Curve::Fourier(f) => f.coordinate,
             Curve::Keyframes(k) => k.coordinate,
-            Curve::Bounce(_) | Curve::JumpHeight(_) => "pelvis_ty",
+            Curve::Bounce(_) => "pelvis_ty",
         }
     }
 }
@@ -295,7 +274,6 @@ impl BuiltinMotion {
             Curve::Fourier(f) => f.value(phase),
             Curve::Keyframes(k) => k.value(t),
             Curve::Bounce(b) => b.value(phase),
-            Curve::JumpHeight(j) => j.value(t),
         };
         Some(if name == "pelvis_tx" {
             value + self.speed_m_per_s * t
@@ -736,50 +714,138 @@ const RUN: BuiltinMotion = BuiltinMotion {
 // High jump
 // =============================================================================================
 
-/// Keyframe times of the joint angles of the high jump, s: quiet stance until 0.2 s,
-/// countermovement down to the lowest point at 0.7 s, push-off until take-off at 1.0 s, flight
-/// until the pelvis is back at its take-off height (1.0 + 2·v₀/g = 1.51 s).
-pub const HIGH_JUMP_TIMES_S: &[f64] = &[0.0, 0.2, 0.45, 0.7, 0.82, 0.92, 1.0, 1.06, 1.25, 1.51];
-/// The high jump's take-off, s (legs extended).
-pub const HIGH_JUMP_TAKE_OFF_S: f64 = 1.0;
+/// The postures of the high jump, degrees as (pelvis_tilt, hip_flexion, knee_angle,
+/// ankle_angle), both legs alike: a countermovement jump from quiet stance. Source: Bobbert &
+/// van Ingen Schenau 1988, "Coordination in vertical jumping", J Biomech 21:249–262 (lowest
+/// point: knee about 90–100° flexion, hip about 100° flexion relative to the trunk, which leans
+/// forward by about 40°, shank about 30° forward with the foot flat; proximal-to-distal
+/// extension in the last 0.3 s before take-off, the ankle plantarflexing last). The model's trunk
+/// is welded to its pelvis, so the trunk lean is pelvis_tilt. Values approximate, ± about 10°;
+/// the feet are kept flat (pelvis_tilt + hip + knee + ankle ≈ 0) until the heels rise in the
+/// push-off, and the two push-off postures were chosen, within that range, to keep the model's
+/// centre of mass over its toes. The full extension just after take-off (knee −3°, ankle −45°)
+/// is SCONE's predictive jump's on this model (`shared/data/gaits/f0914m.FC2.HighJump.D2.sto`:
+/// knee −2°, ankle −47° at its take-off); the landing postures are this project's choice.
+pub const HIGH_JUMP_POSTURES_DEG: JumpPostures = JumpPostures {
+    quiet_stance: [-2.0, 4.5, -5.0, 2.5],
+    countermovement: [-15.0, 45.0, -45.0, 15.0],
+    push_off: [
+        [-38.0, 100.0, -94.0, 32.0],
+        [-32.0, 80.0, -80.0, 30.0],
+        [-26.0, 48.0, -44.0, 10.0],
+        [-6.0, 5.0, -8.0, -35.0],
+        [-4.0, 0.0, -3.0, -45.0],
+    ],
+    landing: [[-5.0, 15.0, -20.0, -25.0], [-5.0, 25.0, -30.0, -15.0]],
+};
+
+/// Postures of a one-off jump, degrees as (pelvis_tilt, hip_flexion, knee_angle, ankle_angle).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JumpPostures {
+    /// Standing still before the jump.
+    pub quiet_stance: [f64; 4],
+    /// Halfway down the countermovement.
+    pub countermovement: [f64; 4],
+    /// The push-off's path: the lowest point, two postures on the way up, extended, and fully
+    /// extended (reached in flight).
+    pub push_off: [[f64; 4]; 5],
+    /// Flexing in flight for the landing: two postures.
+    pub landing: [[f64; 4]; 2],
+}
+
 /// The high jump's lowest point of the countermovement, s.
 pub const HIGH_JUMP_LOWEST_S: f64 = 0.7;
-/// Vertical take-off speed of the high jump, m/s (a jump height of v₀²/2g = 0.32 m, typical
+/// Vertical take-off speed of the high jump's centre of mass, m/s (a rise of v₀²/2g = 0.32 m, typical
 /// of a countermovement jump without arm swing: Bobbert et al. 1996, Med Sci Sports Exerc
 /// 28:1402).
 pub const HIGH_JUMP_TAKE_OFF_SPEED_M_PER_S: f64 = 2.5;
 
-/// High-jump keyframes, degrees, at [`HIGH_JUMP_TIMES_S`]: a countermovement jump from quiet
-/// stance. Source: Bobbert & van Ingen Schenau 1988, "Coordination in vertical jumping",
-/// J Biomech 21:249–262 (lowest point: knee about 90–100° flexion, hip about 100° flexion
-/// relative to the trunk, which leans forward by about 40°, shank about 30° forward with the
-/// foot flat; proximal-to-distal extension in the last 0.3 s before take-off, the ankle
-/// plantarflexing last, to about 35° at take-off). The model's trunk is welded to its pelvis,
-/// so the trunk lean is pelvis_tilt. Values approximate, ± about 10°; the feet are kept flat
-/// (pelvis_tilt + hip + knee + ankle ≈ 0) until the heels rise in the push-off, and the
-/// postures at 0.92 s and take-off were chosen, within that range, to keep the model's centre
-/// of mass over its toes. The flight keyframes (legs flexing a little for the landing) are
-/// this project's choice.
+// The keyframes below are generated from HIGH_JUMP_POSTURES_DEG by
+// `cargo run --release -p sim-core --example author_high_jump` (the push-off's timing and the
+// pelvis from the default model's kinematics: see the example's docs).
+
+/// Keyframe times of the joint angles of the high jump, s: quiet stance until 0.2 s,
+/// countermovement down to the lowest point at 0.7 s, push-off until take-off at
+/// [`HIGH_JUMP_TAKE_OFF_S`], flight until the centre of mass is back at its take-off height
+/// (take-off + 2·v₀/g).
+pub const HIGH_JUMP_TIMES_S: &[f64] = &[
+    0.000000, 0.200000, 0.450000, 0.700000, 0.713984, 0.727968, 0.741952, 0.755936, 0.769920,
+    0.783904, 0.797888, 0.811872, 0.825856, 0.839840, 0.853824, 0.867808, 0.881792, 0.895776,
+    0.909760, 0.923744, 0.939973, 0.956203, 0.972432, 0.988662, 1.173744, 1.433602,
+];
+/// The high jump's take-off, s.
+pub const HIGH_JUMP_TAKE_OFF_S: f64 = 0.923744;
+
+/// High-jump joint angles, degrees, at [`HIGH_JUMP_TIMES_S`] (the right leg; the left is the
+/// same).
 pub const HIGH_JUMP_KEYFRAMES_DEG: &[(&str, &[f64])] = &[
     (
         "pelvis_tilt",
         &[
-            -2.0, -2.0, -15.0, -38.0, -32.0, -26.0, -6.0, -6.0, -5.0, -5.0,
+            -2.0000, -2.0000, -15.0000, -38.0000, -37.8836, -37.5389, -36.9726, -36.1923, -35.2087,
+            -34.0422, -32.7374, -31.4782, -30.5828, -29.7475, -28.7830, -27.4922, -25.5190,
+            -21.7777, -16.5855, -9.8169, -5.4579, -4.3380, -4.0230, -4.0000, -5.0000, -5.0000,
         ],
     ),
     (
         "hip_flexion_r",
-        &[4.5, 4.5, 45.0, 100.0, 80.0, 48.0, 5.0, 8.0, 15.0, 25.0],
+        &[
+            4.5000, 4.5000, 45.0000, 100.0000, 99.6568, 98.6283, 96.9105, 94.4925, 91.3569,
+            87.4819, 82.8516, 77.6764, 72.7443, 67.5145, 61.6124, 54.6840, 46.2851, 36.8167,
+            25.9184, 12.6674, 3.6643, 0.8589, 0.0587, 0.0000, 15.0000, 25.0000,
+        ],
     ),
     (
         "knee_angle_r",
         &[
-            -5.0, -5.0, -45.0, -94.0, -80.0, -44.0, -8.0, -10.0, -20.0, -30.0,
+            -5.0000, -5.0000, -45.0000, -94.0000, -93.7875, -93.1419, -92.0445, -90.4652, -88.3585,
+            -85.6543, -82.2394, -77.9040, -72.5408, -66.2702, -59.1004, -51.0554, -42.3455,
+            -34.0177, -25.0672, -14.4325, -6.6900, -3.8773, -3.0604, -3.0000, -20.0000, -30.0000,
         ],
     ),
     (
         "ankle_angle_r",
-        &[2.5, 2.5, 15.0, 32.0, 30.0, 10.0, -35.0, -32.0, -25.0, -15.0],
+        &[
+            2.5000, 2.5000, 15.0000, 32.0000, 31.9766, 31.9029, 31.7723, 31.5749, 31.2960, 30.9118,
+            30.3806, 29.4546, 27.3009, 24.1665, 20.0919, 14.9885, 8.6684, 0.2066, -10.6393,
+            -25.0508, -37.4527, -43.1258, -44.8685, -45.0000, -25.0000, -15.0000,
+        ],
+    ),
+];
+
+/// High-jump joint angular velocities, degrees/s, at [`HIGH_JUMP_TIMES_S`] (the right leg).
+pub const HIGH_JUMP_SLOPES_DEG_PER_S: &[(&str, &[f64])] = &[
+    (
+        "pelvis_tilt",
+        &[
+            0.000, 0.000, -66.444, 0.000, 16.567, 32.651, 48.251, 63.234, 77.207, 89.143, 96.230,
+            73.165, 59.192, 62.323, 77.861, 110.308, 200.760, 321.865, 422.925, 548.850, 101.056,
+            39.187, 5.592, -0.000, 0.000, 0.000,
+        ],
+    ),
+    (
+        "hip_flexion_r",
+        &[
+            0.000, 0.000, 186.597, 0.000, -49.043, -98.105, -147.702, -198.327, -250.403, -304.028,
+            -357.988, -355.940, -357.945, -394.124, -454.060, -542.424, -645.800, -719.366,
+            -849.403, -1062.480, -250.470, -99.185, -14.271, 0.000, 53.248, 0.000,
+        ],
+    ),
+    (
+        "knee_angle_r",
+        &[
+            0.000, 0.000, -176.180, 0.000, 30.511, 62.040, 95.273, 131.131, 170.984, 217.075,
+            273.599, 349.378, 416.327, 480.541, 544.698, 604.308, 608.370, 605.193, 685.726,
+            856.479, 247.601, 100.796, 14.657, -0.000, -55.514, 0.000,
+        ],
+    ),
+    (
+        "ankle_angle_r",
+        &[
+            0.000, 0.000, 57.627, 0.000, -3.406, -7.208, -11.585, -16.813, -23.354, -32.072,
+            -44.824, -112.369, -190.852, -257.213, -326.637, -405.112, -520.617, -685.255,
+            -878.254, -1231.503, -476.542, -212.068, -31.824, 0.000, 58.305, 0.000,
+        ],
     ),
 ];
 
@@ -788,36 +854,116 @@ const fn high_jump_angle(i: usize) -> Keyframes {
         coordinate: HIGH_JUMP_KEYFRAMES_DEG[i].0,
         times_s: HIGH_JUMP_TIMES_S,
         values: HIGH_JUMP_KEYFRAMES_DEG[i].1,
+        slopes: HIGH_JUMP_SLOPES_DEG_PER_S[i].1,
         scale: DEG,
-        end_slope: 0.0,
     }
 }
 
-/// Times of the high jump's pelvis keyframes on the ground, s: the joint keyframe times up to
-/// take-off, and two more in the fast push-off.
-pub const HIGH_JUMP_GROUND_TIMES_S: &[f64] = &[0.0, 0.2, 0.45, 0.7, 0.82, 0.92, 0.94, 0.96, 1.0];
-/// Pelvis height of the high jump at [`HIGH_JUMP_GROUND_TIMES_S`], m: the height at which the
-/// default model's lowest foot point touches the ground in each keyframe posture (computed
-/// with sim-core's kinematics; checked by `tests/reference_builtin.rs`).
-pub const HIGH_JUMP_PELVIS_TY_M: &[f64] = &[
-    0.9531, 0.9531, 0.8715, 0.6297, 0.7251, 0.8973, 0.9466, 1.0022, 1.0547,
+/// Times of the high jump's pelvis keyframes, s: the joint keyframe times up to take-off, then
+/// evenly through the flight.
+pub const HIGH_JUMP_PELVIS_TIMES_S: &[f64] = &[
+    0.000000, 0.200000, 0.450000, 0.700000, 0.713984, 0.727968, 0.741952, 0.755936, 0.769920,
+    0.783904, 0.797888, 0.811872, 0.825856, 0.839840, 0.853824, 0.867808, 0.881792, 0.895776,
+    0.909760, 0.923744, 0.928843, 0.933941, 0.939040, 0.944138, 0.949237, 0.954336, 0.959434,
+    0.964533, 0.969631, 0.974730, 0.979828, 0.984927, 0.990026, 0.995124, 1.000223, 1.005321,
+    1.010420, 1.015518, 1.020617, 1.025716, 1.030814, 1.035913, 1.041011, 1.046110, 1.051209,
+    1.056307, 1.061406, 1.066504, 1.071603, 1.076701, 1.081800, 1.086899, 1.091997, 1.097096,
+    1.102194, 1.107293, 1.112392, 1.117490, 1.122589, 1.127687, 1.132786, 1.137884, 1.142983,
+    1.148082, 1.153180, 1.158279, 1.163377, 1.168476, 1.173574, 1.178673, 1.183772, 1.188870,
+    1.193969, 1.199067, 1.204166, 1.209265, 1.214363, 1.219462, 1.224560, 1.229659, 1.234757,
+    1.239856, 1.244955, 1.250053, 1.255152, 1.260250, 1.265349, 1.270448, 1.275546, 1.280645,
+    1.285743, 1.290842, 1.295940, 1.301039, 1.306138, 1.311236, 1.316335, 1.321433, 1.326532,
+    1.331631, 1.336729, 1.341828, 1.346926, 1.352025, 1.357123, 1.362222, 1.367321, 1.372419,
+    1.377518, 1.382616, 1.387715, 1.392813, 1.397912, 1.403011, 1.408109, 1.413208, 1.418306,
+    1.423405, 1.428504, 1.433602,
 ];
-/// Forward pelvis position of the high jump at [`HIGH_JUMP_GROUND_TIMES_S`], m: where the
-/// pelvis is when the model's toes stay where they are in quiet stance (the hips move back in
-/// the countermovement and forward over the toes in the push-off); held in flight.
+/// Forward pelvis position of the high jump at [`HIGH_JUMP_PELVIS_TIMES_S`], m: on the ground
+/// where the pelvis is when the model's toes stay where they are in quiet stance (the hips move
+/// back in the countermovement and forward over the toes in the push-off); in flight where it
+/// is when the whole-body centre of mass moves on at its take-off velocity while the legs
+/// extend and flex.
 pub const HIGH_JUMP_PELVIS_TX_M: &[f64] = &[
-    0.0, 0.0, -0.0850, -0.1219, -0.0628, 0.0311, 0.0641, 0.0990, 0.1409,
+    0.000000, 0.000000, -0.084957, -0.121940, -0.121044, -0.118343, -0.113754, -0.107117,
+    -0.098188, -0.086646, -0.072119, -0.055626, -0.042570, -0.029476, -0.013771, 0.007284,
+    0.037194, 0.063428, 0.088681, 0.119247, 0.130016, 0.136960, 0.141537, 0.145079, 0.148100,
+    0.150634, 0.152719, 0.154445, 0.155904, 0.157186, 0.158371, 0.159505, 0.160625, 0.161683,
+    0.162655, 0.163546, 0.164359, 0.165098, 0.165769, 0.166375, 0.166921, 0.167410, 0.167848,
+    0.168238, 0.168584, 0.168891, 0.169164, 0.169405, 0.169621, 0.169815, 0.169992, 0.170156,
+    0.170311, 0.170462, 0.170614, 0.170771, 0.170937, 0.171118, 0.171317, 0.171540, 0.171789,
+    0.172070, 0.172388, 0.172746, 0.173149, 0.173600, 0.174105, 0.174667, 0.175291, 0.175948,
+    0.176602, 0.177254, 0.177904, 0.178553, 0.179202, 0.179850, 0.180499, 0.181149, 0.181800,
+    0.182453, 0.183109, 0.183767, 0.184429, 0.185095, 0.185765, 0.186440, 0.187121, 0.187807,
+    0.188500, 0.189199, 0.189906, 0.190621, 0.191344, 0.192075, 0.192815, 0.193566, 0.194326,
+    0.195097, 0.195878, 0.196672, 0.197477, 0.198294, 0.199124, 0.199968, 0.200825, 0.201696,
+    0.202582, 0.203483, 0.204399, 0.205331, 0.206280, 0.207245, 0.208228, 0.209228, 0.210246,
+    0.211283, 0.212340, 0.213415, 0.214511, 0.215627,
+];
+/// Pelvis height of the high jump at [`HIGH_JUMP_PELVIS_TIMES_S`], m: on the ground the height
+/// at which the default model's lowest foot point touches the ground in each posture (its toes
+/// where they stand in quiet stance; checked by `tests/reference_builtin.rs`), the centre of
+/// mass rising from the lowest point with a vertical acceleration that falls smoothly to −g at
+/// take-off; in flight where the centre of mass's ballistic path puts it.
+pub const HIGH_JUMP_PELVIS_TY_M: &[f64] = &[
+    0.953115, 0.953115, 0.871520, 0.629657, 0.631306, 0.636264, 0.644547, 0.656185, 0.671214,
+    0.689674, 0.711609, 0.736947, 0.765116, 0.796137, 0.829934, 0.866281, 0.904772, 0.944819,
+    0.987034, 1.031619, 1.047422, 1.061712, 1.074912, 1.087490, 1.099651, 1.111409, 1.122778,
+    1.133787, 1.144463, 1.154833, 1.164919, 1.174737, 1.184296, 1.193600, 1.202646, 1.211436,
+    1.219968, 1.228242, 1.236257, 1.244014, 1.251510, 1.258746, 1.265722, 1.272435, 1.278886,
+    1.285075, 1.291000, 1.296662, 1.302060, 1.307194, 1.312064, 1.316671, 1.321014, 1.325094,
+    1.328912, 1.332469, 1.335764, 1.338801, 1.341578, 1.344099, 1.346365, 1.348377, 1.350136,
+    1.351646, 1.352906, 1.353921, 1.354691, 1.355218, 1.355506, 1.355545, 1.355327, 1.354852,
+    1.354119, 1.353129, 1.351881, 1.350377, 1.348615, 1.346596, 1.344320, 1.341788, 1.338999,
+    1.335954, 1.332652, 1.329095, 1.325281, 1.321212, 1.316887, 1.312306, 1.307471, 1.302380,
+    1.297035, 1.291436, 1.285582, 1.279474, 1.273112, 1.266497, 1.259629, 1.252507, 1.245133,
+    1.237506, 1.229627, 1.221496, 1.213113, 1.204479, 1.195594, 1.186458, 1.177071, 1.167434,
+    1.157547, 1.147409, 1.137023, 1.126387, 1.115502, 1.104368, 1.092985, 1.081355, 1.069475,
+    1.057348, 1.044974, 1.032351,
+];
+/// Forward pelvis velocity of the high jump at [`HIGH_JUMP_PELVIS_TIMES_S`], m/s.
+pub const HIGH_JUMP_PELVIS_VX_M_PER_S: &[f64] = &[
+    0.000000, -0.000014, -0.305865, 0.000023, 0.128069, 0.259212, 0.399003, 0.553191, 0.727661,
+    0.927643, 1.153910, 1.023690, 0.899301, 1.001401, 1.276147, 1.783535, 2.163216, 1.757692,
+    1.915147, 2.586037, 1.688176, 1.083276, 0.757396, 0.642216, 0.543760, 0.451185, 0.370649,
+    0.309357, 0.265753, 0.240198, 0.226004, 0.220076, 0.216212, 0.198936, 0.182501, 0.166901,
+    0.152135, 0.138200, 0.125095, 0.112820, 0.101375, 0.090763, 0.080986, 0.072047, 0.063948,
+    0.056694, 0.050288, 0.044734, 0.040037, 0.036199, 0.033225, 0.031128, 0.029915, 0.029586,
+    0.030142, 0.031582, 0.033903, 0.037103, 0.041177, 0.046121, 0.051927, 0.058589, 0.066101,
+    0.074456, 0.083647, 0.093667, 0.104511, 0.116174, 0.128653, 0.128528, 0.128055, 0.127684,
+    0.127414, 0.127245, 0.127176, 0.127207, 0.127338, 0.127569, 0.127897, 0.128325, 0.128850,
+    0.129472, 0.130191, 0.131006, 0.131917, 0.132924, 0.134025, 0.135220, 0.136509, 0.137891,
+    0.139365, 0.140931, 0.142589, 0.144339, 0.146178, 0.148108, 0.150128, 0.152237, 0.154434,
+    0.156721, 0.159096, 0.161559, 0.164110, 0.166748, 0.169475, 0.172288, 0.175190, 0.178179,
+    0.181255, 0.184419, 0.187672, 0.191013, 0.194442, 0.197961, 0.201569, 0.205267, 0.209057,
+    0.212937, 0.216911, 0.220973,
+];
+/// Vertical pelvis velocity of the high jump at [`HIGH_JUMP_PELVIS_TIMES_S`], m/s.
+pub const HIGH_JUMP_PELVIS_VY_M_PER_S: &[f64] = &[
+    0.000000, -0.000003, -0.615843, -0.000008, 0.236052, 0.473143, 0.711922, 0.952992, 1.196871,
+    1.443867, 1.693742, 1.914147, 2.116274, 2.319364, 2.511619, 2.682291, 2.803773, 2.936633,
+    3.102678, 3.269770, 2.938698, 2.680729, 2.513156, 2.425426, 2.345199, 2.267372, 2.193589,
+    2.125661, 2.063000, 2.005622, 1.951528, 1.899820, 1.849969, 1.799563, 1.749139, 1.698666,
+    1.648116, 1.597469, 1.546710, 1.495829, 1.444820, 1.393682, 1.342419, 1.291038, 1.239549,
+    1.187968, 1.136310, 1.084596, 1.032848, 0.981091, 0.929350, 0.877655, 0.826036, 0.774523,
+    0.723146, 0.671936, 0.620923, 0.570135, 0.519602, 0.469348, 0.419399, 0.369778, 0.320504,
+    0.271595, 0.223065, 0.174925, 0.127183, 0.079843, 0.032903, -0.017491, -0.068002, -0.118500,
+    -0.168985, -0.219454, -0.269905, -0.320338, -0.370749, -0.421137, -0.471501, -0.521838,
+    -0.572147, -0.622426, -0.672673, -0.722886, -0.773065, -0.823207, -0.873311, -0.923376,
+    -0.973399, -1.023380, -1.073317, -1.123210, -1.173056, -1.222855, -1.272606, -1.322308,
+    -1.371959, -1.421560, -1.471110, -1.520608, -1.570054, -1.619447, -1.668787, -1.718075,
+    -1.767310, -1.816491, -1.865621, -1.914698, -1.963724, -2.012700, -2.061625, -2.110501,
+    -2.159330, -2.208112, -2.256849, -2.305542, -2.354194, -2.402806, -2.451381, -2.499872,
 ];
 
 const HIGH_JUMP: BuiltinMotion = BuiltinMotion {
     name: "high_jump",
     description: "a countermovement high jump from quiet stance: down to the lowest point at \
-                  0.7 s, take-off at 1.0 s at 2.5 m/s, ballistic flight back to take-off \
-                  height at 1.51 s",
-    source: "joint angles: Bobbert & van Ingen Schenau 1988, Coordination in vertical \
-             jumping, J Biomech 21:249 (approximate, ± about 10°); take-off speed: Bobbert et \
-             al. 1996; pelvis on the ground: the default model's feet in place",
-    period_s: 1.51,
+                  0.7 s, take-off at 0.924 s at 2.5 m/s with the legs still extending, the \
+                  centre of mass's ballistic flight back to take-off height at 1.434 s",
+    source: "postures: Bobbert & van Ingen Schenau 1988, Coordination in vertical jumping, \
+             J Biomech 21:249 (approximate, ± about 10°); take-off speed: Bobbert et al. 1996; \
+             push-off timing and pelvis: the default model's feet in place, pushed by a \
+             smoothly falling ground force (sim-core/examples/author_high_jump.rs)",
+    period_s: 1.433602,
     speed_m_per_s: 0.0,
     cyclic: false,
     left_phase_offset: 0.0,
@@ -825,19 +971,17 @@ const HIGH_JUMP: BuiltinMotion = BuiltinMotion {
         Curve::Keyframes(high_jump_angle(0)),
         Curve::Keyframes(Keyframes {
             coordinate: "pelvis_tx",
-            times_s: HIGH_JUMP_GROUND_TIMES_S,
+            times_s: HIGH_JUMP_PELVIS_TIMES_S,
             values: HIGH_JUMP_PELVIS_TX_M,
+            slopes: HIGH_JUMP_PELVIS_VX_M_PER_S,
             scale: 1.0,
-            end_slope: 0.0,
         }),
-        Curve::JumpHeight(JumpHeight {
-            ground: Keyframes {
-                coordinate: "pelvis_ty",
-                times_s: HIGH_JUMP_GROUND_TIMES_S,
-                values: HIGH_JUMP_PELVIS_TY_M,
-                scale: 1.0,
-                end_slope: HIGH_JUMP_TAKE_OFF_SPEED_M_PER_S,
-            },
+        Curve::Keyframes(Keyframes {
+            coordinate: "pelvis_ty",
+            times_s: HIGH_JUMP_PELVIS_TIMES_S,
+            values: HIGH_JUMP_PELVIS_TY_M,
+            slopes: HIGH_JUMP_PELVIS_VY_M_PER_S,
+            scale: 1.0,
         }),
         Curve::Keyframes(high_jump_angle(1)),
         Curve::Keyframes(high_jump_angle(2)),
@@ -1122,9 +1266,19 @@ mod tests {
                 assert!((got - v * DEG).abs() < 1e-12, "{coordinate} at {t} s");
             }
         }
-        for (i, &t) in HIGH_JUMP_GROUND_TIMES_S.iter().enumerate() {
-            assert!((jump.value("pelvis_ty", t).unwrap() - HIGH_JUMP_PELVIS_TY_M[i]).abs() < 1e-12);
+        for (i, &t) in HIGH_JUMP_PELVIS_TIMES_S.iter().enumerate() {
             assert!((jump.value("pelvis_tx", t).unwrap() - HIGH_JUMP_PELVIS_TX_M[i]).abs() < 1e-12);
+            assert!((jump.value("pelvis_ty", t).unwrap() - HIGH_JUMP_PELVIS_TY_M[i]).abs() < 1e-12);
+        }
+        // The keyframes' slopes are the curves' velocities.
+        let h = 1e-7;
+        for (k, &t) in HIGH_JUMP_PELVIS_TIMES_S.iter().enumerate().skip(1) {
+            let vy =
+                (jump.value("pelvis_ty", t).unwrap() - jump.value("pelvis_ty", t - h).unwrap()) / h;
+            assert!(
+                (vy - HIGH_JUMP_PELVIS_VY_M_PER_S[k]).abs() < 1e-4,
+                "{vy} at {t} s"
+            );
         }
         let end = jump.duration_s();
         for c in COORDINATES {
@@ -1147,8 +1301,8 @@ mod tests {
             coordinate: "x",
             times_s: &[0.0, 1.0, 1.1, 3.0],
             values: &[0.0, 1.0, 5.0, 5.0],
+            slopes: &[],
             scale: 1.0,
-            end_slope: 0.0,
         };
         let mut last = f64::NEG_INFINITY;
         for i in 0..=300 {
