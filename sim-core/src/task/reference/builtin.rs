@@ -755,9 +755,9 @@ pub struct JumpPostures {
 
 /// The high jump's lowest point of the countermovement, s.
 pub const HIGH_JUMP_LOWEST_S: f64 = 0.7;
-/// Vertical take-off speed of the high jump's centre of mass, m/s (a rise of v₀²/2g = 0.32 m, typical
-/// of a countermovement jump without arm swing: Bobbert et al. 1996, Med Sci Sports Exerc
-/// 28:1402).
+/// Vertical take-off speed of the high jump's centre of mass, m/s (a rise of v₀²/2g = 0.32 m,
+/// typical of a countermovement jump without arm swing: Bobbert et al. 1996, Med Sci Sports
+/// Exerc 28:1402).
 pub const HIGH_JUMP_TAKE_OFF_SPEED_M_PER_S: f64 = 2.5;
 
 // The keyframes below are generated from HIGH_JUMP_POSTURES_DEG by
