@@ -17,9 +17,9 @@
 //!   ≤ 15° for the hips and knees and ≤ 18° for the ankles (the built-in takes off with the
 //!   ankles at −25°, still plantarflexing, where SCONE's have reached −47°: the centre of mass
 //!   rises only 2.4 cm more on the way to full extension, while the model's rotation over its
-//!   toes would carry it forward at 1 m/s or more; time-normalised from the lowest point the ankle is
-//!   within 5°); the flight (0.185 s recorded) and a lowest-point-to-take-off time-normalised
-//!   comparison reported only;
+//!   toes would carry it forward at 1 m/s or more; time-normalised from the lowest point the
+//!   ankle is within 5°); the flight (0.185 s recorded) and a lowest-point-to-take-off
+//!   time-normalised comparison reported only;
 //! * the physics of the jumps (the centre of mass's ballistic flight at −g, continuous bounce)
 //!   and of every motion
 //!   (speeds, coordinate ranges, left/right phase, feet on the ground).
