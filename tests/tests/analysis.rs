@@ -460,15 +460,7 @@ fn recorded_and_simulated_motions_leave_small_root_residuals() {
 
     let model = &walk.model;
     let path = common::shared_dir().join("data/gaits/f0914m.FC2.HighJump.D2.sto");
-    let table = Table::read(&path).unwrap();
-    let mut trajectory =
-        KinematicTrajectory::from_table(model, &table, TrajectoryOptions::default()).unwrap();
-    let offset = ground_offset(model, &trajectory).unwrap();
-    trajectory.shift(model.state_index("pelvis_ty").unwrap(), offset);
-    let mut moments =
-        inverse_dynamics(model, &trajectory, &InverseDynamicsOptions::default()).unwrap();
-    moments.keep_window(0.05, 1.08);
-    let jump = root_residuals(model, &moments);
+    let jump = residuals_on_the_ground(model, &Table::read(&path).unwrap(), 0.05, 1.08);
     println!("SCONE high jump 0.05–1.08 s: {jump:?}");
     assert!(rms(&jump, "pelvis_ty") < 0.1 * weight, "{jump:?}");
     assert!(rms(&jump, "pelvis_tx") < 0.1 * weight, "{jump:?}");
@@ -483,17 +475,33 @@ fn recorded_and_simulated_motions_leave_small_root_residuals() {
     )
     .unwrap()
     .to_table(model, 1);
+    let push_off = residuals_on_the_ground(
+        model,
+        &builtin,
+        HIGH_JUMP_LOWEST_S,
+        HIGH_JUMP_TAKE_OFF_S - 0.01,
+    );
+    println!("built-in high jump, push-off: {push_off:?}");
+    assert!(rms(&push_off, "pelvis_ty") < 0.01 * weight, "{push_off:?}");
+    assert!(rms(&push_off, "pelvis_tx") < 0.01 * weight, "{push_off:?}");
+}
+
+/// Root residuals of a motion from `start_s` to `end_s` (s), its feet placed on the model's
+/// ground as `gait analyze inverse-dynamics` places them.
+fn residuals_on_the_ground(
+    model: &Model,
+    motion: &Table,
+    start_s: f64,
+    end_s: f64,
+) -> Vec<sim_core::analysis::RootResidual> {
     let mut trajectory =
-        KinematicTrajectory::from_table(model, &builtin, TrajectoryOptions::default()).unwrap();
+        KinematicTrajectory::from_table(model, motion, TrajectoryOptions::default()).unwrap();
     let offset = ground_offset(model, &trajectory).unwrap();
     trajectory.shift(model.state_index("pelvis_ty").unwrap(), offset);
     let mut moments =
         inverse_dynamics(model, &trajectory, &InverseDynamicsOptions::default()).unwrap();
-    moments.keep_window(HIGH_JUMP_LOWEST_S, HIGH_JUMP_TAKE_OFF_S - 0.01);
-    let push_off = root_residuals(model, &moments);
-    println!("built-in high jump, push-off: {push_off:?}");
-    assert!(rms(&push_off, "pelvis_ty") < 0.01 * weight, "{push_off:?}");
-    assert!(rms(&push_off, "pelvis_tx") < 0.01 * weight, "{push_off:?}");
+    moments.keep_window(start_s, end_s);
+    root_residuals(model, &moments)
 }
 
 /// `gait analyze inverse-dynamics` writes the library's moments as OpenSim-style columns.
