@@ -302,11 +302,12 @@ fn a_one_off_reference_ends_in_its_end_pose_and_can_end_the_episode() {
     let at = |sample: usize, coordinate: &str| {
         reference.frame(sample).q[model.state_index(coordinate).unwrap()]
     };
-    // The built-in jump's last keyframe (1.43 s): hip 25°, knee −30°, in flight above the
-    // take-off height; not its first pose (quiet stance) again.
+    // The built-in jump's last keyframe (1.43 s): hip 25°, knee −30°, in flight with the
+    // pelvis about 8 cm above its standing height (the centre of mass back at its take-off
+    // height, the legs flexed for the landing); not its first pose (quiet stance) again.
     assert!((at(last, "hip_flexion_r").to_degrees() - 25.0).abs() < 1e-6);
     assert!((at(last, "knee_angle_r").to_degrees() + 30.0).abs() < 1e-6);
-    assert!(at(last, "pelvis_ty") > at(0, "pelvis_ty") + 0.1);
+    assert!(at(last, "pelvis_ty") > at(0, "pelvis_ty") + 0.05);
     assert_eq!(at(last + 40, "hip_flexion_r"), at(last, "hip_flexion_r"));
 
     // Started three samples before the end, the episode ends on reaching the last sample.
