@@ -413,22 +413,17 @@ fn print_constants(joints: &[JointKeyframe], slopes: &[[f64; 4]], pelvis: &[Pelv
         "pub const HIGH_JUMP_TIMES_S: &[f64] = &[{}];",
         list(joints.iter().map(|j| j.0), 6)
     );
-    println!("pub const HIGH_JUMP_KEYFRAMES_DEG: &[(&str, &[f64])] = &[");
-    for (j, name) in JOINTS.iter().enumerate() {
-        println!(
-            "    (\"{name}\", &[{}]),",
-            list(joints.iter().map(|k| k.1[j]), 4)
-        );
-    }
-    println!("];");
-    println!("pub const HIGH_JUMP_SLOPES_DEG_PER_S: &[(&str, &[f64])] = &[");
-    for (j, name) in JOINTS.iter().enumerate() {
-        println!(
-            "    (\"{name}\", &[{}]),",
-            list(slopes.iter().map(|v| v[j]), 3)
-        );
-    }
-    println!("];");
+    // One row per joint: (name, its value at every keyframe).
+    let joint_table = |name: &str, digits: usize, value: &dyn Fn(usize, usize) -> f64| {
+        println!("pub const {name}: &[(&str, &[f64])] = &[");
+        for (j, joint) in JOINTS.iter().enumerate() {
+            let row = list((0..joints.len()).map(|k| value(k, j)), digits);
+            println!("    (\"{joint}\", &[{row}]),");
+        }
+        println!("];");
+    };
+    joint_table("HIGH_JUMP_KEYFRAMES_DEG", 4, &|k, j| joints[k].1[j]);
+    joint_table("HIGH_JUMP_SLOPES_DEG_PER_S", 3, &|k, j| slopes[k][j]);
     // Metres to the micrometre: rounding to 0.1 mm would shake the centre of mass by about
     // 3 m/s² between keyframes 10 ms apart.
     let column = |name: &str, values: Vec<f64>| {
