@@ -15,7 +15,8 @@ use gait_actor::exploration;
 use gait_learner::algo::normalizer::{ObservationNormalizer, RunningStats};
 use gait_learner::algo::ppo::{ChunkValues, clipped_surrogate, gae, gaussian_log_prob, vtrace_gae};
 use gait_learner::algo::{
-    Activation, Algorithm, AlgorithmConfig, DdpgConfig, Ingest, NetworkConfig, PpoConfig, build,
+    Activation, Algorithm, AlgorithmConfig, DdpgConfig, Ingest, Losses, NetworkConfig, PpoConfig,
+    build,
 };
 use gait_learner::checkpoint_store::TrainingState;
 use gait_learner::config::{ExperimentConfig, ResolvedScenario};
@@ -545,6 +546,99 @@ fn stale_chunks_are_dropped_and_counted() {
         Ingest::Accepted { steps: 32, lag: 3 },
         "never stale"
     );
+}
+
+/// The approximate KL and the behaviour KL of one PPO update.
+fn kl_of(stats: &gait_learner::algo::UpdateStats) -> (f64, f64, f64) {
+    match stats.losses {
+        Losses::Ppo {
+            approx_kl,
+            behaviour_kl,
+            stopped_at_target_kl,
+            ..
+        } => (approx_kl, behaviour_kl, stopped_at_target_kl),
+        Losses::Ddpg { .. } => panic!("a PPO update"),
+    }
+}
+
+#[test]
+fn ppo_measures_kl_against_its_own_policy_and_stops_at_target_kl() {
+    tch::set_num_threads(1);
+    // One gradient step per update: its KL is measured before the step, so against the
+    // learner's own policy it is 0 and against an older behaviour policy it is the lag's
+    // (without observation normalisation, whose statistics would move the policy too).
+    let one_step = AlgorithmConfig::Ppo(PpoConfig {
+        batch_steps: 64,
+        minibatch_size: 64,
+        epochs: 1,
+        policy_lr: 3e-2,
+        normalize_observations: false,
+        ..PpoConfig::default()
+    });
+    let mut algorithm = build(one_step.clone(), &small_network(), 3, 1, 5, Device::Cpu);
+    let mut actor = pendulum_actor(&one_step, algorithm.as_ref(), 2, 32, 6);
+    let first = collect(algorithm.as_ref(), &mut actor);
+    let lagging = collect(algorithm.as_ref(), &mut actor); // acted by version 0 too
+    first.into_iter().for_each(|t| {
+        algorithm.ingest(t);
+    });
+    let (approx_kl, behaviour_kl, stopped) = kl_of(&algorithm.update());
+    assert!(approx_kl.abs() < 1e-5, "fresh data: approx KL {approx_kl}");
+    assert!(
+        (behaviour_kl - approx_kl).abs() < 1e-5,
+        "fresh data: {behaviour_kl}"
+    );
+    assert_eq!(stopped, 0.0);
+    lagging.into_iter().for_each(|t| {
+        assert_eq!(algorithm.ingest(t), Ingest::Accepted { steps: 32, lag: 1 });
+    });
+    let (approx_kl, behaviour_kl, _) = kl_of(&algorithm.update());
+    assert!(approx_kl.abs() < 1e-5, "lag-1 data: approx KL {approx_kl}");
+    assert!(
+        behaviour_kl > 1e-3,
+        "lag-1 data: behaviour KL {behaviour_kl}"
+    );
+
+    // Many epochs at a high learning rate: with `target_kl` the update stops once the policy
+    // has moved 1.5 × target_kl from where it started, and says so.
+    let many_epochs = |target_kl| {
+        AlgorithmConfig::Ppo(PpoConfig {
+            batch_steps: 64,
+            minibatch_size: 16,
+            epochs: 50,
+            policy_lr: 1e-2,
+            target_kl,
+            ..PpoConfig::default()
+        })
+    };
+    let full_steps = 50 * 64 / 16;
+    for (target_kl, stops) in [(None, false), (Some(1e-3), true)] {
+        let config = many_epochs(target_kl);
+        let mut algorithm = build(config.clone(), &small_network(), 3, 1, 7, Device::Cpu);
+        let mut actor = pendulum_actor(&config, algorithm.as_ref(), 2, 32, 8);
+        collect(algorithm.as_ref(), &mut actor)
+            .into_iter()
+            .for_each(|t| {
+                algorithm.ingest(t);
+            });
+        let stats = algorithm.update();
+        let (_, _, stopped) = kl_of(&stats);
+        assert_eq!(stopped == 1.0, stops, "target_kl {target_kl:?}");
+        if stops {
+            assert!(
+                (1..full_steps).contains(&stats.gradient_steps),
+                "stopped after {} of {full_steps} steps",
+                stats.gradient_steps
+            );
+            assert_eq!(
+                algorithm.version(),
+                1,
+                "a stopped update is still an update"
+            );
+        } else {
+            assert_eq!(stats.gradient_steps, full_steps);
+        }
+    }
 }
 
 /// Every file of two checkpoint directories, byte for byte.

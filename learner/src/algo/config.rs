@@ -137,6 +137,13 @@ pub struct PpoConfig {
     /// Normalise observations by running mean and variance. Default true (CleanRL's
     /// `NormalizeObservation`).
     pub normalize_observations: bool,
+    /// Largest KL divergence, nats, of the policy from the learner's own policy before the
+    /// update: an update stops (skipping the rest of its epochs) at the first minibatch whose
+    /// approximate KL exceeds 1.5 × `target_kl` (Stable-Baselines3's `target_kl` rule; CleanRL's
+    /// `--target-kl`, checked after each epoch). Measured against the learner's policy, not the
+    /// actors' older one, so policy lag does not stop an update. Default `None`, no limit
+    /// (SB3's and CleanRL's default).
+    pub target_kl: Option<f64>,
 }
 
 impl Default for PpoConfig {
@@ -160,6 +167,7 @@ impl Default for PpoConfig {
             initial_log_std: -0.5,
             normalize_advantages: true,
             normalize_observations: true,
+            target_kl: None,
         }
     }
 }
@@ -282,6 +290,9 @@ impl AlgorithmConfig {
                 within("ppo.max_policy_lag", c.max_policy_lag, 0..=1_000_000)?;
                 positive("ppo.vtrace_rho_clip", c.vtrace_rho_clip, 1e3)?;
                 positive("ppo.vtrace_c_clip", c.vtrace_c_clip, 1e3)?;
+                if let Some(target_kl) = c.target_kl {
+                    positive("ppo.target_kl", target_kl, 1e3)?;
+                }
                 within(
                     "ppo.initial_log_std",
                     c.initial_log_std,

@@ -138,8 +138,14 @@ pub enum Losses {
         value_loss: f64,
         /// Entropy of the Gaussian policy, nats.
         entropy: f64,
-        /// KL(old ‖ new) estimate mean((r − 1) − log r) (CleanRL's `approx_kl`).
+        /// KL(old ‖ new) estimate mean((r − 1) − log r) (CleanRL's `approx_kl`), with the
+        /// learner's policy before the update as the old one, nats.
         approx_kl: f64,
+        /// The same estimate against the actors' behaviour policy (the one the clipped ratio
+        /// is taken against): `approx_kl` plus what policy lag adds, nats.
+        behaviour_kl: f64,
+        /// 1 when the update stopped early at `ppo.target_kl`, else 0.
+        stopped_at_target_kl: f64,
         /// Share of samples whose ratio left [1 − ε, 1 + ε].
         clip_fraction: f64,
         /// 1 − Var(R − V)/Var(R) of the value predictions before the update.
@@ -177,6 +183,8 @@ impl UpdateStats {
                 value_loss,
                 entropy,
                 approx_kl,
+                behaviour_kl,
+                stopped_at_target_kl,
                 clip_fraction,
                 explained_variance,
                 action_std,
@@ -185,6 +193,8 @@ impl UpdateStats {
                 ("value_loss", value_loss),
                 ("entropy", entropy),
                 ("approx_kl", approx_kl),
+                ("behaviour_kl", behaviour_kl),
+                ("stopped_at_target_kl", stopped_at_target_kl),
                 ("clip_fraction", clip_fraction),
                 ("explained_variance", explained_variance),
                 ("action_std", action_std),

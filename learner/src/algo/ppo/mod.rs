@@ -11,6 +11,11 @@
 //! contiguous views of it (no per-minibatch index or copy); the optimiser works in place
 //! ([`super::optimizer`]); [`crate::algo::UpdatePhases`] says where the time went.
 //!
+//! The approximate KL is measured against the learner's own policy before the update (its
+//! log-probabilities of the batch's actions, from the same pass as the values), so it says how
+//! far one update moved the policy whatever the chunks' lag; `ppo.target_kl` stops an update
+//! there as Stable-Baselines3 does. The KL against the behaviour policy is reported beside it.
+//!
 //! Gait-rl differences from CleanRL: the policy and value networks have their own Adam (the
 //! study's separate learning rates) and their gradients are clipped separately; observations
 //! are normalised by the learner (see [`super::normalizer`]) instead of a wrapper in the actor;
@@ -267,7 +272,8 @@ impl Ppo {
     }
 
     /// Flattened batch with advantages and value targets from the current value network
-    /// (V-trace-corrected against the current policy when `ppo.vtrace` is on).
+    /// (V-trace-corrected against the current policy when `ppo.vtrace` is on) and the current
+    /// policy's log-probability of each action.
     fn prepare_batch(&self, batch: &[TrajectoryParts]) -> PreparedBatch {
         let (o, a) = (self.observation_size, self.action_size);
         // One value (and policy) pass over every observation row and every truncated one.
@@ -280,11 +286,10 @@ impl Ppo {
         }
         let (values, means) = tch::no_grad(|| {
             let x = self.normalizer.normalize(&matrix(&inputs, o, self.device));
-            let means = self
-                .config
-                .vtrace
-                .then(|| to_vec_f32(&self.policy.forward(&x)));
-            (to_vec_f32(&self.value.forward(&x)), means)
+            (
+                to_vec_f32(&self.value.forward(&x)),
+                to_vec_f32(&self.policy.forward(&x)),
+            )
         });
         let log_std = to_vec_f32(&self.log_std);
         let steps: usize = batch.iter().map(|c| c.rewards.len()).sum();
@@ -292,6 +297,7 @@ impl Ppo {
             observations: Vec::with_capacity(steps * o),
             actions: Vec::with_capacity(steps * a),
             log_probs: Vec::with_capacity(steps),
+            proximal_log_probs: Vec::with_capacity(steps),
             advantages: Vec::with_capacity(steps),
             returns: Vec::with_capacity(steps),
             values: Vec::with_capacity(steps),
@@ -303,18 +309,28 @@ impl Ppo {
             let t = chunk.rewards.len();
             let truncated = chunk.truncated_observations.len() / o;
             let chunk_values = &values[row..row + t + 1];
+            let proximal = (0..t).map(|step| {
+                let mean = &means[(row + step) * a..(row + step + 1) * a];
+                let action = &chunk.actions[step * a..(step + 1) * a];
+                gait_actor::exploration::gaussian_log_prob(action, mean, &log_std) as f32
+            });
+            let first_proximal = prepared.proximal_log_probs.len();
+            prepared.proximal_log_probs.extend(proximal);
             log_ratios.clear();
-            log_ratios.extend((0..t).map(|step| match &means {
-                Some(means) => {
-                    let mean = &means[(row + step) * a..(row + step + 1) * a];
-                    let action = &chunk.actions[step * a..(step + 1) * a];
-                    let current =
-                        gait_actor::exploration::gaussian_log_prob(action, mean, &log_std);
-                    (current - f64::from(chunk.log_probs[step]))
-                        .clamp(-MAX_LOG_RATIO, MAX_LOG_RATIO) as f32
-                }
-                None => 0.0,
-            }));
+            log_ratios.extend(
+                prepared.proximal_log_probs[first_proximal..]
+                    .iter()
+                    .zip(&chunk.log_probs)
+                    .map(|(&current, &behaviour)| {
+                        if self.config.vtrace {
+                            (f64::from(current) - f64::from(behaviour))
+                                .clamp(-MAX_LOG_RATIO, MAX_LOG_RATIO)
+                                as f32
+                        } else {
+                            0.0
+                        }
+                    }),
+            );
             let (advantages, returns) = vtrace_gae(
                 ChunkValues {
                     rewards: &chunk.rewards,
@@ -356,26 +372,51 @@ impl Ppo {
             )),
             actions: matrix(&prepared.actions, self.action_size, device),
             old_log_probs: vector(&prepared.log_probs),
+            proximal_log_probs: vector(&prepared.proximal_log_probs),
             advantages: vector(&prepared.advantages),
             returns: vector(&prepared.returns),
         }
     }
 
-    /// One gradient step on a minibatch (`size` samples); returns its policy loss, value
-    /// loss, entropy, approximate KL and clip fraction, or `None` when its loss or a gradient
-    /// is not finite ([`is_steppable`]): then no parameter moved. Adds its forward-backward
+    /// One gradient step on a minibatch (`size` samples), unless its loss or a gradient is
+    /// not finite ([`is_steppable`]) or its policy has already moved `ppo.target_kl` from the
+    /// learner's policy before the update: then no parameter moves. Adds its forward-backward
     /// and optimiser time to `phases`.
     fn minibatch_step(
         &mut self,
         minibatch: &BatchTensors,
         size: usize,
         phases: &mut UpdatePhases,
-    ) -> Option<[f64; 5]> {
+    ) -> MinibatchStep {
         let started = Instant::now();
         let clip = self.config.clip;
         let mean = self.policy.forward(&minibatch.observations);
         let log_prob = gaussian_log_prob(&minibatch.actions, &mean, &self.log_std);
         let old = &minibatch.old_log_probs;
+        let (approx_kl, behaviour_kl, clip_fraction) = tch::no_grad(|| {
+            let log_prob = log_prob.detach();
+            let kl = |old: &Tensor| {
+                let log_ratio = log_ratio(&log_prob, old);
+                ((log_ratio.exp() - 1.0) - &log_ratio)
+                    .mean(Kind::Float)
+                    .double_value(&[])
+            };
+            let ratio = log_ratio(&log_prob, old).exp();
+            let clipped = (ratio - 1.0).abs().gt(clip).to_kind(Kind::Float);
+            (
+                kl(&minibatch.proximal_log_probs),
+                kl(old),
+                clipped.mean(Kind::Float).double_value(&[]),
+            )
+        });
+        if self
+            .config
+            .target_kl
+            .is_some_and(|target| approx_kl > TARGET_KL_MARGIN * target)
+        {
+            phases.forward_backward_s += started.elapsed().as_secs_f64();
+            return MinibatchStep::ReachedTargetKl;
+        }
         let mut advantage = minibatch.advantages.shallow_clone();
         if self.config.normalize_advantages && size > 1 {
             advantage = (&advantage - advantage.mean(Kind::Float)) / (advantage.std(true) + 1e-8);
@@ -388,7 +429,7 @@ impl Ppo {
             + &value_loss * self.config.value_coef;
         if !loss.double_value(&[]).is_finite() {
             phases.forward_backward_s += started.elapsed().as_secs_f64();
-            return None;
+            return MinibatchStep::NotFinite;
         }
         self.policy_optimizer.zero_grad();
         self.value_optimizer.zero_grad();
@@ -403,7 +444,7 @@ impl Ppo {
             .clip_grad_norm(self.config.max_grad_norm);
         if !(is_steppable(policy_norm) && is_steppable(value_norm)) {
             phases.optimizer_s += backward_done.elapsed().as_secs_f64();
-            return None;
+            return MinibatchStep::NotFinite;
         }
         self.policy_optimizer.step();
         self.value_optimizer.step();
@@ -411,31 +452,42 @@ impl Ppo {
             let _ = self.log_std.clamp_(LOG_STD_RANGE.0, LOG_STD_RANGE.1);
         });
         phases.optimizer_s += backward_done.elapsed().as_secs_f64();
-        let (approx_kl, clip_fraction) = tch::no_grad(|| {
-            let log_ratio = log_ratio(&log_prob.detach(), old);
-            let ratio = log_ratio.exp();
-            let kl = ((&ratio - 1.0) - &log_ratio).mean(Kind::Float);
-            let clipped = (ratio - 1.0).abs().gt(clip).to_kind(Kind::Float);
-            (
-                kl.double_value(&[]),
-                clipped.mean(Kind::Float).double_value(&[]),
-            )
-        });
-        Some([
+        MinibatchStep::Stepped([
             policy_loss.double_value(&[]),
             value_loss.double_value(&[]),
             entropy.double_value(&[]),
             approx_kl,
+            behaviour_kl,
             clip_fraction,
         ])
     }
+}
+
+/// How far past `ppo.target_kl` a minibatch's approximate KL may go before the update stops:
+/// 1.5 (Stable-Baselines3's `PPO.train`).
+const TARGET_KL_MARGIN: f64 = 1.5;
+
+/// What one minibatch did.
+enum MinibatchStep {
+    /// It stepped; its policy loss, value loss, entropy, approximate KL (against the
+    /// learner's policy before the update), KL against the behaviour policy and clip
+    /// fraction, all measured before its step.
+    Stepped([f64; 6]),
+    /// Its loss or a gradient was not finite; nothing moved.
+    NotFinite,
+    /// The policy had moved more than `ppo.target_kl` allows; nothing moved and the update
+    /// ends.
+    ReachedTargetKl,
 }
 
 /// A prepared batch (or a minibatch of it) as tensors on the learner's device.
 struct BatchTensors {
     observations: Tensor,
     actions: Tensor,
+    /// The behaviour policy's log-probabilities (the clipped ratio's denominator).
     old_log_probs: Tensor,
+    /// The learner's policy's before the update (the approximate KL's reference).
+    proximal_log_probs: Tensor,
     advantages: Tensor,
     returns: Tensor,
 }
@@ -447,6 +499,7 @@ impl BatchTensors {
             observations: self.observations.index_select(0, order),
             actions: self.actions.index_select(0, order),
             old_log_probs: self.old_log_probs.index_select(0, order),
+            proximal_log_probs: self.proximal_log_probs.index_select(0, order),
             advantages: self.advantages.index_select(0, order),
             returns: self.returns.index_select(0, order),
         }
@@ -459,6 +512,7 @@ impl BatchTensors {
             observations: self.observations.narrow(0, start, len),
             actions: self.actions.narrow(0, start, len),
             old_log_probs: self.old_log_probs.narrow(0, start, len),
+            proximal_log_probs: self.proximal_log_probs.narrow(0, start, len),
             advantages: self.advantages.narrow(0, start, len),
             returns: self.returns.narrow(0, start, len),
         }
@@ -470,6 +524,7 @@ struct PreparedBatch {
     observations: Vec<f32>,
     actions: Vec<f32>,
     log_probs: Vec<f32>,
+    proximal_log_probs: Vec<f32>,
     advantages: Vec<f32>,
     returns: Vec<f32>,
     values: Vec<f32>,
@@ -523,10 +578,12 @@ impl Algorithm for Ppo {
         let explained_variance = explained_variance(&prepared.values, &prepared.returns);
         let tensors = self.batch_tensors(&prepared);
         phases.batch_s += start.elapsed().as_secs_f64();
-        let mut sums = [0.0f64; 5]; // policy loss, value loss, entropy, approx KL, clip fraction
+        // Policy loss, value loss, entropy, approx KL, behaviour KL, clip fraction.
+        let mut sums = [0.0f64; 6];
         let (mut gradient_steps, mut skipped_gradient_steps) = (0, 0);
+        let mut stopped_at_target_kl = false;
         let size = self.config.minibatch_size;
-        for _ in 0..self.config.epochs {
+        'epochs: for _ in 0..self.config.epochs {
             let shuffling = Instant::now();
             let order: Vec<i64> = random::permutation(&mut self.rng, n)
                 .into_iter()
@@ -537,9 +594,16 @@ impl Algorithm for Ppo {
             for first in (0..n).step_by(size) {
                 let len = size.min(n - first);
                 let minibatch = shuffled.rows(first, len);
-                let Some(step) = self.minibatch_step(&minibatch, len, &mut phases) else {
-                    skipped_gradient_steps += 1;
-                    continue;
+                let step = match self.minibatch_step(&minibatch, len, &mut phases) {
+                    MinibatchStep::Stepped(step) => step,
+                    MinibatchStep::NotFinite => {
+                        skipped_gradient_steps += 1;
+                        continue;
+                    }
+                    MinibatchStep::ReachedTargetKl => {
+                        stopped_at_target_kl = true;
+                        break 'epochs;
+                    }
                 };
                 for (sum, value) in sums.iter_mut().zip(step) {
                     *sum += value;
@@ -561,7 +625,9 @@ impl Algorithm for Ppo {
                 value_loss: mean(sums[1]),
                 entropy: mean(sums[2]),
                 approx_kl: mean(sums[3]),
-                clip_fraction: mean(sums[4]),
+                behaviour_kl: mean(sums[4]),
+                stopped_at_target_kl: f64::from(u8::from(stopped_at_target_kl)),
+                clip_fraction: mean(sums[5]),
                 explained_variance,
                 action_std: tch::no_grad(|| self.log_std.exp().mean(Kind::Float).double_value(&[])),
             },
