@@ -25,7 +25,8 @@
 //! - flight: steps (strike to strike) holding at least 20 ms with no foot above 2 % of body
 //!   weight, the longest such flight, and each flight of at least 0.1 s as a jump with its
 //!   peak centre-of-mass rise above the episode's start; the peak rise of the whole episode and
-//!   of the reference over the same steps;
+//!   the reference's over every step the episode could have run (an episode that falls before
+//!   the reference's peak is still measured against all of its rise);
 //! - muscle models: gross metabolic rate (muscles plus the basal 1.51 W/kg of Wang et al. 2012)
 //!   per kg; cost of transport per kg and metre, J/(kg·m);
 //! - kick: the shot's result (on target, saved within the keeper's reach, wide), the ball's
@@ -34,6 +35,7 @@
 //! Episodes start at phase `initial_phase` of the reference (0 unless asked). With
 //! `trajectory`, the first episode is recorded step by step ([`recording`]).
 
+use std::ops::RangeInclusive;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -44,8 +46,8 @@ use sim_core::model::Motion;
 use sim_core::muscle::metabolics::BASAL_W_PER_KG;
 use sim_core::task::kick::KickEnv;
 use sim_core::task::{
-    ActionSpace, Environment, EpisodeStatus, ScenarioConfig, ScenarioKind, TaskEnv, Termination,
-    episode_seed,
+    ActionSpace, Environment, EpisodeStatus, ImitationEnv, ScenarioConfig, ScenarioKind, TaskEnv,
+    Termination, episode_seed,
 };
 use sim_core::{Model, Simulator, State};
 
@@ -282,6 +284,9 @@ impl<'a> Evaluation<'a> {
         result.fell = fell;
         result.end = end;
         result.term_returns = term_returns.clone();
+        if let (Some(gait), TaskEnv::Imitation(imitation)) = (gait.as_mut(), &*env) {
+            gait.observe_reference_peak(imitation, steps + 1..=self.limit);
+        }
         if let (Some(gait), Some((model, _, _))) = (gait, body(env)) {
             let energy_term = if model.muscles().is_empty() {
                 self.motor_term
@@ -496,6 +501,20 @@ impl GaitMeasures {
             self.compared += 1;
             self.reference_first.get_or_insert((time_s, (x, y)));
             self.reference_last = (time_s, (x, y));
+            self.reference_peak_y = self.reference_peak_y.max(y);
+        }
+    }
+
+    /// The reference's highest centre of mass over the steps the episode did not live
+    /// through, so that a body that fell before the reference's peak is judged against the
+    /// whole rise, not the part of it that came before the fall.
+    fn observe_reference_peak(&mut self, env: &ImitationEnv, steps: RangeInclusive<usize>) {
+        for step in steps {
+            let y = env
+                .reference()
+                .frame(env.start_sample() + step)
+                .center_of_mass
+                .y;
             self.reference_peak_y = self.reference_peak_y.max(y);
         }
     }

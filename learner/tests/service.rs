@@ -1128,6 +1128,15 @@ async fn evaluate_by_criterion_runs_the_criterions_episodes_and_returns_the_scen
 
 /// A zero network for `scenario`: every action is the middle of its range.
 fn zero_policy(scenario: &ScenarioConfig, version: u64) -> gait_actor::policy::PolicyNetwork {
+    constant_policy(scenario, version, 0.0)
+}
+
+/// A policy whose every normalised action is `action`, whatever it observes.
+fn constant_policy(
+    scenario: &ScenarioConfig,
+    version: u64,
+    action: f32,
+) -> gait_actor::policy::PolicyNetwork {
     let env = TaskEnv::new(scenario).unwrap();
     let (obs, act) = (env.observation_size(), env.action_space().len());
     let architecture = gait_proto::v1::PolicyArchitecture {
@@ -1148,7 +1157,11 @@ fn zero_policy(scenario: &ScenarioConfig, version: u64) -> gait_actor::policy::P
             tensor("layers.0.weight", vec![4, obs as u32]),
             tensor("layers.0.bias", vec![4]),
             tensor("layers.1.weight", vec![act as u32, 4]),
-            tensor("layers.1.bias", vec![act as u32]),
+            gait_proto::v1::Tensor {
+                name: "layers.1.bias".into(),
+                data: vec![action; act],
+                shape: vec![act as u32],
+            },
         ],
         normalizer: None,
     };
@@ -1287,6 +1300,51 @@ fn gait_measures_of_a_walking_scenario() {
         .unwrap();
     assert!((trajectory.values[column] - frame.q[hip]).abs() < 1e-9);
     full_record_is_consistent(trajectory, &env, e);
+}
+
+#[test]
+fn a_jump_that_falls_early_is_judged_against_the_whole_reference_rise() {
+    use gait_actor::evaluate::{EvaluateOptions, evaluate_policy};
+    let scenario = sim_core::task::load_scenario("high_jump").unwrap();
+    let options = EvaluateOptions {
+        episodes: 1,
+        duration_s: 3.0,
+        seed: 0,
+        trajectory: false,
+        initial_phase: 0.0,
+    };
+    // Every joint driven to one end of its range: the body folds long before the take-off.
+    let mut folding = constant_policy(&scenario, 1, -1.0);
+    let response = evaluate_policy(&scenario, &mut folding, &options).unwrap();
+    let e = &response.episodes[0];
+    let TaskEnv::Imitation(env) = TaskEnv::new(&scenario).unwrap() else {
+        panic!("high_jump is an imitation scenario");
+    };
+    let reference = env.reference();
+    let steps = (3.0 / env.control_interval_s()).round() as usize;
+    let start_y = reference.frame(0).center_of_mass.y;
+    let peak_y = (0..=steps)
+        .map(|step| reference.frame(step).center_of_mass.y)
+        .fold(f64::NEG_INFINITY, f64::max);
+    let rise_until_the_fall = (0..=e.length as usize)
+        .map(|step| reference.frame(step).center_of_mass.y)
+        .fold(f64::NEG_INFINITY, f64::max)
+        - start_y;
+    assert!(
+        (e.length as usize) < steps,
+        "a folding body does not last the jump: {e:?}"
+    );
+    assert!(
+        rise_until_the_fall < 0.5 * (peak_y - start_y),
+        "the fall at {} s comes before the reference's peak",
+        e.duration_s
+    );
+    assert!(
+        (e.reference_peak_com_rise_m - (peak_y - start_y)).abs() < 1e-6,
+        "reference rise {} m, its whole rise {} m",
+        e.reference_peak_com_rise_m,
+        peak_y - start_y
+    );
 }
 
 #[test]
