@@ -6,7 +6,9 @@
 //! Every check is judged on the worst episode (the shortest walk, the largest error), so PASS
 //! means every episode passed. The score is the mean over the checks of each one's progress
 //! towards its goal, in [0, 1] (1 when met; the time without falling counts as its share of
-//! the goal), and ties (every check met) are broken by the mean return.
+//! the goal), every other check's progress weighted by that share, since what an episode
+//! measures holds only for the time it lived (a body that falls at once has barely left the
+//! reference's first pose); ties (every check met) are broken by the mean return.
 
 use gait_proto::v1::{EpisodeEvaluation, EvaluateResponse};
 use serde::{Deserialize, Serialize};
@@ -194,10 +196,21 @@ pub fn judge(scenario: &ScenarioConfig, response: &EvaluateResponse) -> Verdict 
     if let Some(goal) = c.min_mean_return {
         checks.push(Check::new(names::RETURN, mean_return, Bound::AtLeast, goal));
     }
+    let lived = checks
+        .iter()
+        .find(|c| c.name == names::TIME)
+        .map_or(1.0, Check::progress);
     let score = if checks.is_empty() {
         0.0
     } else {
-        checks.iter().map(Check::progress).sum::<f64>() / checks.len() as f64
+        let progress = checks.iter().map(|c| {
+            if c.name == names::TIME {
+                c.progress()
+            } else {
+                lived * c.progress()
+            }
+        });
+        progress.sum::<f64>() / checks.len() as f64
     };
     Verdict {
         pass: !episodes.is_empty() && checks.iter().all(|c| c.pass),
@@ -333,8 +346,20 @@ mod tests {
         );
         assert!(!fell.pass);
         assert_eq!(fell.check(names::TIME).unwrap().measured, 7.5);
-        // Time counts as its share of 30 s; the other two checks are met.
-        assert!((fell.score - (0.25 + 2.0) / 3.0).abs() < 1e-3, "{fell:?}");
+        // Time counts as its share of 30 s, and so do the other two checks, met in the 7.5 s.
+        assert!((fell.score - 0.25).abs() < 1e-3, "{fell:?}");
+        // A body that falls at once, near the reference's first pose, tracks it closer for that
+        // moment than one that walks 2.8 s at 21°: it still ranks below it (the unweighted
+        // mean would give 0.49 against 0.44).
+        let fell_at_once = judge(
+            &scenario,
+            &response(vec![walk(0.09, true, &[("hip", 11.0), ("knee", 11.0)])]),
+        );
+        let stumbled = judge(
+            &scenario,
+            &response(vec![walk(2.8, true, &[("hip", 21.0), ("knee", 21.0)])]),
+        );
+        assert!(stumbled.is_better_than(&fell_at_once), "{fell_at_once:?}");
         let sloppy = judge(
             &scenario,
             &response(vec![walk(30.0, false, &[("hip", 8.0), ("knee", 12.0)])]),
