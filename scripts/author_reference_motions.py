@@ -39,17 +39,14 @@ foot of the default model (Human0914) touches the ground on average over the cyc
 with sim-core's kinematics (printed by `cargo test -p sim-core --test reference_builtin --
 --nocapture`, test `feet_meet_the_ground`).
 
-The repeated jumps are keypoint tables too (below), with a closed-form bounce for the pelvis
-height (spring-mass contact, ballistic flight; builtin.rs) and a pelvis_tx table that keeps the
-model's toes in place. The high jump is not cyclic: its keyframes (degrees at given times,
-monotone cubic interpolation) and its pelvis keyframes (the model's feet on the ground, then a
-ballistic flight) are written out directly in builtin.rs.
+The jumps are not Fourier series: their keyframes are generated, so that the ground can produce
+them, by `cargo run --release -p sim-core --example author_high_jump` and
+`... --example author_repeated_jumps` (sim-core/examples/), from a few postures in builtin.rs.
 
-The hip scale factors, the mean pelvis heights, the repeated jumps' contact postures and
-pelvis_tx, and the high jump's pelvis keyframes were found with sim-core's kinematics of the
+The hip scale factors and the mean pelvis heights were found with sim-core's kinematics of the
 default model, by small exploratory computations that are not part of the repository; the
 tests in `sim-core/tests/reference_builtin.rs` check their outcome (least slide, feet on the
-ground on average, feet within 1.5-1.7 cm of the ground during jump contacts).
+ground on average).
 
 Usage: python3 scripts/author_reference_motions.py   (prints the Rust constants and the
 largest difference between each Fourier series and its keypoints)
@@ -117,31 +114,6 @@ RUN_ANKLE = [(0, 5), (4, 2), (8, 10), (12, 17), (16, 20), (20, 20), (24, 17), (2
 # factor at which the model's stance foot slides least at 3.0 m/s and 0.7 s.
 RUN_HIP_SCALE = 1.26
 RUN = dict(period=0.7, speed=3.0, tilt=(-5.0, 2.0, 0.15), ty=(0.035, 0.43), dv=(0.15, 0.18))
-
-# ---------------------------------------------------------------------------------------------
-# Repeated jumps in place (rebound jumps with a countermovement). Joint excursions after
-# Bobbert, Huijing & van Ingen Schenau 1987, "Drop jumping. I. The influence of jumping
-# technique on the biomechanics of jumping", Med Sci Sports Exerc 19:332-338 (countermovement
-# drop jump: knee flexion about 60 deg at the lowest point, ankles plantarflexed at touch-down
-# and take-off); values approximate (+- 10 deg). The contact keypoints were then adjusted
-# within that range so that the default model's feet, with the pelvis on the bounce of
-# builtin.rs (contact 0.38 s, flight 0.32 s), stay on the ground (within about 1 cm, computed
-# with sim-core's kinematics). Percent of the cycle from touch-down; take-off at 54.3 %,
-# lowest point at 27.1 %.
-JUMPS_TILT = [(0, -4), (8, -13), (16, -19), (22, -22), (27.1, -23), (33, -22), (40, -18),
-              (48, -12), (54.3, -4), (62, -2), (75, -2), (88, -3), (100, -4)]
-JUMPS_HIP = [(0, 8), (8, 32), (16, 47), (22, 53), (27.1, 55), (33, 53), (40, 44), (48, 29),
-             (54.3, 8), (62, 2), (75, 2), (88, 5), (100, 8)]
-JUMPS_KNEE_FLEXION = [(0, 12), (8, 43), (16, 56), (22, 61), (27.1, 62), (33, 60), (40, 53),
-                      (48, 38), (54.3, 12), (62, 8), (75, 8), (88, 10), (100, 12)]
-JUMPS_ANKLE = [(0, -22), (8, 0), (16, 14), (22, 20), (27.1, 21), (33, 19), (40, 13), (48, -2),
-               (54.3, -22), (62, -32), (75, -30), (88, -25), (100, -22)]
-# pelvis_tx (m) that keeps the model's toes in place during the contact (computed with
-# sim-core's kinematics for the postures above; the hips move back in the crouch), constant in
-# flight.
-JUMPS_TX_M = [(0, 0.0), (8, -0.002), (16, -0.037), (22, -0.045), (27.1, -0.052), (33, -0.052),
-              (40, -0.031), (48, -0.003), (54.3, 0.0), (62, 0.0), (75, 0.0), (88, 0.0), (100, 0.0)]
-
 
 def periodic_spline(points):
     """Periodic cubic spline through (x, y) with x in [0, 1), last point equal to the first."""
@@ -261,12 +233,6 @@ def main():
     joint("RUN_HIP", "hip_flexion_r", RUN_HIP, amplitude=RUN_HIP_SCALE)
     joint("RUN_KNEE", "knee_angle_r", RUN_KNEE_FLEXION, -1.0)
     joint("RUN_ANKLE", "ankle_angle_r", RUN_ANKLE)
-    print("// ---- repeated jumps (Bobbert et al. 1987) ----")
-    joint("JUMPS_PELVIS_TILT", "pelvis_tilt", JUMPS_TILT)
-    joint("JUMPS_HIP", "hip_flexion_r", JUMPS_HIP)
-    joint("JUMPS_KNEE", "knee_angle_r", JUMPS_KNEE_FLEXION, -1.0)
-    joint("JUMPS_ANKLE", "ankle_angle_r", JUMPS_ANKLE)
-    joint("JUMPS_PELVIS_TX", "pelvis_tx", JUMPS_TX_M, scale=1.0, unit="m")
 
 
 if __name__ == "__main__":

@@ -21,10 +21,11 @@
 //! * In flight the centre of mass moves on ballistically from its take-off position and
 //!   velocity, whatever the legs do; the pelvis is wherever that puts it.
 
-use nalgebra::Vector3;
-use sim_core::Model;
-use sim_core::kinematics::Kinematics;
-use sim_core::model::description::ContactShape;
+mod common;
+
+use common::{
+    Body, bisect, derivative, keyframes, print_column, print_joint_table, velocity_within,
+};
 use sim_core::task::reference::builtin::{
     GRAVITY_M_PER_S2, HIGH_JUMP_LOWEST_S, HIGH_JUMP_POSTURES_DEG, HIGH_JUMP_TAKE_OFF_SPEED_M_PER_S,
     Keyframes,
@@ -49,120 +50,12 @@ const LANDING_PREPARATION_S: f64 = 0.25;
 /// puts one at the centre of mass's apex).
 const FLIGHT_SAMPLES: usize = 100;
 
-/// The default model with its pelvis at the origin: lowest point of its contact spheres, the
-/// right toe sphere's x and the centre of mass (x, y), m, in a posture (pelvis_tilt, hip, knee,
-/// ankle, degrees, both legs alike).
-struct Body {
-    model: Model,
-    spheres: Vec<(usize, Vector3<f64>, f64)>,
-}
-
-impl Body {
-    fn new() -> Self {
-        let model = Model::load_default().expect("default model");
-        let spheres = model
-            .description()
-            .contact_geometry
-            .iter()
-            .filter(|g| g.shape == ContactShape::Sphere)
-            .map(|g| {
-                (
-                    model.body_index(&g.body).expect("sphere body"),
-                    Vector3::from(g.location_m),
-                    g.radius_m.expect("sphere radius"),
-                )
-            })
-            .collect();
-        Self { model, spheres }
-    }
-
-    fn pose(&self, posture: [f64; 4]) -> Pose {
-        let model = &self.model;
-        let mut q = vec![0.0; model.dof()];
-        let mut set = |name: &str, degrees: f64| {
-            q[model.state_index(name).expect("coordinate")] = degrees.to_radians();
-        };
-        set("pelvis_tilt", posture[0]);
-        for side in ["r", "l"] {
-            set(&format!("hip_flexion_{side}"), posture[1]);
-            set(&format!("knee_angle_{side}"), posture[2]);
-            set(&format!("ankle_angle_{side}"), posture[3]);
-        }
-        let mut kinematics = Kinematics::new(model);
-        kinematics.update(model, &q, &vec![0.0; q.len()]);
-        let mut lowest = f64::INFINITY;
-        let mut toe_x = 0.0;
-        for (k, (body, centre, radius)) in self.spheres.iter().enumerate() {
-            let p = kinematics.body_point(model, *body, *centre).position;
-            lowest = lowest.min(p.y - radius);
-            if k == 1 {
-                toe_x = p.x;
-            }
-        }
-        let com = kinematics.center_of_mass(model).position;
-        Pose {
-            lowest,
-            toe_x,
-            com_x: com.x,
-            com_y: com.y,
-        }
-    }
-}
-
-/// Where a posture puts the feet and the centre of mass relative to the pelvis, m.
-struct Pose {
-    /// Height of the lowest contact-sphere point.
-    lowest: f64,
-    /// Forward position of the right toe sphere's centre.
-    toe_x: f64,
-    /// The whole-body centre of mass.
-    com_x: f64,
-    com_y: f64,
-}
-
 /// Pelvis and centre of mass in the world, m.
 struct Placed {
     pelvis_x: f64,
     pelvis_y: f64,
     com_x: f64,
     com_y: f64,
-}
-
-/// Keyframes through `values` with `slopes` (empty: the monotone cubic's).
-fn keyframes(times: &[f64], values: &[f64], slopes: &[f64]) -> Keyframes {
-    Keyframes {
-        coordinate: "",
-        times_s: Vec::leak(times.to_vec()),
-        values: Vec::leak(values.to_vec()),
-        slopes: Vec::leak(slopes.to_vec()),
-        scale: 1.0,
-    }
-}
-
-/// Central difference of `f` at `x`.
-fn derivative(f: impl Fn(f64) -> f64, x: f64) -> f64 {
-    let h = 1e-5;
-    (f(x + h) - f(x - h)) / (2.0 * h)
-}
-
-fn list(values: impl IntoIterator<Item = f64>, digits: usize) -> String {
-    values
-        .into_iter()
-        .map(|v| format!("{v:.digits$}"))
-        .collect::<Vec<_>>()
-        .join(", ")
-}
-
-fn bisect(mut low: f64, mut high: f64, too_high: impl Fn(f64) -> bool) -> f64 {
-    for _ in 0..100 {
-        let mid = 0.5 * (low + high);
-        if too_high(mid) {
-            high = mid;
-        } else {
-            low = mid;
-        }
-    }
-    0.5 * (low + high)
 }
 
 /// The push-off path's postures and the pelvis on it: the postures of `HIGH_JUMP_POSTURES_DEG`
@@ -382,16 +275,9 @@ fn main() {
         .map(|&t| {
             let (x, y) = pelvis_at(t);
             // One-sided at the ends (the curve holds outside them), central elsewhere.
-            let (before, after) = if t == 0.0 {
-                (t, t + h)
-            } else if t == flight_end {
-                (t - h, t)
-            } else {
-                (t - h, t + h)
-            };
-            let ((xa, ya), (xb, yb)) = (pelvis_at(before), pelvis_at(after));
-            let dt = after - before;
-            (t, [x, y], [(xb - xa) / dt, (yb - ya) / dt])
+            let vx = velocity_within(|t| pelvis_at(t).0, t, 0.0, flight_end);
+            let vy = velocity_within(|t| pelvis_at(t).1, t, 0.0, flight_end);
+            (t, [x, y], [vx, vy])
         })
         .collect();
     println!("// the centre of mass takes off at {com_vy:.3} m/s up, {com_vx:.3} m/s forward");
@@ -403,50 +289,16 @@ type PelvisKeyframe = (f64, [f64; 2], [f64; 2]);
 
 /// Prints the constants of `builtin.rs`.
 fn print_constants(joints: &[JointKeyframe], slopes: &[[f64; 4]], pelvis: &[PelvisKeyframe]) {
-    const JOINTS: [&str; 4] = [
-        "pelvis_tilt",
-        "hip_flexion_r",
-        "knee_angle_r",
-        "ankle_angle_r",
-    ];
-    println!(
-        "pub const HIGH_JUMP_TIMES_S: &[f64] = &[{}];",
-        list(joints.iter().map(|j| j.0), 6)
-    );
-    // One row per joint: (name, its value at every keyframe).
-    let joint_table = |name: &str, digits: usize, value: &dyn Fn(usize, usize) -> f64| {
-        println!("pub const {name}: &[(&str, &[f64])] = &[");
-        for (j, joint) in JOINTS.iter().enumerate() {
-            let row = list((0..joints.len()).map(|k| value(k, j)), digits);
-            println!("    (\"{joint}\", &[{row}]),");
-        }
-        println!("];");
-    };
-    joint_table("HIGH_JUMP_KEYFRAMES_DEG", 4, &|k, j| joints[k].1[j]);
-    joint_table("HIGH_JUMP_SLOPES_DEG_PER_S", 3, &|k, j| slopes[k][j]);
-    // Metres to the micrometre: rounding to 0.1 mm would shake the centre of mass by about
-    // 3 m/s² between keyframes 10 ms apart.
-    let column = |name: &str, values: Vec<f64>| {
-        println!("pub const {name}: &[f64] = &[{}];", list(values, 6));
-    };
-    column(
-        "HIGH_JUMP_PELVIS_TIMES_S",
-        pelvis.iter().map(|p| p.0).collect(),
-    );
-    column(
-        "HIGH_JUMP_PELVIS_TX_M",
-        pelvis.iter().map(|p| p.1[0]).collect(),
-    );
-    column(
-        "HIGH_JUMP_PELVIS_TY_M",
-        pelvis.iter().map(|p| p.1[1]).collect(),
-    );
-    column(
-        "HIGH_JUMP_PELVIS_VX_M_PER_S",
-        pelvis.iter().map(|p| p.2[0]).collect(),
-    );
-    column(
-        "HIGH_JUMP_PELVIS_VY_M_PER_S",
-        pelvis.iter().map(|p| p.2[1]).collect(),
-    );
+    print_column("HIGH_JUMP_TIMES_S", joints.iter().map(|j| j.0));
+    print_joint_table("HIGH_JUMP_KEYFRAMES_DEG", joints.len(), 4, &|k, j| {
+        joints[k].1[j]
+    });
+    print_joint_table("HIGH_JUMP_SLOPES_DEG_PER_S", joints.len(), 3, &|k, j| {
+        slopes[k][j]
+    });
+    print_column("HIGH_JUMP_PELVIS_TIMES_S", pelvis.iter().map(|p| p.0));
+    print_column("HIGH_JUMP_PELVIS_TX_M", pelvis.iter().map(|p| p.1[0]));
+    print_column("HIGH_JUMP_PELVIS_TY_M", pelvis.iter().map(|p| p.1[1]));
+    print_column("HIGH_JUMP_PELVIS_VX_M_PER_S", pelvis.iter().map(|p| p.2[0]));
+    print_column("HIGH_JUMP_PELVIS_VY_M_PER_S", pelvis.iter().map(|p| p.2[1]));
 }

@@ -35,7 +35,8 @@ use sim_core::model::description::ContactShape;
 use sim_core::storage::Table;
 use sim_core::task::reference::builtin::{
     BuiltinMotion, COORDINATES, GRAVITY_M_PER_S2, HIGH_JUMP_LOWEST_S, HIGH_JUMP_TAKE_OFF_S,
-    HIGH_JUMP_TAKE_OFF_SPEED_M_PER_S, REPEATED_JUMPS_BOUNCE, builtin_motion, builtin_motions,
+    HIGH_JUMP_TAKE_OFF_SPEED_M_PER_S, REPEATED_JUMPS_CONTACT_S, REPEATED_JUMPS_FLIGHT_S,
+    builtin_motion, builtin_motions,
 };
 use sim_core::task::reference::shape::{
     cut_cycle, cycle_shape_rmse, cycle_shape_rmse_joint, interpolate, mean_cycle,
@@ -313,62 +314,56 @@ fn high_jump_push_off_resembles_scones_jump_on_the_same_model() {
     }
 }
 
+/// Repeated jumps: the whole-body centre of mass flies at −g, the ground only pushes it up on
+/// contact (vertical acceleration ≥ −g), it never moves forward or back, and its speed is
+/// continuous at touch-down and take-off.
 #[test]
-fn repeated_jumps_fly_ballistically() {
+fn the_repeated_jumps_centre_of_mass_bounces_and_flies_ballistically() {
     let g = GRAVITY_M_PER_S2;
-    let second_derivative = |m: &BuiltinMotion, t: f64| {
-        let h = 1e-3;
-        (m.value("pelvis_ty", t + h).unwrap() - 2.0 * m.value("pelvis_ty", t).unwrap()
-            + m.value("pelvis_ty", t - h).unwrap())
-            / (h * h)
-    };
-    let speed = |m: &BuiltinMotion, t: f64| {
-        let h = 1e-6;
-        (m.value("pelvis_ty", t + h).unwrap() - m.value("pelvis_ty", t - h).unwrap()) / (2.0 * h)
-    };
-    // Repeated jumps: flight at −g, contact pushing up, height and speed continuous.
+    let model = Model::load_default().unwrap();
     let jumps = builtin_motion("repeated_jumps").unwrap();
-    let b = REPEATED_JUMPS_BOUNCE;
-    assert!((0.6..=0.8).contains(&jumps.period_s) && jumps.cyclic);
-    assert!((b.contact_s + b.flight_s - jumps.period_s).abs() < 1e-12);
-    let (mut worst_flight, mut least_contact) = (0.0f64, f64::INFINITY);
-    for i in 1..100 {
-        let s = b.contact_s + b.flight_s * i as f64 / 100.0;
-        if s > b.contact_s + 0.002 && s < jumps.period_s - 0.002 {
-            worst_flight = worst_flight.max((second_derivative(jumps, s) + g).abs());
+    assert!((0.5..=0.8).contains(&jumps.period_s) && jumps.cyclic);
+    let (contact, period) = (REPEATED_JUMPS_CONTACT_S, jumps.period_s);
+    assert!((contact + REPEATED_JUMPS_FLIGHT_S - period).abs() < 1e-6);
+    let com = |t: f64| center_of_mass_at(&model, jumps, t);
+    let h = 1e-3;
+    let acceleration = |t: f64| (com(t + h).y - 2.0 * com(t).y + com(t - h).y) / (h * h);
+    let (mut worst_flight, mut least_contact, mut drift) = (0.0f64, f64::INFINITY, 0.0f64);
+    let (mut peak_force, x0) = (0.0f64, com(0.0).x);
+    for i in 0..200 {
+        let t = period * i as f64 / 200.0;
+        drift = drift.max((com(t).x - x0).abs());
+        if t > contact + 0.003 && t < period - 0.003 {
+            worst_flight = worst_flight.max((acceleration(t) + g).abs());
+        } else if t > 0.003 && t < contact - 0.003 {
+            least_contact = least_contact.min(acceleration(t));
+            peak_force = peak_force.max(1.0 + acceleration(t) / g);
         }
-        let s = b.contact_s * i as f64 / 100.0;
-        least_contact = least_contact.min(second_derivative(jumps, s));
     }
-    for t in [0.0, b.contact_s] {
-        let jump_in_speed = speed(jumps, t + 1e-4) - speed(jumps, t - 1e-4);
-        let jump_in_height = jumps.value("pelvis_ty", t + 1e-9).unwrap()
-            - jumps.value("pelvis_ty", t - 1e-9).unwrap();
+    let speed = |t: f64| (com(t + 1e-5).y - com(t - 1e-5).y) / 2e-5;
+    let take_off_speed = g * REPEATED_JUMPS_FLIGHT_S / 2.0;
+    for (t, expected) in [(0.0, -take_off_speed), (contact, take_off_speed)] {
+        let (before, after) = (speed(t - 2e-4), speed(t + 2e-4));
         assert!(
-            jump_in_speed.abs() < 5e-3 && jump_in_height.abs() < 1e-6,
-            "at {t} s"
+            (before - expected).abs() < 0.02 && (after - expected).abs() < 0.02,
+            "at {t} s: {before} then {after} m/s, expected {expected}"
         );
     }
-    let apex = jumps
-        .value("pelvis_ty", b.contact_s + b.flight_s / 2.0)
-        .unwrap();
-    let bottom = jumps.value("pelvis_ty", b.contact_s / 2.0).unwrap();
+    let height = |t: f64| com(t).y;
+    let apex = height(contact + REPEATED_JUMPS_FLIGHT_S / 2.0);
     println!(
-        "repeated jumps: period {:.2} s, flight {:.2} s, take-off {:.2} m/s, pelvis {:.3}–{:.3} m \
-         (apex {:.3} m above take-off), flight acceleration off −g by ≤ {:.1e} m/s², contact \
-         acceleration ≥ {:.2} m/s² (peak force {:.2} body weights)",
-        jumps.period_s,
-        b.flight_s,
-        b.take_off_speed_m_per_s(),
-        bottom,
-        apex,
-        apex - b.touchdown_height_m,
-        worst_flight,
-        least_contact,
-        1.0 + b.take_off_speed_m_per_s() * std::f64::consts::PI / b.contact_s / g
+        "repeated jumps: period {period:.3} s, contact {contact:.3} s, take-off \
+         {take_off_speed:.2} m/s, centre of mass {:.3}–{apex:.3} m ({:.3} m above take-off at \
+         the apex), forward drift ≤ {:.1} mm; flight acceleration off −g by ≤ \
+         {worst_flight:.2} m/s², contact acceleration ≥ {least_contact:.2} m/s² (peak ground \
+         force {peak_force:.2} body weights)",
+        height(contact / 2.0),
+        apex - height(contact),
+        drift * 1e3
     );
-    assert!(worst_flight < 1e-3, "{worst_flight}");
-    assert!(least_contact > -1e-3, "{least_contact}");
+    assert!(worst_flight < 0.5, "{worst_flight}");
+    assert!(least_contact > -g, "{least_contact}");
+    assert!(drift < 2e-3, "{drift}");
 }
 
 #[test]
@@ -563,12 +558,14 @@ fn feet_meet_the_ground() {
     report_swing_clearance(&model);
     // Repeated jumps: on the ground during the contact, above it in flight.
     let jumps = builtin_motion("repeated_jumps").unwrap();
-    let b = REPEATED_JUMPS_BOUNCE;
     let (contact, slide, flight) = jump_feet(
         &model,
         jumps,
-        b.contact_s,
-        (b.contact_s + 0.02, b.flight_s - 0.04),
+        REPEATED_JUMPS_CONTACT_S,
+        (
+            REPEATED_JUMPS_CONTACT_S + 0.02,
+            REPEATED_JUMPS_FLIGHT_S - 0.04,
+        ),
         100,
     );
     println!(

@@ -21,7 +21,7 @@ use sim_core::analysis::{
 };
 use sim_core::storage::Table;
 use sim_core::task::reference::builtin::{
-    HIGH_JUMP_LOWEST_S, HIGH_JUMP_TAKE_OFF_S, builtin_motion,
+    HIGH_JUMP_LOWEST_S, HIGH_JUMP_TAKE_OFF_S, REPEATED_JUMPS_PERIOD_S, builtin_motion,
 };
 use sim_core::task::reference::{ReferenceMotion, ReferenceOptions};
 
@@ -438,8 +438,9 @@ fn path_str(path: &Path) -> &str {
 /// translations of the recorded walk (a foot is always down and the whole-body estimate gives
 /// the ground force Newton's law asks for), and little on SCONE's predictive high jump, a
 /// simulation of this very model with its own contact (its push-off and flight, away from the
-/// record's ends where the derivatives are one-sided). The pelvis-tilt residual of the walk is
-/// this model's rigid trunk (no lumbar joint, no arms).
+/// record's ends where the derivatives are one-sided); and the built-in jumps, authored so
+/// that the ground can produce them. The pelvis-tilt residual of the walk is this model's
+/// rigid trunk (no lumbar joint, no arms).
 #[test]
 fn recorded_and_simulated_motions_leave_small_root_residuals() {
     let walk = walk();
@@ -484,6 +485,26 @@ fn recorded_and_simulated_motions_leave_small_root_residuals() {
     println!("built-in high jump, push-off: {push_off:?}");
     assert!(rms(&push_off, "pelvis_ty") < 0.01 * weight, "{push_off:?}");
     assert!(rms(&push_off, "pelvis_tx") < 0.01 * weight, "{push_off:?}");
+
+    // The built-in repeated jumps, contact and flight, over their second cycle of three (the
+    // reference authored before this check needed 265 N rms on pelvis_tx, 36 % of body weight,
+    // and 142 N on pelvis_ty, 19 %).
+    let jumps = ReferenceMotion::from_builtin(
+        model,
+        builtin_motion("repeated_jumps").unwrap(),
+        &ReferenceOptions::default(),
+    )
+    .unwrap()
+    .to_table(model, 3);
+    let cycle = residuals_on_the_ground(
+        model,
+        &jumps,
+        REPEATED_JUMPS_PERIOD_S,
+        2.0 * REPEATED_JUMPS_PERIOD_S,
+    );
+    println!("built-in repeated jumps, one cycle: {cycle:?}");
+    assert!(rms(&cycle, "pelvis_tx") < 0.02 * weight, "{cycle:?}");
+    assert!(rms(&cycle, "pelvis_ty") < 0.05 * weight, "{cycle:?}");
 }
 
 /// Root residuals of a motion from `start_s` to `end_s` (s), its feet placed on the model's
