@@ -77,6 +77,20 @@ fn small_ppo() -> AlgorithmConfig {
     })
 }
 
+/// [`small_ddpg`] with all three of TD3's changes.
+fn small_td3() -> AlgorithmConfig {
+    let AlgorithmConfig::Ddpg(ddpg) = small_ddpg() else {
+        unreachable!()
+    };
+    AlgorithmConfig::Ddpg(DdpgConfig {
+        twin_critics: true,
+        target_policy_noise: 0.2,
+        target_noise_clip: 0.5,
+        policy_delay: 2,
+        ..ddpg
+    })
+}
+
 fn small_ddpg() -> AlgorithmConfig {
     AlgorithmConfig::Ddpg(DdpgConfig {
         batch_size: 16,
@@ -381,6 +395,8 @@ fn configuration_defaults_are_the_studys_and_toml_is_strict() {
         (0.99, 3e-4, 3e-3, 0.001)
     );
     assert_eq!((c.batch_size, c.replay_capacity), (128, 50_000));
+    // TD3's remedies are off: the study's DDPG.
+    assert!(!c.twin_critics && c.target_policy_noise == 0.0 && c.policy_delay == 1);
     assert_eq!(parsed.network.activation, Activation::Relu);
     assert!(ExperimentConfig::parse("[ppo]\ngama = 0.9\n", "test").is_err());
     assert!(ExperimentConfig::parse("[experiment]\nalgorithm = \"sac\"\n", "test").is_err());
@@ -393,6 +409,15 @@ fn configuration_defaults_are_the_studys_and_toml_is_strict() {
         .unwrap_err()
         .to_string();
     assert!(message.contains("ppo.gamma"), "{message}");
+    let bad = AlgorithmConfig::Ddpg(DdpgConfig {
+        policy_delay: 0,
+        ..DdpgConfig::default()
+    });
+    let message = bad
+        .validate(&NetworkConfig::default())
+        .unwrap_err()
+        .to_string();
+    assert!(message.contains("ddpg.policy_delay"), "{message}");
 }
 
 #[test]
@@ -733,6 +758,65 @@ fn ddpg_resumes_exactly_from_a_checkpoint() {
 }
 
 #[test]
+fn td3_resumes_exactly_from_a_checkpoint() {
+    // The second critic, the target-noise draws and the delay's count all carry over.
+    resumes_exactly(small_td3(), 1, 24, "td3");
+}
+
+/// TD3's delayed policy updates: with a delay longer than an update's gradient steps the actor
+/// (the broadcast policy) does not move while the critics learn; without it, it does. A twin
+/// checkpoint holds the second critic and loads only into a twin learner.
+#[test]
+fn td3_delays_the_actor_and_keeps_its_second_critic() {
+    tch::set_num_threads(1);
+    let network = small_network();
+    let updated = |config: AlgorithmConfig| {
+        let mut algorithm = build(config.clone(), &network, 3, 1, 5, Device::Cpu);
+        let before = algorithm.policy();
+        let mut actor = pendulum_actor(&config, algorithm.as_ref(), 1, 24, 6);
+        let mut critic_losses = Vec::new();
+        while critic_losses.is_empty() {
+            for trajectory in collect(algorithm.as_ref(), &mut actor) {
+                algorithm.ingest(trajectory);
+            }
+            while algorithm.ready() {
+                let stats = algorithm.update();
+                assert!(stats.gradient_steps > 0 && stats.gradient_steps < 1000);
+                let Losses::Ddpg { critic_loss, .. } = stats.losses else {
+                    panic!("DDPG losses")
+                };
+                critic_losses.push(critic_loss);
+            }
+        }
+        (algorithm, before, critic_losses)
+    };
+    let AlgorithmConfig::Ddpg(td3) = small_td3() else {
+        unreachable!()
+    };
+    let (held, before, losses) = updated(AlgorithmConfig::Ddpg(DdpgConfig {
+        policy_delay: 1000,
+        ..td3.clone()
+    }));
+    assert_eq!(held.policy().tensors, before.tensors, "the actor waited");
+    assert!(
+        losses.iter().all(|l| l.is_finite() && *l > 0.0),
+        "{losses:?}"
+    );
+    let (moved, before, _) = updated(AlgorithmConfig::Ddpg(td3));
+    assert_ne!(moved.policy().tensors, before.tensors, "the actor stepped");
+
+    let dir = scratch("td3_twin");
+    moved.save(&dir, false).unwrap();
+    for file in ["critic2.safetensors", "target_critic2.safetensors"] {
+        assert!(dir.join(file).exists(), "{file}");
+    }
+    let mut single = build(small_ddpg(), &network, 3, 1, 2, Device::Cpu);
+    let message = single.load(&dir).unwrap_err().to_string();
+    assert!(message.contains("twin_critics"), "{message}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
 fn checkpoint_errors_name_the_file_and_the_problem() {
     tch::set_num_threads(1);
     let dir = scratch("errors");
@@ -889,6 +973,38 @@ fn ddpg_learns_pendulum() {
         ou_theta: 0.15,
         ou_sigma: 0.1,
         random_steps: 0,
+        ..DdpgConfig::default()
+    });
+    let network = NetworkConfig {
+        hidden: vec![400, 300],
+        activation: Activation::Relu,
+        ..NetworkConfig::default()
+    };
+    let mean = learn_pendulum(config, network, 1, 10, 30_000);
+    assert!(mean >= -200.0, "mean return {mean}");
+}
+
+#[test]
+#[ignore = "learning check, minutes in release: cargo test --release -- --ignored"]
+fn td3_learns_pendulum() {
+    // The DDPG check above with TD3's three changes at Fujimoto et al. 2018's values (twin
+    // critics, target noise 0.2 clipped at 0.5, the actor every second critic step), as
+    // Stable-Baselines3 zoo's Pendulum-v1 TD3 (γ 0.98, lr 1e-3, [400, 300] ReLU).
+    let config = AlgorithmConfig::Ddpg(DdpgConfig {
+        gamma: 0.98,
+        actor_lr: 1e-3,
+        critic_lr: 1e-3,
+        tau: 0.005,
+        batch_size: 128,
+        replay_capacity: 50_000,
+        learning_starts: 10_000,
+        updates_per_step: 1.0,
+        ou_theta: 0.15,
+        ou_sigma: 0.1,
+        twin_critics: true,
+        target_policy_noise: 0.2,
+        target_noise_clip: 0.5,
+        policy_delay: 2,
         ..DdpgConfig::default()
     });
     let network = NetworkConfig {

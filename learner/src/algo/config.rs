@@ -209,6 +209,21 @@ pub struct DdpgConfig {
     pub normalize_observations: bool,
     /// Hidden widths of the critic, units; `None` uses [`NetworkConfig::hidden`].
     pub critic_hidden: Option<Vec<usize>>,
+    /// Two critics, each trained on the TD target with the smaller of the two target critics'
+    /// Q (clipped double Q-learning); the actor follows the first. One of TD3's three changes to
+    /// DDPG against the critic's overestimation (Fujimoto, van Hoof & Meger 2018, "Addressing
+    /// function approximation error in actor-critic methods", ICML; CleanRL's
+    /// `td3_continuous_action.py`). Default false (the study's DDPG).
+    pub twin_critics: bool,
+    /// Standard deviation of the Gaussian noise added to the target actor's action in the TD
+    /// target, normalised action units, clipped at ±`target_noise_clip` and the action kept in
+    /// [−1, 1] (TD3's target policy smoothing: 0.2). Default 0 (DDPG).
+    pub target_policy_noise: f64,
+    /// Clip of the target policy noise, normalised action units. Default 0.5 (TD3).
+    pub target_noise_clip: f64,
+    /// Critic steps per actor step and target-network update (TD3's delayed policy updates:
+    /// 2). Default 1 (DDPG).
+    pub policy_delay: usize,
 }
 
 impl Default for DdpgConfig {
@@ -227,6 +242,10 @@ impl Default for DdpgConfig {
             random_steps: 0,
             normalize_observations: true,
             critic_hidden: None,
+            twin_critics: false,
+            target_policy_noise: 0.0,
+            target_noise_clip: 0.5,
+            policy_delay: 1,
         }
     }
 }
@@ -320,7 +339,13 @@ impl AlgorithmConfig {
                 if let Some(hidden) = &c.critic_hidden {
                     layer_widths("ddpg.critic_hidden", hidden)?;
                 }
-                Ok(())
+                within(
+                    "ddpg.target_policy_noise",
+                    c.target_policy_noise,
+                    0.0..=10.0,
+                )?;
+                positive("ddpg.target_noise_clip", c.target_noise_clip, 10.0)?;
+                within("ddpg.policy_delay", c.policy_delay, 1..=1000)
             }
         }
     }

@@ -8,6 +8,12 @@
 //! is updated every gradient step (CleanRL delays it by `policy_frequency` 2); gradient steps
 //! follow the environment steps received (`updates_per_step`), in blocks of at most
 //! [`MAX_GRADIENT_STEPS_PER_UPDATE`] so new weights reach the actors regularly.
+//!
+//! TD3's three remedies for the critic's overestimation (Fujimoto et al. 2018; CleanRL's
+//! `td3_continuous_action.py`) are options of the same learner, each off by default:
+//! [`DdpgConfig::twin_critics`] (clipped double Q), [`DdpgConfig::target_policy_noise`]
+//! (target policy smoothing) and [`DdpgConfig::policy_delay`] (delayed actor and target
+//! updates). With all three it is TD3 with the actors' Ornstein–Uhlenbeck exploration.
 
 use std::path::Path;
 use std::time::Instant;
@@ -33,6 +39,12 @@ use crate::trajectory::Trajectory;
 /// learner that falls behind its actors still publishes weights every few seconds.
 pub const MAX_GRADIENT_STEPS_PER_UPDATE: usize = 1000;
 
+/// Checkpoint files of the second critic ([`DdpgConfig::twin_critics`]) and the prefix of its
+/// optimiser's state in `optimizer.safetensors`.
+const TWIN_CRITIC_FILE: &str = "critic2.safetensors";
+const TWIN_TARGET_FILE: &str = "target_critic2.safetensors";
+const TWIN_OPTIMIZER_PREFIX: &str = "critic2";
+
 /// DDPG's learner state.
 #[derive(Debug)]
 pub struct Ddpg {
@@ -48,12 +60,32 @@ pub struct Ddpg {
     target_critic: Mlp,
     actor_optimizer: Adam,
     critic_optimizer: Adam,
+    /// The second critic of [`DdpgConfig::twin_critics`].
+    twin: Option<TwinCritic>,
     normalizer: ObservationNormalizer,
     replay: ReplayBuffer,
     rng: ChaCha8Rng,
     /// Gradient steps earned by received environment steps and not yet taken.
     budget: f64,
+    /// Critic steps taken, which [`DdpgConfig::policy_delay`] counts.
+    critic_steps: u64,
     version: u64,
+}
+
+/// The second critic of clipped double Q-learning, its target and its optimiser.
+#[derive(Debug)]
+struct TwinCritic {
+    critic: Mlp,
+    target: Mlp,
+    optimizer: Adam,
+}
+
+/// What one gradient step measured: the first critic's TD loss and mean Q, and the actor's
+/// loss when the step included an actor step.
+struct StepLosses {
+    critic: f64,
+    actor: Option<f64>,
+    q_mean: f64,
 }
 
 /// `state.json` of a DDPG checkpoint.
@@ -67,6 +99,13 @@ struct DdpgState {
     replay_included: bool,
     replay_len: usize,
     replay_position: usize,
+    /// Whether the checkpoint holds a second critic (absent in checkpoints written before the
+    /// option: false).
+    #[serde(default)]
+    twin_critics: bool,
+    /// Critic steps taken (absent before `policy_delay`: 0).
+    #[serde(default)]
+    critic_steps: u64,
 }
 
 impl Ddpg {
@@ -108,7 +147,18 @@ impl Ddpg {
         let mut target_critic = mlp(&critic_sizes, false, &mut rng);
         target_actor.copy_from(&actor);
         target_critic.copy_from(&critic);
+        let twin = config.twin_critics.then(|| {
+            let critic = mlp(&critic_sizes, false, &mut rng);
+            let mut target = mlp(&critic_sizes, false, &mut rng);
+            target.copy_from(&critic);
+            TwinCritic {
+                optimizer: Adam::new(critic.named_parameters(), config.critic_lr),
+                critic,
+                target,
+            }
+        });
         Self {
+            twin,
             actor_optimizer: Adam::new(actor.named_parameters(), config.actor_lr),
             critic_optimizer: Adam::new(critic.named_parameters(), config.critic_lr),
             normalizer: ObservationNormalizer::new(
@@ -129,6 +179,7 @@ impl Ddpg {
             target_critic,
             rng,
             budget: 0.0,
+            critic_steps: 0,
             version: 0,
         }
     }
@@ -149,11 +200,27 @@ impl Ddpg {
         !self.replay.is_empty() && self.replay.len() >= self.config.learning_starts
     }
 
-    /// One critic step, one actor step, one target update; returns (critic loss, actor loss,
-    /// mean Q), or `None` when a loss or gradient was not finite ([`is_steppable`]): a bad
-    /// critic step skips the whole gradient step, a bad actor step keeps the critic's and
-    /// skips the actor's and the target update. Adds its phases' time to `phases`.
-    fn gradient_step(&mut self, phases: &mut UpdatePhases) -> Option<(f64, f64, f64)> {
+    /// Gaussian noise of [`DdpgConfig::target_policy_noise`] for `rows` target actions,
+    /// clipped at ±[`DdpgConfig::target_noise_clip`].
+    fn target_policy_noise(&mut self, rows: usize) -> Tensor {
+        let (sigma, clip) = (
+            self.config.target_policy_noise,
+            self.config.target_noise_clip,
+        );
+        let noise: Vec<f32> = (0..rows * self.action_size)
+            .map(|_| (sigma * random::standard_normal(&mut self.rng)).clamp(-clip, clip) as f32)
+            .collect();
+        Tensor::from_slice(&noise)
+            .view([rows as i64, self.action_size as i64])
+            .to_device(self.device)
+    }
+
+    /// One critic step (both critics with [`DdpgConfig::twin_critics`]), then, every
+    /// [`DdpgConfig::policy_delay`]-th critic step, one actor step and the target update;
+    /// `None` when a loss or gradient was not finite ([`is_steppable`]): a bad critic step
+    /// skips the whole gradient step, a bad actor step keeps the critics' and skips the
+    /// actor's and the target update. Adds its phases' time to `phases`.
+    fn gradient_step(&mut self, phases: &mut UpdatePhases) -> Option<StepLosses> {
         let mut clock = Instant::now();
         let mut lap = |phase: &mut f64| {
             let now = Instant::now();
@@ -165,25 +232,46 @@ impl Ddpg {
             .sample(self.config.batch_size, &mut self.rng, self.device);
         let observations = self.normalizer.normalize(&sample.observations);
         let next_observations = self.normalizer.normalize(&sample.next_observations);
+        let noise = (self.config.target_policy_noise > 0.0)
+            .then(|| self.target_policy_noise(self.config.batch_size));
         lap(&mut phases.batch_s);
         let target = tch::no_grad(|| {
-            let next_actions = self.target_actor.forward(&next_observations);
-            let next_q = self
-                .target_critic
-                .forward(&Tensor::cat(&[&next_observations, &next_actions], 1))
-                .squeeze_dim(-1);
+            let mut next_actions = self.target_actor.forward(&next_observations);
+            if let Some(noise) = &noise {
+                next_actions = (next_actions + noise).clamp(-1.0, 1.0);
+            }
+            let next_input = Tensor::cat(&[&next_observations, &next_actions], 1);
+            let mut next_q = self.target_critic.forward(&next_input).squeeze_dim(-1);
+            if let Some(twin) = &self.twin {
+                next_q = next_q.minimum(&twin.target.forward(&next_input).squeeze_dim(-1));
+            }
             let continuing = &sample.terminated * -1.0 + 1.0;
             &sample.rewards + continuing * next_q * self.config.gamma
         });
-        let q = self
-            .critic
-            .forward(&Tensor::cat(&[&observations, &sample.actions], 1))
-            .squeeze_dim(-1);
+        let input = Tensor::cat(&[&observations, &sample.actions], 1);
+        let q = self.critic.forward(&input).squeeze_dim(-1);
         let critic_loss: Tensor = (&q - &target).square().mean(Kind::Float);
-        let critic_stepped = minimise(&mut self.critic_optimizer, &critic_loss, phases);
+        let mut critic_stepped = minimise(&mut self.critic_optimizer, &critic_loss, phases);
+        if let Some(twin) = &mut self.twin {
+            let q2 = twin.critic.forward(&input).squeeze_dim(-1);
+            let loss: Tensor = (&q2 - &target).square().mean(Kind::Float);
+            critic_stepped &= minimise(&mut twin.optimizer, &loss, phases);
+        }
         lap(&mut phases.forward_backward_s);
         if !critic_stepped {
             return None;
+        }
+        self.critic_steps += 1;
+        let mut losses = StepLosses {
+            critic: critic_loss.double_value(&[]),
+            actor: None,
+            q_mean: q.mean(Kind::Float).double_value(&[]),
+        };
+        if !self
+            .critic_steps
+            .is_multiple_of(self.config.policy_delay as u64)
+        {
+            return Some(losses);
         }
 
         // The actor's loss needs dQ/da, not the critic's own gradients: those backward
@@ -204,12 +292,12 @@ impl Ddpg {
         self.target_actor.soft_update(&self.actor, self.config.tau);
         self.target_critic
             .soft_update(&self.critic, self.config.tau);
+        if let Some(twin) = &mut self.twin {
+            twin.target.soft_update(&twin.critic, self.config.tau);
+        }
         lap(&mut phases.optimizer_s);
-        Some((
-            critic_loss.double_value(&[]),
-            actor_loss.double_value(&[]),
-            q.mean(Kind::Float).double_value(&[]),
-        ))
+        losses.actor = Some(actor_loss.double_value(&[]));
+        Some(losses)
     }
 }
 
@@ -268,22 +356,24 @@ impl Algorithm for Ddpg {
         } else {
             0
         };
-        let mut sums = [0.0f64; 3];
+        let (mut critic_sum, mut q_sum, mut actor_sum, mut actor_steps) = (0.0, 0.0, 0.0, 0);
         let mut skipped = 0;
         let mut phases = UpdatePhases::default();
         for _ in 0..steps {
-            let Some((critic, actor, q)) = self.gradient_step(&mut phases) else {
+            let Some(losses) = self.gradient_step(&mut phases) else {
                 skipped += 1;
                 continue;
             };
-            sums[0] += critic;
-            sums[1] += actor;
-            sums[2] += q;
+            critic_sum += losses.critic;
+            q_sum += losses.q_mean;
+            if let Some(actor) = losses.actor {
+                actor_sum += actor;
+                actor_steps += 1;
+            }
         }
         self.budget -= steps as f64;
         self.version += 1;
         let taken = steps - skipped;
-        let mean = |s: f64| s / taken.max(1) as f64;
         UpdateStats {
             version: self.version,
             samples: taken * self.config.batch_size,
@@ -292,9 +382,9 @@ impl Algorithm for Ddpg {
             seconds: start.elapsed().as_secs_f64(),
             phases,
             losses: Losses::Ddpg {
-                critic_loss: mean(sums[0]),
-                actor_loss: mean(sums[1]),
-                q_mean: mean(sums[2]),
+                critic_loss: critic_sum / taken.max(1) as f64,
+                actor_loss: actor_sum / f64::from(actor_steps.max(1)),
+                q_mean: q_sum / taken.max(1) as f64,
             },
         }
     }
@@ -337,6 +427,11 @@ impl Algorithm for Ddpg {
         }
         let mut optimizer = self.actor_optimizer.state("actor");
         optimizer.extend(self.critic_optimizer.state("critic"));
+        if let Some(twin) = &self.twin {
+            checkpoint::write_tensors(dir, TWIN_CRITIC_FILE, &twin.critic.named_parameters())?;
+            checkpoint::write_tensors(dir, TWIN_TARGET_FILE, &twin.target.named_parameters())?;
+            optimizer.extend(twin.optimizer.state(TWIN_OPTIMIZER_PREFIX));
+        }
         checkpoint::write_tensors(dir, "optimizer.safetensors", &optimizer)?;
         checkpoint::write_tensors(dir, "normalizer.safetensors", &self.normalizer.tensors())?;
         if include_replay {
@@ -349,6 +444,8 @@ impl Algorithm for Ddpg {
             replay_included: include_replay,
             replay_len: self.replay.len(),
             replay_position: self.replay.position(),
+            twin_critics: self.twin.is_some(),
+            critic_steps: self.critic_steps,
         };
         checkpoint::write_json(dir, "state.json", &state)
     }
@@ -361,6 +458,12 @@ impl Algorithm for Ddpg {
             "critic_hidden",
             &state.critic_hidden,
             &self.critic_hidden,
+        )?;
+        checkpoint::expect_equal(
+            dir,
+            "twin_critics",
+            &state.twin_critics,
+            &self.twin.is_some(),
         )?;
         let rng = state
             .common
@@ -385,6 +488,18 @@ impl Algorithm for Ddpg {
         self.critic_optimizer
             .load_state("critic", &tensors)
             .map_err(|e| error(dir, file, e))?;
+        if let Some(twin) = &mut self.twin {
+            twin.optimizer
+                .load_state(TWIN_OPTIMIZER_PREFIX, &tensors)
+                .map_err(|e| error(dir, file, e))?;
+            for (file, network) in [
+                (TWIN_CRITIC_FILE, &mut twin.critic),
+                (TWIN_TARGET_FILE, &mut twin.target),
+            ] {
+                let tensors = checkpoint::read_tensors(dir, file, self.device)?;
+                network.load(&tensors).map_err(|e| error(dir, file, e))?;
+            }
+        }
         let file = "normalizer.safetensors";
         let tensors = checkpoint::read_tensors(dir, file, Device::Cpu)?;
         self.normalizer
@@ -413,6 +528,7 @@ impl Algorithm for Ddpg {
                 ),
             )
         })?;
+        self.critic_steps = state.critic_steps;
         self.version = state.common.version;
         Ok(())
     }
