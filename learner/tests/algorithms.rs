@@ -958,10 +958,16 @@ fn ppo_learns_pendulum() {
 #[test]
 #[ignore = "learning check, minutes in release: cargo test --release -- --ignored"]
 fn ddpg_learns_pendulum() {
-    // Stable-Baselines3 zoo's Pendulum-v1 DDPG (γ 0.98, lr 1e-3, [400, 300] ReLU,
-    // learning_starts 10,000, one gradient step per environment step) with SB3's default τ
-    // 0.005 and Ornstein–Uhlenbeck noise σ 0.1 in place of the zoo's Gaussian 0.1.
-    let config = AlgorithmConfig::Ddpg(DdpgConfig {
+    let (config, network) = pendulum_ddpg();
+    let mean = learn_pendulum(AlgorithmConfig::Ddpg(config), network, 1, 10, 30_000);
+    assert!(mean >= -200.0, "mean return {mean}");
+}
+
+/// Stable-Baselines3 zoo's Pendulum-v1 DDPG (γ 0.98, lr 1e-3, [400, 300] ReLU,
+/// learning_starts 10,000, one gradient step per environment step) with SB3's default τ
+/// 0.005 and Ornstein–Uhlenbeck noise σ 0.1 in place of the zoo's Gaussian 0.1.
+fn pendulum_ddpg() -> (DdpgConfig, NetworkConfig) {
+    let config = DdpgConfig {
         gamma: 0.98,
         actor_lr: 1e-3,
         critic_lr: 1e-3,
@@ -974,14 +980,13 @@ fn ddpg_learns_pendulum() {
         ou_sigma: 0.1,
         random_steps: 0,
         ..DdpgConfig::default()
-    });
+    };
     let network = NetworkConfig {
         hidden: vec![400, 300],
         activation: Activation::Relu,
         ..NetworkConfig::default()
     };
-    let mean = learn_pendulum(config, network, 1, 10, 30_000);
-    assert!(mean >= -200.0, "mean return {mean}");
+    (config, network)
 }
 
 #[test]
@@ -990,28 +995,14 @@ fn td3_learns_pendulum() {
     // The DDPG check above with TD3's three changes at Fujimoto et al. 2018's values (twin
     // critics, target noise 0.2 clipped at 0.5, the actor every second critic step), as
     // Stable-Baselines3 zoo's Pendulum-v1 TD3 (γ 0.98, lr 1e-3, [400, 300] ReLU).
+    let (ddpg, network) = pendulum_ddpg();
     let config = AlgorithmConfig::Ddpg(DdpgConfig {
-        gamma: 0.98,
-        actor_lr: 1e-3,
-        critic_lr: 1e-3,
-        tau: 0.005,
-        batch_size: 128,
-        replay_capacity: 50_000,
-        learning_starts: 10_000,
-        updates_per_step: 1.0,
-        ou_theta: 0.15,
-        ou_sigma: 0.1,
         twin_critics: true,
         target_policy_noise: 0.2,
         target_noise_clip: 0.5,
         policy_delay: 2,
-        ..DdpgConfig::default()
+        ..ddpg
     });
-    let network = NetworkConfig {
-        hidden: vec![400, 300],
-        activation: Activation::Relu,
-        ..NetworkConfig::default()
-    };
     let mean = learn_pendulum(config, network, 1, 10, 30_000);
     assert!(mean >= -200.0, "mean return {mean}");
 }

@@ -469,16 +469,9 @@ fn recorded_and_simulated_motions_leave_small_root_residuals() {
     // The built-in high jump's push-off is one the ground can give: the feet push and never
     // pull (the reference authored before this check needed 434 N rms, 59 % of body weight,
     // from 0.7 s to its take-off).
-    let builtin = ReferenceMotion::from_builtin(
-        model,
-        builtin_motion("high_jump").unwrap(),
-        &ReferenceOptions::default(),
-    )
-    .unwrap()
-    .to_table(model, 1);
     let push_off = residuals_on_the_ground(
         model,
-        &builtin,
+        &builtin_table(model, "high_jump", 1),
         HIGH_JUMP_LOWEST_S,
         HIGH_JUMP_TAKE_OFF_S - 0.01,
     );
@@ -489,22 +482,26 @@ fn recorded_and_simulated_motions_leave_small_root_residuals() {
     // The built-in repeated jumps, contact and flight, over their second cycle of three (the
     // reference authored before this check needed 265 N rms on pelvis_tx, 36 % of body weight,
     // and 142 N on pelvis_ty, 19 %).
-    let jumps = ReferenceMotion::from_builtin(
-        model,
-        builtin_motion("repeated_jumps").unwrap(),
-        &ReferenceOptions::default(),
-    )
-    .unwrap()
-    .to_table(model, 3);
     let cycle = residuals_on_the_ground(
         model,
-        &jumps,
+        &builtin_table(model, "repeated_jumps", 3),
         REPEATED_JUMPS_PERIOD_S,
         2.0 * REPEATED_JUMPS_PERIOD_S,
     );
     println!("built-in repeated jumps, one cycle: {cycle:?}");
     assert!(rms(&cycle, "pelvis_tx") < 0.02 * weight, "{cycle:?}");
     assert!(rms(&cycle, "pelvis_ty") < 0.05 * weight, "{cycle:?}");
+}
+
+/// The built-in motion `name` as the task samples it, over `repeats` clips.
+fn builtin_table(model: &Model, name: &str, repeats: usize) -> Table {
+    ReferenceMotion::from_builtin(
+        model,
+        builtin_motion(name).unwrap(),
+        &ReferenceOptions::default(),
+    )
+    .unwrap()
+    .to_table(model, repeats)
 }
 
 /// Root residuals of a motion from `start_s` to `end_s` (s), its feet placed on the model's

@@ -4,8 +4,9 @@
 //! critic step on the TD target r + γ(1 − terminated)·Q'(o', μ'(o')) followed by an actor step
 //! on −Q(o, μ(o)) and the target update. Exploration (Ornstein–Uhlenbeck noise) is the actors'.
 //!
-//! Gait-rl differences: observations are normalised by the learner at sampling time; the actor
-//! is updated every gradient step (CleanRL delays it by `policy_frequency` 2); gradient steps
+//! Gait-rl differences: observations are normalised by the learner at sampling time; by
+//! default the actor is updated every gradient step (CleanRL's DDPG delays it by
+//! `policy_frequency` 2; here that is [`DdpgConfig::policy_delay`]); gradient steps
 //! follow the environment steps received (`updates_per_step`), in blocks of at most
 //! [`MAX_GRADIENT_STEPS_PER_UPDATE`] so new weights reach the actors regularly.
 //!
