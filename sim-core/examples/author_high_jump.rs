@@ -24,7 +24,7 @@
 mod common;
 
 use common::{
-    Body, bisect, derivative, keyframes, print_column, print_joint_table, velocity_within,
+    Body, TOES, bisect, derivative, keyframes, print_column, print_joint_table, velocity_within,
 };
 use sim_core::task::reference::builtin::{
     GRAVITY_M_PER_S2, HIGH_JUMP_LOWEST_S, HIGH_JUMP_POSTURES_DEG, HIGH_JUMP_TAKE_OFF_SPEED_M_PER_S,
@@ -79,7 +79,7 @@ impl PushOffPath {
                 keyframes(&PATH_S, &values, &[])
             })
             .collect();
-        let quiet_toe_x = body.pose(HIGH_JUMP_POSTURES_DEG.quiet_stance).toe_x;
+        let quiet_toe_x = body.pose(HIGH_JUMP_POSTURES_DEG.quiet_stance).foot_x[TOES];
         Self {
             body,
             path,
@@ -94,7 +94,7 @@ impl PushOffPath {
     /// Pelvis and centre of mass with the toes where they stand in quiet stance.
     fn planted(&self, posture: [f64; 4]) -> Placed {
         let pose = self.body.pose(posture);
-        let (pelvis_x, pelvis_y) = (self.quiet_toe_x - pose.toe_x, -pose.lowest);
+        let (pelvis_x, pelvis_y) = (self.quiet_toe_x - pose.foot_x[TOES], -pose.lowest);
         Placed {
             pelvis_x,
             pelvis_y,

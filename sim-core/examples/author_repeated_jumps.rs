@@ -25,7 +25,7 @@
 mod common;
 
 use common::{
-    Body, bisect, derivative, keyframes, print_column, print_joint_table, velocity_within,
+    Body, TOES, bisect, derivative, keyframes, print_column, print_joint_table, velocity_within,
 };
 use sim_core::task::reference::builtin::{
     GRAVITY_M_PER_S2, Keyframes, REPEATED_JUMPS_COM_BEHIND_TOES_M, REPEATED_JUMPS_FLIGHT_S,
@@ -72,7 +72,7 @@ impl LegPath {
         let [hip, knee, ankle] = [0, 1, 2].map(|j| self.legs[j].value(s));
         let behind_toes = |tilt: f64| {
             let pose = self.body.pose([tilt, hip, knee, ankle]);
-            pose.toe_x - pose.com_x
+            pose.foot_x[TOES] - pose.com_x
         };
         // A posterior tilt (> 0) swings the trunk back and the feet forward.
         let tilt = bisect(-60.0, 30.0, |tilt| {
@@ -241,13 +241,13 @@ fn main() {
         .collect();
     let posture_at = |t: f64| -> [f64; 4] { [0, 1, 2, 3].map(|j| curves[j].value(t)) };
     // The toes stay where they touch down with the pelvis at x = 0.
-    let toes_x = timing.path.body.pose(posture_at(0.0)).toe_x;
+    let toes_x = timing.path.body.pose(posture_at(0.0)).foot_x[TOES];
     let com_x = toes_x - REPEATED_JUMPS_COM_BEHIND_TOES_M;
     let speed = GRAVITY_M_PER_S2 * REPEATED_JUMPS_FLIGHT_S / 2.0;
     let pelvis_at = |t: f64| -> (f64, f64) {
         let pose = timing.path.body.pose(posture_at(t));
         if t <= contact {
-            return (toes_x - pose.toe_x, -pose.lowest);
+            return (toes_x - pose.foot_x[TOES], -pose.lowest);
         }
         let tau = t - contact;
         let com_y = timing.touch_down_height + speed * tau - 0.5 * GRAVITY_M_PER_S2 * tau * tau;
@@ -293,6 +293,7 @@ fn report(timing: &Timing, pelvis: &[(f64, [f64; 2], [f64; 2])], period: f64) {
     for &s in &PATH_S {
         let posture = timing.path.posture(s);
         let pose = timing.path.body.pose(posture);
+        let [heel_x, toes_x] = pose.foot_x;
         println!(
             "// s = {s:+.2}: tilt {:.2}°, hip {:.1}°, knee {:.1}°, ankle {:.1}°; centre of mass \
              {:.3} m up, heel {:.3} m and toes {:.3} m ahead of it",
@@ -301,8 +302,8 @@ fn report(timing: &Timing, pelvis: &[(f64, [f64; 2], [f64; 2])], period: f64) {
             posture[2],
             posture[3],
             pose.com_y - pose.lowest,
-            pose.heel_x - pose.com_x,
-            pose.toe_x - pose.com_x
+            heel_x - pose.com_x,
+            toes_x - pose.com_x
         );
     }
     let first = pelvis.first().expect("keyframes");

@@ -49,36 +49,34 @@ impl Body {
         let mut kinematics = Kinematics::new(model);
         kinematics.update(model, &q, &vec![0.0; q.len()]);
         let mut lowest = f64::INFINITY;
-        let (mut heel_x, mut toe_x) = (0.0, 0.0);
+        let mut foot_x = [0.0; 2];
         // The spheres in the model's order: right heel, right toes, then the left foot's.
         for (k, (body, centre, radius)) in self.spheres.iter().enumerate() {
             let p = kinematics.body_point(model, *body, *centre).position;
             lowest = lowest.min(p.y - radius);
-            match k {
-                0 => heel_x = p.x,
-                1 => toe_x = p.x,
-                _ => {}
+            if let Some(x) = foot_x.get_mut(k) {
+                *x = p.x;
             }
         }
         let com = kinematics.center_of_mass(model).position;
         Pose {
             lowest,
-            heel_x,
-            toe_x,
+            foot_x,
             com_x: com.x,
             com_y: com.y,
         }
     }
 }
 
+/// Index of the toe sphere in [`Pose::foot_x`].
+pub const TOES: usize = 1;
+
 /// Where a posture puts the feet and the centre of mass relative to the pelvis, m.
 pub struct Pose {
     /// Height of the lowest contact-sphere point.
     pub lowest: f64,
-    /// Forward position of the right heel sphere's centre.
-    pub heel_x: f64,
-    /// Forward position of the right toe sphere's centre.
-    pub toe_x: f64,
+    /// Forward positions of the right heel sphere's centre and toe sphere's ([`TOES`]).
+    pub foot_x: [f64; 2],
     /// The whole-body centre of mass.
     pub com_x: f64,
     pub com_y: f64,
